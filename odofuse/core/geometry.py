@@ -1,0 +1,142 @@
+"""Rigid-body geometry on stacked arrays (pure numpy/scipy, no I/O).
+
+Conventions: ``T_a_b`` is the pose of frame ``b`` in frame ``a`` so that
+``p_a = T_a_b @ p_b``; stacks are ``(N, 4, 4)``. Angles are radians.
+Euler angles follow KITTI's OXTS: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+__all__ = [
+    "make_T",
+    "inv_T",
+    "relative_T",
+    "chain_relative",
+    "transform_points",
+    "rot_from_rpy",
+    "rpy_from_rot",
+    "so3_exp",
+    "so3_log",
+    "wrap_angle",
+    "circular_mean",
+    "angle_between_rotations",
+    "rot_z",
+]
+
+
+def make_T(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Homogeneous transforms from rotations and translations.
+
+    Parameters
+    ----------
+    R : (..., 3, 3) rotation matrices.
+    t : (..., 3) translations (metres).
+
+    Returns
+    -------
+    (..., 4, 4) transforms.
+    """
+    R = np.asarray(R, dtype=float)
+    t = np.asarray(t, dtype=float)
+    T = np.zeros(R.shape[:-2] + (4, 4))
+    T[..., :3, :3] = R
+    T[..., :3, 3] = t
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def inv_T(T: np.ndarray) -> np.ndarray:
+    """Inverse of (..., 4, 4) rigid transforms, using R^T (exact for rotations)."""
+    T = np.asarray(T, dtype=float)
+    R_t = np.swapaxes(T[..., :3, :3], -1, -2)
+    t = -np.einsum("...ij,...j->...i", R_t, T[..., :3, 3])
+    return make_T(R_t, t)
+
+
+def relative_T(T_world_body: np.ndarray, delta: int = 1) -> np.ndarray:
+    """Relative motions ``T_prev_curr = inv(T_world_prev) @ T_world_curr``.
+
+    Parameters
+    ----------
+    T_world_body : (N, 4, 4) poses.
+    delta : frame gap between ``prev`` and ``curr``.
+
+    Returns
+    -------
+    (N - delta, 4, 4) relative poses.
+    """
+    T = np.asarray(T_world_body, dtype=float)
+    return inv_T(T[:-delta]) @ T[delta:]
+
+
+def chain_relative(T_prev_curr: np.ndarray, T_world_first: np.ndarray | None = None) -> np.ndarray:
+    """Chain (N-1, 4, 4) relative motions into (N, 4, 4) poses starting at ``T_world_first``."""
+    T_rel = np.asarray(T_prev_curr, dtype=float)
+    out = np.empty((len(T_rel) + 1, 4, 4))
+    out[0] = np.eye(4) if T_world_first is None else T_world_first
+    for i, T in enumerate(T_rel):
+        out[i + 1] = out[i] @ T
+    return out
+
+
+def transform_points(T_a_b: np.ndarray, p_b: np.ndarray) -> np.ndarray:
+    """Apply a (4, 4) transform to (N, 3) points: returns ``p_a`` (N, 3)."""
+    p_b = np.asarray(p_b, dtype=float)
+    return p_b @ T_a_b[:3, :3].T + T_a_b[:3, 3]
+
+
+def rot_from_rpy(roll_rad: np.ndarray, pitch_rad: np.ndarray, yaw_rad: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``Rz(yaw) Ry(pitch) Rx(roll)``; inputs (N,) or scalars -> (N, 3, 3)."""
+    rpy = np.stack(np.broadcast_arrays(roll_rad, pitch_rad, yaw_rad), axis=-1).reshape(-1, 3)
+    return Rotation.from_euler("ZYX", rpy[:, ::-1]).as_matrix()
+
+
+def rpy_from_rot(R: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`rot_from_rpy`: (N, 3, 3) -> (N, 3) roll, pitch, yaw (rad)."""
+    R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
+    return Rotation.from_matrix(R).as_euler("ZYX")[:, ::-1]
+
+
+def so3_exp(rotvec_rad: np.ndarray) -> np.ndarray:
+    """Rotation matrices from rotation vectors (..., 3) -> (..., 3, 3)."""
+    rv = np.asarray(rotvec_rad, dtype=float)
+    return Rotation.from_rotvec(rv.reshape(-1, 3)).as_matrix().reshape(rv.shape[:-1] + (3, 3))
+
+
+def so3_log(R: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3) of rotation matrices (..., 3, 3)."""
+    R = np.asarray(R, dtype=float)
+    return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec().reshape(R.shape[:-2] + (3,))
+
+
+def angle_between_rotations(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
+    """Geodesic angle (rad) between stacked rotations (..., 3, 3) -> (...)."""
+    R_ab = np.swapaxes(R_a, -1, -2) @ R_b
+    cos = (np.trace(R_ab, axis1=-2, axis2=-1) - 1.0) / 2.0
+    return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+def wrap_angle(angle_rad: np.ndarray) -> np.ndarray:
+    """Wrap angles to [-pi, pi)."""
+    return (np.asarray(angle_rad) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def circular_mean(
+    angle_rad: np.ndarray, weights: np.ndarray | None = None, axis: int = 0
+) -> np.ndarray:
+    """Weighted circular mean of angles along ``axis`` (never a plain mean of wrapped angles)."""
+    a = np.asarray(angle_rad, dtype=float)
+    w = np.ones_like(a) if weights is None else np.broadcast_to(np.asarray(weights), a.shape)
+    return np.arctan2((w * np.sin(a)).sum(axis=axis), (w * np.cos(a)).sum(axis=axis))
+
+
+def rot_z(yaw_rad: np.ndarray) -> np.ndarray:
+    """Rotations about z by ``yaw_rad`` (N,) -> (N, 3, 3)."""
+    y = np.atleast_1d(np.asarray(yaw_rad, dtype=float))
+    c, s = np.cos(y), np.sin(y)
+    R = np.zeros(y.shape + (3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
+    return R

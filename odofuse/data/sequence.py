@@ -1,0 +1,136 @@
+"""The typed data model every step reads: a :class:`Sequence` of synchronised sensor data.
+
+A dataset loader (``odofuse.data.loaders``) builds a ``Sequence``; steps ask it for what
+they need with ``require_*`` so that a missing sensor is a clear :class:`MissingDataError`.
+Images are loaded lazily, one frame at a time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from odofuse.core.types import GpsFixes, ImuSamples, StereoCalib, Trajectory
+from odofuse.errors import MissingDataError
+
+__all__ = ["StereoFrames", "Sequence", "OxtsExtra"]
+
+ImageReader = Callable[[Path], np.ndarray]
+
+
+@dataclass(frozen=True)
+class StereoFrames:
+    """Lazy access to rectified grayscale stereo pairs.
+
+    Attributes
+    ----------
+    left_paths, right_paths : image files of cam0 and cam1, frame ``i`` at index ``i``.
+    reader : function ``path -> (H, W) uint8`` that raises ``DataFormatError`` naming the
+        file when it cannot read it (``odofuse.vision.image_io.read_gray``).
+    """
+
+    left_paths: tuple[Path, ...]
+    right_paths: tuple[Path, ...]
+    reader: ImageReader = field(repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if len(self.left_paths) != len(self.right_paths):
+            raise MissingDataError(
+                f"stereo frames: {len(self.left_paths)} left images but "
+                f"{len(self.right_paths)} right images"
+            )
+
+    def __len__(self) -> int:
+        return len(self.left_paths)
+
+    def left(self, i: int) -> np.ndarray:
+        """(H, W) uint8 image of cam0 at frame ``i``."""
+        return self.reader(self.left_paths[i])
+
+    def right(self, i: int) -> np.ndarray:
+        """(H, W) uint8 image of cam1 at frame ``i``."""
+        return self.reader(self.right_paths[i])
+
+    def pair(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(left, right)`` of frame ``i``."""
+        return self.left(i), self.right(i)
+
+
+@dataclass(frozen=True)
+class OxtsExtra:
+    """OXTS fields beyond IMU and position, per frame (not for use as a sensor input).
+
+    Attributes
+    ----------
+    rpy_rad : (N, 3) roll, pitch, yaw of the IMU in the local level (ENU) frame.
+    v_enu_mps : (N, 3) velocity east, north, up (m/s).
+    """
+
+    rpy_rad: np.ndarray
+    v_enu_mps: np.ndarray
+
+
+@dataclass(frozen=True)
+class Sequence:
+    """Synchronised data of one drive (one timestamp per frame / OXTS record).
+
+    Attributes
+    ----------
+    name : e.g. ``"kitti_odometry/06"`` or ``"synthetic/seed0"``.
+    t_s : (N,) frame timestamps in seconds from the first frame.
+    frames, calib, imu, gps, ground_truth : each ``None`` where the dataset lacks it.
+        ``ground_truth`` is ``T_cam0first_cam0`` when the dataset has cameras, else
+        ``T_level_imu`` (local level ENU frame at the first fix).
+    oxts : extra OXTS fields (true attitude, velocity) where available.
+    fingerprint : sha256 over the raw files read (content, not mtimes), for the cache.
+    source : free-form provenance, e.g. the root folder and frame range.
+    """
+
+    name: str
+    t_s: np.ndarray
+    frames: StereoFrames | None = None
+    calib: StereoCalib | None = None
+    imu: ImuSamples | None = None
+    gps: GpsFixes | None = None
+    ground_truth: Trajectory | None = None
+    oxts: OxtsExtra | None = None
+    fingerprint: str = ""
+    source: str = ""
+
+    def __len__(self) -> int:
+        return len(self.t_s)
+
+    @property
+    def has_cameras(self) -> bool:
+        return self.frames is not None and self.calib is not None
+
+    def _need(self, value: object, what: str, hint: str) -> object:
+        if value is None:
+            raise MissingDataError(f"{self.name}: this step needs {what}, but {hint}")
+        return value
+
+    def require_frames(self) -> StereoFrames:
+        return self._need(self.frames, "stereo images", "the dataset has no image folders")
+
+    def require_calib(self) -> StereoCalib:
+        return self._need(self.calib, "a stereo calibration", "none was found")
+
+    def require_imu(self) -> ImuSamples:
+        return self._need(
+            self.imu, "IMU samples", "the dataset has none (odometry sequences need "
+            "dataset.raw_root pointing at the KITTI raw data)")
+
+    def require_gps(self) -> GpsFixes:
+        return self._need(
+            self.gps, "GPS fixes", "the dataset has none (odometry sequences need "
+            "dataset.raw_root pointing at the KITTI raw data)")
+
+    def require_ground_truth(self) -> Trajectory:
+        return self._need(self.ground_truth, "ground truth poses", "the dataset has none")
+
+    def require_T_cam0_imu(self) -> np.ndarray:
+        calib = self.require_calib()
+        return self._need(calib.T_cam0_imu, "T_cam0_imu", "the calibration has no IMU extrinsics")

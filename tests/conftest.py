@@ -1,0 +1,38 @@
+"""Shared fixtures.
+
+Real KITTI excerpts live outside the repository, at ``../shared/data`` (or
+``$ODOFUSE_SHARED_DATA``). On a user's clone they are absent and the tests that need
+them skip with the reason; CI sets ``ODOFUSE_REQUIRE_SHARED_DATA=1`` so that their absence
+is a failure there, never a silent skip.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _shared_data_root() -> Path:
+    env = os.environ.get("ODOFUSE_SHARED_DATA")
+    return Path(env) if env else REPO.parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def kitti_root() -> Path:
+    """``.../shared/data/kitti``: holds ``odometry/``, ``raw/`` and ``reference/``."""
+    root = _shared_data_root() / "kitti"
+    if not (root / "odometry").is_dir():
+        msg = f"real KITTI excerpts not found at {root} (set ODOFUSE_SHARED_DATA)"
+        if os.environ.get("ODOFUSE_REQUIRE_SHARED_DATA") == "1":
+            pytest.fail(msg + "; ODOFUSE_REQUIRE_SHARED_DATA=1 makes this a failure")
+        pytest.skip(msg)
+    return root
+
+
+@pytest.fixture(autouse=True)
+def _agg_backend(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("MPLBACKEND", "Agg")
