@@ -176,7 +176,8 @@ class StereoCalib:
         if self.T_cam0_imu is not None:
             T = np.array(self.T_cam0_imu, dtype=float)
             if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-                raise OdofuseError(f"StereoCalib: T_cam0_imu must be a finite (4, 4), got {T.shape}")
+                raise OdofuseError(
+                    f"StereoCalib: T_cam0_imu must be a finite (4, 4), got {T.shape}")
             T.setflags(write=False)
             object.__setattr__(self, "T_cam0_imu", T)
 

@@ -1,0 +1,48 @@
+"""Seconds per frame of the synthetic drive generator (full KITTI-size stereo frames).
+
+Usage: ``python benchmarks/bench_synthetic.py [--frames 30] [--seed 0]``. Prints wall and
+CPU seconds per frame for the whole ``generate_drive`` (scene set-up, rendering both
+cameras, PNG and OXTS writing) and for rendering alone. Run it with one thread for the
+"one core" figure: ``OMP_NUM_THREADS=1 taskset -c 0 python benchmarks/bench_synthetic.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from odofuse.data.synthetic import SyntheticParams, generate_drive, render_stereo, synthetic_scene
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=30)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=1, help="OpenCV threads (default 1)")
+    args = ap.parse_args()
+    cv2.setNumThreads(args.threads)
+    params = dataclasses.replace(SyntheticParams(), n_frames=args.frames)
+    with tempfile.TemporaryDirectory() as tmp:
+        w0, c0 = time.perf_counter(), time.process_time()
+        generate_drive(Path(tmp), params, np.random.default_rng(args.seed))
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    scene = synthetic_scene(params, np.random.default_rng(args.seed))
+    w0, c0 = time.perf_counter(), time.process_time()
+    for k in range(params.n_frames):
+        render_stereo(scene, k)
+    rwall, rcpu = time.perf_counter() - w0, time.process_time() - c0
+    n = params.n_frames
+    print(f"frames={n} image={params.image_width_px}x{params.image_height_px} "
+          f"boxes={len(scene.world.yaw_rad)}")
+    print(f"generate_drive: {wall / n:.3f} s/frame wall, {cpu / n:.3f} s/frame cpu")
+    print(f"render only:    {rwall / n:.3f} s/frame wall, {rcpu / n:.3f} s/frame cpu")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,2 @@
+# Dense OpenCV StereoBM disparity (faster, more holes).
+method: bm

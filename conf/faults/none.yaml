@@ -1,0 +1,2 @@
+# No injected faults.
+name: none

@@ -1,0 +1,2 @@
+# Peer: GTSAM factor graph (optional: pip install -e ".[gtsam]").
+estimator: gtsam

@@ -1,0 +1,4 @@
+# GPS service class PPP (thesis Table 2), quoted in accuracy_unit and converted by Table 3.
+service: PPP
+accuracy_unit: RMS
+sigma_m: null

@@ -1,0 +1,3 @@
+# Sensor set: imu. Steps for sensors outside the set are pruned from the DAG.
+name: imu
+use: [imu]

@@ -1,0 +1,3 @@
+# Sensor set: vision, imu, gps. Steps for sensors outside the set are pruned from the DAG.
+name: vision_imu_gps
+use: [vision, imu, gps]

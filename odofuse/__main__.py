@@ -1,0 +1,23 @@
+"""``python -m odofuse``: the Hydra application (run, report or evaluate)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+
+
+def main() -> None:
+    """Entry point; Hydra parses the command line (overrides, ``-m`` sweeps)."""
+    import hydra
+
+    from odofuse.pipeline.app import task
+    from odofuse.pipeline.config import register_configs
+
+    register_configs()
+    hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(task)()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,172 @@
+"""Sensor fault injection (pure, seeded): the thesis's robustness claims made measurable.
+
+Faults are configuration (group ``faults``), combinable, and recorded in the run. Each
+sensor has its own block so a GPS fault never invalidates cached vision steps.
+Times are seconds from the first frame; windows are ``[start, end)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from odofuse.core.types import GpsFixes, ImuSamples
+from odofuse.errors import ConfigError
+
+__all__ = [
+    "GpsFaults",
+    "VisionFaults",
+    "ImuFaults",
+    "FaultParams",
+    "in_windows",
+    "apply_gps_faults",
+    "apply_imu_faults",
+    "vision_fault_frames",
+]
+
+Windows = tuple[tuple[float, float], ...]
+
+
+def _check_windows(windows: Windows, key: str) -> Windows:
+    out = tuple((float(a), float(b)) for a, b in windows)
+    for a, b in out:
+        if not (np.isfinite(a) and np.isfinite(b)) or b <= a:
+            raise ConfigError(f"{key}: window ({a}, {b}) must have start < end")
+    return out
+
+
+@dataclass(frozen=True)
+class GpsFaults:
+    """GPS faults.
+
+    outages_s : windows with no fixes at all (a tunnel).
+    jump_fraction : fraction of the remaining fixes replaced by multipath jumps.
+    jump_m : horizontal size of a jump (m), random direction.
+    """
+
+    outages_s: Windows = ()
+    jump_fraction: float = 0.0
+    jump_m: float = 30.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "outages_s",
+                           _check_windows(self.outages_s, "faults.gps.outages_s"))
+        if not 0.0 <= self.jump_fraction <= 1.0:
+            raise ConfigError(
+                f"faults.gps.jump_fraction: must be in [0, 1], got {self.jump_fraction}")
+
+    @property
+    def active(self) -> bool:
+        return bool(self.outages_s) or self.jump_fraction > 0
+
+
+@dataclass(frozen=True)
+class VisionFaults:
+    """Vision blackouts: frames in ``blackout_s`` are ``mode``: dropped, black or saturated."""
+
+    blackout_s: Windows = ()
+    mode: str = "black"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "blackout_s",
+                           _check_windows(self.blackout_s, "faults.vision.blackout_s"))
+        if self.mode not in ("drop", "black", "saturated"):
+            raise ConfigError(f"faults.vision.mode: {self.mode!r} is not one of drop, black, "
+                              "saturated")
+
+    @property
+    def active(self) -> bool:
+        return bool(self.blackout_s)
+
+
+@dataclass(frozen=True)
+class ImuFaults:
+    """IMU faults: a bias step from ``bias_step_t_s`` on, noise bursts, timestamp jitter."""
+
+    bias_step_t_s: float | None = None
+    bias_step_accel_mps2: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    bias_step_gyro_radps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    noise_burst_s: Windows = ()
+    noise_burst_accel_mps2: float = 0.5
+    noise_burst_gyro_radps: float = 0.02
+    timestamp_jitter_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "noise_burst_s",
+                           _check_windows(self.noise_burst_s, "faults.imu.noise_burst_s"))
+        if self.timestamp_jitter_s < 0:
+            raise ConfigError("faults.imu.timestamp_jitter_s: must be >= 0")
+
+    @property
+    def active(self) -> bool:
+        return (self.bias_step_t_s is not None or bool(self.noise_burst_s)
+                or self.timestamp_jitter_s > 0)
+
+
+@dataclass(frozen=True)
+class FaultParams:
+    """All faults of a run (config group ``faults``); ``name`` labels it in reports."""
+
+    name: str = "none"
+    gps: GpsFaults = field(default_factory=GpsFaults)
+    vision: VisionFaults = field(default_factory=VisionFaults)
+    imu: ImuFaults = field(default_factory=ImuFaults)
+
+    def windows(self) -> dict[str, Windows]:
+        """Fault windows by sensor, for the per-window error report."""
+        return {"gps": self.gps.outages_s, "vision": self.vision.blackout_s,
+                "imu": self.imu.noise_burst_s}
+
+
+def in_windows(t_s: np.ndarray, windows: Windows) -> np.ndarray:
+    """(N,) bool: ``t_s`` inside any ``[start, end)`` window."""
+    t = np.asarray(t_s, dtype=float)
+    mask = np.zeros(t.shape, dtype=bool)
+    for a, b in windows:
+        mask |= (t >= a) & (t < b)
+    return mask
+
+
+def apply_gps_faults(fixes: GpsFixes, faults: GpsFaults, t0_s: float,
+                     rng: np.random.Generator) -> tuple[GpsFixes, np.ndarray]:
+    """Remove outage fixes and replace a fraction by jumps.
+
+    Returns
+    -------
+    ``(faulty fixes, jumped (M,) bool)`` where ``jumped`` flags the fixes moved by a jump.
+    ``lla`` is kept for the jumped fixes (only the ENU position, which the filters use, moves).
+    """
+    keep = ~in_windows(fixes.t_s - t0_s, faults.outages_s)
+    t, lla, enu = fixes.t_s[keep], fixes.lla_deg_deg_m[keep], fixes.p_enu_m[keep].copy()
+    jumped = rng.random(len(t)) < faults.jump_fraction
+    angle = rng.uniform(-np.pi, np.pi, size=len(t))
+    enu[jumped, 0] += faults.jump_m * np.cos(angle[jumped])
+    enu[jumped, 1] += faults.jump_m * np.sin(angle[jumped])
+    return GpsFixes(t, lla, enu), jumped
+
+
+def apply_imu_faults(imu: ImuSamples, faults: ImuFaults, rng: np.random.Generator) -> ImuSamples:
+    """A bias step, noise bursts and timestamp jitter applied to IMU samples."""
+    t_rel = imu.t_s - imu.t_s[0]
+    accel = imu.accel_mps2.copy()
+    gyro = imu.gyro_radps.copy()
+    if faults.bias_step_t_s is not None:
+        after = t_rel >= faults.bias_step_t_s
+        accel[after] += np.asarray(faults.bias_step_accel_mps2)
+        gyro[after] += np.asarray(faults.bias_step_gyro_radps)
+    burst = in_windows(t_rel, faults.noise_burst_s)
+    accel[burst] += rng.normal(0.0, faults.noise_burst_accel_mps2, size=(burst.sum(), 3))
+    gyro[burst] += rng.normal(0.0, faults.noise_burst_gyro_radps, size=(burst.sum(), 3))
+    t = imu.t_s
+    if faults.timestamp_jitter_s > 0:
+        dt_min = float(np.min(np.diff(t))) if len(t) > 1 else 1.0
+        jitter = np.clip(rng.normal(0.0, faults.timestamp_jitter_s, size=len(t)),
+                         -0.45 * dt_min, 0.45 * dt_min)
+        t = t + jitter
+    return ImuSamples(t, accel, gyro)
+
+
+def vision_fault_frames(t_s: np.ndarray, faults: VisionFaults) -> np.ndarray:
+    """(N,) bool: frames hit by a vision blackout (``t_s`` from the first frame)."""
+    return in_windows(np.asarray(t_s) - t_s[0], faults.blackout_s)

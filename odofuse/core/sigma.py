@@ -1,0 +1,312 @@
+"""Sensor standard deviations for the filters (thesis 3.4, 4.3, 5.1-5.2, Tables 4-5).
+
+Pure numpy/scipy: no files, no OpenCV, no Hydra.
+
+Two sources (``SensorSigma.source``):
+
+``"ground_truth"`` -- run the sensor alone, compare with ground truth, take the standard
+deviation of the error (:func:`sigma_from_ground_truth`, pooled over several calibration
+drives by :func:`calibrate`, so that the drive evaluated is never the one calibrated on).
+
+* ``kind="relative"`` (visual odometry, IMU dead reckoning): the error of each per-step
+  increment. With ``dT = inv(T_k) T_{k+1}`` for the estimate and the ground truth, the
+  position error is ``t(dT_est) - t(dT_gt)`` (each increment in the body frame of its own
+  previous pose), the orientation error the rotation vector ``log(R(dT_gt)^T R(dT_est))``.
+* ``kind="absolute"`` (GPS): the error ``p_est - p_gt`` of each position in the world frame.
+
+In both cases the figure is *pooled per axis*: the per-axis standard deviations (about each
+axis's mean, ``ddof=1``) are combined as ``sqrt(mean(var_x, var_y, var_z))``, i.e. the sigma of
+one axis of an isotropic Gaussian, which is what a filter's diagonal noise needs. The per-axis
+values and means (the part a std leaves out) are in ``detail``. For small angles the
+rotation-vector components are the roll/pitch/yaw increment errors, so the orientation sigma
+compares with the thesis's Euler-angle figures (thesis: vision 0.0427, IMU 0.012435).
+
+``"manufacturer"`` -- a datasheet figure in any measure of thesis Table 3 converted to RMS
+(:func:`sigma_from_manufacturer`), and per-step sigmas for an IMU from its noise densities
+(:func:`imu_sigma_from_datasheet`) and for VO from a drift specification
+(:func:`vo_sigma_from_spec`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from odofuse.core.geometry import relative_T, so3_log
+from odofuse.core.gnss import convert_accuracy
+from odofuse.core.types import Trajectory
+from odofuse.errors import ConfigError, FusionError
+
+__all__ = [
+    "SensorSigma",
+    "match_times",
+    "step_errors",
+    "sigma_from_ground_truth",
+    "calibrate",
+    "sigma_from_manufacturer",
+    "imu_sigma_from_datasheet",
+    "vo_sigma_from_spec",
+    "DEFAULT_IMU_ACCEL_NOISE_MPS2_RTHZ",
+    "DEFAULT_IMU_GYRO_ARW_RAD_RTS",
+    "DEFAULT_VO_DRIFT_PERCENT",
+    "DEFAULT_VO_ROT_DRIFT_DEG_PER_M",
+]
+
+_SOURCES = ("ground_truth", "manufacturer")
+_KINDS = ("relative", "absolute")
+
+#: Illustrative accelerometer white noise, 100 ug/sqrt(Hz) (a good automotive MEMS part),
+#: in m/s^2/sqrt(Hz). Not the RT3003's datasheet value: replace with yours.
+DEFAULT_IMU_ACCEL_NOISE_MPS2_RTHZ = 100e-6 * 9.80665
+#: Illustrative gyro angle random walk, 0.2 deg/sqrt(h), in rad/sqrt(s).
+DEFAULT_IMU_GYRO_ARW_RAD_RTS = float(np.radians(0.2) / 60.0)
+#: Illustrative stereo-VO drift: 1 % of the distance travelled, 0.005 deg/m.
+DEFAULT_VO_DRIFT_PERCENT = 1.0
+DEFAULT_VO_ROT_DRIFT_DEG_PER_M = 0.005
+
+
+@dataclass(frozen=True)
+class SensorSigma:
+    """Standard deviation of a sensor's error, and where it came from.
+
+    Attributes
+    ----------
+    position_m : per-axis position sigma (m): per step for relative sensors, per fix for
+        absolute ones.
+    orientation_rad : per-axis orientation sigma (rad, per step), or ``None``.
+    source : ``"ground_truth"`` or ``"manufacturer"``.
+    detail : how it was obtained (kind, drives, per-axis values, datasheet figure).
+    """
+
+    position_m: float
+    orientation_rad: float | None
+    source: str
+    detail: str = ""
+
+    def __post_init__(self) -> None:
+        if self.source not in _SOURCES:
+            raise ConfigError(
+                f"sigma.source: unknown value {self.source!r}; allowed: {', '.join(_SOURCES)}"
+            )
+        values = [("position_m", self.position_m)]
+        if self.orientation_rad is not None:
+            values.append(("orientation_rad", self.orientation_rad))
+        for name, value in values:
+            if not np.isfinite(value) or value < 0:
+                raise FusionError(f"SensorSigma.{name}: must be finite and >= 0, got {value}")
+            object.__setattr__(self, name, float(value))
+
+
+def _check_pair(est: Trajectory, gt: Trajectory, tol_s: float) -> None:
+    if (est.world, est.body) != (gt.world, gt.body):
+        raise FusionError(
+            f"sigma: estimate is T_{est.world}_{est.body} but ground truth is "
+            f"T_{gt.world}_{gt.body}; express both in the same frames"
+        )
+    if len(est) != len(gt) or not np.allclose(est.t_s, gt.t_s, rtol=0.0, atol=tol_s):
+        raise FusionError(
+            f"sigma: estimate ({len(est)} poses) and ground truth ({len(gt)} poses) do not "
+            "share timestamps; use match_times first"
+        )
+
+
+def match_times(
+    est: Trajectory, gt: Trajectory, tol_s: float = 1e-3
+) -> tuple[Trajectory, Trajectory]:
+    """Restrict both tracks to the timestamps they share (within ``tol_s``).
+
+    Useful for GPS tracks with outages. Returns ``(est_sub, gt_sub)`` with ``gt_sub.t_s``
+    replaced by ``est_sub.t_s`` so that they compare equal.
+    """
+    if len(gt) < 2 or len(est) < 2:
+        raise FusionError("sigma: each track needs at least two poses")
+    j = np.clip(np.searchsorted(gt.t_s, est.t_s), 1, len(gt) - 1)
+    j = np.where(np.abs(gt.t_s[j - 1] - est.t_s) <= np.abs(gt.t_s[j] - est.t_s), j - 1, j)
+    ok = np.abs(gt.t_s[j] - est.t_s) <= tol_s
+    if ok.sum() < 2:
+        raise FusionError("sigma: fewer than two common timestamps between the tracks")
+    gt_sub = Trajectory(est.t_s[ok], gt.T_world_body[j[ok]], gt.world, gt.body)
+    return est.slice(ok), gt_sub
+
+
+def step_errors(
+    est: Trajectory, gt: Trajectory, kind: str, tol_s: float = 1e-6
+) -> tuple[np.ndarray, np.ndarray]:
+    """Errors whose std is the sigma (module docstring).
+
+    Returns
+    -------
+    position_err_m : (M, 3); ``M = N - 1`` for ``relative``, ``N`` for ``absolute``.
+    orientation_err_rad : (M, 3) rotation vectors of the error.
+    """
+    if kind not in _KINDS:
+        raise ConfigError(f"sigma.kind: unknown value {kind!r}; allowed: {', '.join(_KINDS)}")
+    _check_pair(est, gt, tol_s)
+    if kind == "relative":
+        if len(est) < 2:
+            raise FusionError("sigma: a relative sensor needs at least two poses")
+        d_est, d_gt = relative_T(est.T_world_body), relative_T(gt.T_world_body)
+    else:
+        d_est, d_gt = est.T_world_body, gt.T_world_body
+    e_p = d_est[:, :3, 3] - d_gt[:, :3, 3]
+    e_r = so3_log(np.swapaxes(d_gt[:, :3, :3], -1, -2) @ d_est[:, :3, :3])
+    return e_p, e_r
+
+
+def _pooled(err: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(pooled sigma, per-axis std, per-axis mean) of (M, D) errors, ddof=1."""
+    if len(err) < 2:
+        raise FusionError("sigma: fewer than two errors to take a standard deviation of")
+    std = err.std(axis=0, ddof=1)
+    return float(np.sqrt(np.mean(std**2))), std, err.mean(axis=0)
+
+
+def _sigma_from_errors(
+    e_p: np.ndarray, e_r: np.ndarray | None, kind: str, what: str
+) -> SensorSigma:
+    pos, pos_std, pos_mean = _pooled(e_p)
+    detail = (f"{kind} errors vs ground truth over {what}, {len(e_p)} samples; per-axis "
+              f"position std {np.round(pos_std, 5).tolist()} m, mean "
+              f"{np.round(pos_mean, 5).tolist()} m")
+    rot = None
+    if e_r is not None:
+        rot, rot_std, rot_mean = _pooled(e_r)
+        detail += (f"; orientation std {np.round(rot_std, 6).tolist()} rad, mean "
+                   f"{np.round(rot_mean, 6).tolist()} rad")
+    return SensorSigma(pos, rot, "ground_truth", detail)
+
+
+def sigma_from_ground_truth(
+    est: Trajectory,
+    gt: Trajectory,
+    kind: str,
+    orientation: bool | None = None,
+    axes: tuple[int, ...] = (0, 1, 2),
+    tol_s: float = 1e-6,
+) -> SensorSigma:
+    """Thesis sigma: std of the error of a sensor run alone against ground truth.
+
+    Parameters
+    ----------
+    est, gt : same ``world``/``body`` names and timestamps (else :class:`FusionError`).
+    kind : ``"relative"`` (per-step increments: VO, IMU) or ``"absolute"`` (GPS).
+    orientation : whether to compute an orientation sigma; default True for relative, False
+        for absolute (a GPS does not measure attitude).
+    axes : position axes pooled, e.g. ``(0, 1)`` for horizontal only.
+
+    Returns
+    -------
+    :class:`SensorSigma` with ``source="ground_truth"``.
+    """
+    e_p, e_r = step_errors(est, gt, kind, tol_s)
+    with_rot = kind == "relative" if orientation is None else orientation
+    return _sigma_from_errors(
+        e_p[:, list(axes)], e_r if with_rot else None, kind, f"{est.world}->{est.body}")
+
+
+def calibrate(
+    pairs: Iterable[tuple[Trajectory, Trajectory]],
+    kind: str,
+    names: Iterable[str] | None = None,
+    evaluated: str | None = None,
+    orientation: bool | None = None,
+    axes: tuple[int, ...] = (0, 1, 2),
+) -> SensorSigma:
+    """Sigma pooled over several ``(estimate, ground truth)`` pairs (calibration drives).
+
+    The errors of all pairs are concatenated, then the std is taken (so a long drive weighs
+    more than a short one).
+
+    Parameters
+    ----------
+    pairs : ``(est, gt)`` tracks, one pair per calibration drive.
+    names : the drives' names, recorded in ``detail``.
+    evaluated : name of the drive the sigma will be used on; :class:`ConfigError` if it is
+        among ``names`` (ground-truth leakage).
+
+    Returns
+    -------
+    :class:`SensorSigma` with ``source="ground_truth"``.
+    """
+    pairs = list(pairs)
+    labels = [f"pair{i}" for i in range(len(pairs))] if names is None else list(names)
+    if not pairs or len(labels) != len(pairs):
+        raise ConfigError("sigma.calibration: need one name per (estimate, ground truth) pair")
+    if evaluated is not None and evaluated in labels:
+        raise ConfigError(
+            f"sigma.calibration: {evaluated!r} is both calibrated on and evaluated "
+            "(ground-truth leakage); calibrate on other drives")
+    errs = [step_errors(est, gt, kind) for est, gt in pairs]
+    e_p = np.concatenate([e[0] for e in errs])[:, list(axes)]
+    with_rot = kind == "relative" if orientation is None else orientation
+    e_r = np.concatenate([e[1] for e in errs]) if with_rot else None
+    return _sigma_from_errors(e_p, e_r, kind, ", ".join(labels))
+
+
+def sigma_from_manufacturer(
+    value_m: float,
+    unit: str,
+    orientation_rad: float | None = None,
+    detail: str = "",
+) -> SensorSigma:
+    """Per-axis sigma from a datasheet accuracy quoted in any measure of thesis Table 3.
+
+    ``sigma_from_manufacturer(1.5, "CEP").position_m == 1.5 * 0.849``.
+
+    Raises
+    ------
+    ConfigError : unknown unit (names ``sigma.unit``).
+    """
+    sigma = convert_accuracy(value_m, unit, "RMS", key="sigma.unit")
+    note = f"datasheet {value_m} m {unit.upper()} -> {sigma:.4g} m RMS (Table 3)"
+    return SensorSigma(sigma, orientation_rad, "manufacturer", f"{note}; {detail}".rstrip("; "))
+
+
+def imu_sigma_from_datasheet(
+    dt_s: float,
+    accel_noise_mps2_rthz: float = DEFAULT_IMU_ACCEL_NOISE_MPS2_RTHZ,
+    gyro_arw_rad_rts: float = DEFAULT_IMU_GYRO_ARW_RAD_RTS,
+    velocity_sigma_mps: float = 0.0,
+) -> SensorSigma:
+    """Per-step IMU sigmas from white-noise densities.
+
+    Over one step ``dt`` white accelerometer noise of density ``N_a`` gives a velocity error
+    ``N_a sqrt(dt)`` and a position error ``N_a dt^1.5 / sqrt(3)``; a velocity uncertainty
+    ``velocity_sigma_mps`` carried into the step adds ``velocity_sigma_mps dt``. White gyro
+    noise (angle random walk ``N_g``) gives ``N_g sqrt(dt)`` per axis. The defaults are
+    illustrative (see the module constants), not a particular datasheet.
+    """
+    for key, value in (("dt_s", dt_s), ("accel_noise_mps2_rthz", accel_noise_mps2_rthz),
+                       ("gyro_arw_rad_rts", gyro_arw_rad_rts),
+                       ("velocity_sigma_mps", velocity_sigma_mps)):
+        if not np.isfinite(value) or value < 0 or (key == "dt_s" and value == 0):
+            raise ConfigError(f"sigma.imu.{key}: must be finite and >= 0 (dt > 0), got {value}")
+    pos = np.hypot(accel_noise_mps2_rthz * dt_s**1.5 / np.sqrt(3.0), velocity_sigma_mps * dt_s)
+    rot = gyro_arw_rad_rts * np.sqrt(dt_s)
+    detail = (f"IMU datasheet: accel noise {accel_noise_mps2_rthz:.3g} m/s^2/rtHz, gyro ARW "
+              f"{gyro_arw_rad_rts:.3g} rad/rts, velocity sigma {velocity_sigma_mps} m/s, "
+              f"dt {dt_s} s")
+    return SensorSigma(float(pos), float(rot), "manufacturer", detail)
+
+
+def vo_sigma_from_spec(
+    step_m: float,
+    drift_percent: float = DEFAULT_VO_DRIFT_PERCENT,
+    rot_drift_deg_per_m: float = DEFAULT_VO_ROT_DRIFT_DEG_PER_M,
+) -> SensorSigma:
+    """Per-step VO sigmas from a KITTI-style drift figure.
+
+    ``position_m = drift_percent / 100 x step_m`` and ``orientation_rad =
+    radians(rot_drift_deg_per_m x step_m)``, with ``step_m`` the typical distance per frame
+    (e.g. 1 m at 10 m/s and 10 Hz). Defaults are illustrative.
+    """
+    for key, value in (("step_m", step_m), ("drift_percent", drift_percent),
+                       ("rot_drift_deg_per_m", rot_drift_deg_per_m)):
+        if not np.isfinite(value) or value < 0:
+            raise ConfigError(f"sigma.vo.{key}: must be finite and >= 0, got {value}")
+    detail = (f"VO spec: {drift_percent} % and {rot_drift_deg_per_m} deg/m at "
+              f"{step_m} m per step")
+    return SensorSigma(drift_percent / 100.0 * step_m,
+                       float(np.radians(rot_drift_deg_per_m * step_m)), "manufacturer", detail)

@@ -1,0 +1,366 @@
+"""A synthetic KITTI-raw drive: car-like motion, consistent IMU/OXTS, rendered stereo images.
+
+``generate_drive`` writes ``out_dir/<date>/calib_*.txt`` and
+``out_dir/<date>/<date>_drive_<drive>_sync/{image_00,image_01,oxts}`` in the official
+layout, so the drive is read by the same loader as real data
+(:func:`odofuse.data.loaders.load_kitti_raw`).
+
+Choices (documented here, checked in tests):
+
+- World frame = local level frame (x east, y north, z up) with its origin at the first
+  IMU position; the ground is the plane ``z = -imu_height_m``.
+- Motion: the IMU follows a C2 path at constant height. Speed is a piecewise quintic
+  "smootherstep" profile (continuous acceleration and jerk): at rest for ``rest_start_s``
+  (bias estimation), accelerate, cruise, brake to a stop (~0.1 of the moving time), start
+  again; heading integrates ``v * kappa(s)`` with two smooth curves (sin^2 curvature bumps
+  in arc length, so the car never turns on the spot). Pitch and roll are small: a random
+  static offset, the suspension's response to longitudinal/lateral acceleration, and a
+  gentle speed-scaled oscillation.
+- IMU: ``accel = R_level_imu^T (a_level - g)``, ``g = (0, 0, -9.81)`` (at rest it reads
+  +9.81 on z), ``gyro`` = body angular rate, each plus a constant bias drawn once per
+  axis (``N(0, *_bias_*)``) and white noise per sample (``N(0, *_noise_*)``); the
+  defaults are a consumer MEMS IMU. The OXTS record stores these readings; position,
+  attitude and velocity in it are the truth.
+- Position to lat/lon/alt: inverse of the devkit's Mercator about the origin, so the
+  reader's ground truth equals the generated trajectory to rounding.
+- Frames are exactly ``1 / rate_hz`` apart; images and OXTS share the timestamps.
+- Images: :func:`odofuse.vision.render.render_view` of both cameras (cam1 = cam0 shifted by
+  ``+baseline_m`` along cam0 x, rectified, ``R_rect_00 = I``) plus Gaussian sensor noise.
+
+Independent random streams (``rng.spawn``) feed the motion, the IMU errors, the world and
+the image noise, so :func:`synthetic_scene` rebuilds the same scene from the same seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from odofuse.core.geodesy import level_m_to_lla
+from odofuse.core.geometry import inv_T, make_T, rot_from_rpy, so3_exp, wrap_angle
+from odofuse.data._scene import build_world
+from odofuse.errors import ConfigError
+from odofuse.io import kitti
+from odofuse.vision.image_io import write_gray_png
+from odofuse.vision.render import BoxWorld, render_view
+
+__all__ = [
+    "GENERATOR_VERSION",
+    "GRAVITY_MPS2",
+    "SyntheticParams",
+    "TrueMotion",
+    "SyntheticScene",
+    "synthetic_T_cam0_imu",
+    "simulate_motion",
+    "imu_readings",
+    "oxts_records",
+    "synthetic_scene",
+    "render_stereo",
+    "generate_drive",
+]
+
+GENERATOR_VERSION = "1"
+"""Bump whenever the generator's output for the same parameters and seed changes."""
+
+GRAVITY_MPS2 = 9.81
+_OVERSAMPLE = 20
+_MIN_RADIUS_M = 8.0
+_SPEED_KNOTS = ((0.0, 0.0), (0.22, 1.0), (0.42, 1.0), (0.62, 0.0), (0.72, 0.0), (0.9, 0.8),
+                (1.0, 0.8))
+"""(fraction of the moving time, fraction of the top speed): accelerate, cruise, brake,
+stand still, start again."""
+
+
+@dataclass(frozen=True)
+class SyntheticParams:
+    """Parameters of a synthetic drive (the defaults: ~30 s at 10 Hz, KITTI-like camera).
+
+    IMU error defaults are a consumer MEMS IMU: white noise per 10 Hz sample
+    (``accel_noise_mps2``, ``gyro_noise_radps``) and the std of a constant per-axis bias.
+    """
+
+    n_frames: int = 300
+    rate_hz: float = 10.0
+    image_width_px: int = 1241
+    image_height_px: int = 376
+    fx_px: float = 718.856
+    fy_px: float = 718.856
+    cx_px: float = 607.1928
+    cy_px: float = 185.2157
+    baseline_m: float = 0.54
+    imu_height_m: float = 0.93
+    max_speed_mps: float = 10.0
+    max_accel_mps2: float = 3.5
+    rest_start_s: float = 3.0
+    accel_noise_mps2: float = 0.02
+    accel_bias_mps2: float = 0.05
+    gyro_noise_radps: float = 0.001
+    gyro_bias_radps: float = 0.0005
+    image_noise_std: float = 1.0
+    texture_size_px: int = 2048
+    render_images: bool = True
+    origin_lat_deg: float = 49.0
+    origin_lon_deg: float = 8.4
+    origin_alt_m: float = 110.0
+    date: str = "2030_01_01"
+    drive: str = "0001"
+    start_time: str = "2030-01-01T12:00:00"
+
+    def __post_init__(self) -> None:
+        if self.n_frames < 2 or self.rate_hz <= 0:
+            raise ConfigError(f"SyntheticParams: need n_frames >= 2 and rate_hz > 0: {self}")
+        if self.image_width_px < 8 or self.image_height_px < 8 or self.baseline_m <= 0:
+            raise ConfigError("SyntheticParams: image too small or baseline_m <= 0")
+        if self.texture_size_px & (self.texture_size_px - 1) or self.texture_size_px < 64:
+            raise ConfigError("SyntheticParams: texture_size_px must be a power of two >= 64")
+
+    @property
+    def K(self) -> np.ndarray:
+        """(3, 3) intrinsics of the rectified cameras."""
+        return np.array([[self.fx_px, 0.0, self.cx_px], [0.0, self.fy_px, self.cy_px],
+                         [0.0, 0.0, 1.0]])
+
+    @property
+    def image_size_px(self) -> tuple[int, int]:
+        return self.image_width_px, self.image_height_px
+
+
+@dataclass(frozen=True)
+class TrueMotion:
+    """True IMU motion at the frame times (level frame, origin at the first IMU position).
+
+    Attributes
+    ----------
+    t_s : (N,) seconds from the first frame.
+    T_level_imu : (N, 4, 4) poses. rpy_rad : (N, 3) roll, pitch, yaw.
+    v_level_mps : (N, 3) velocity. a_level_mps2 : (N, 3) kinematic acceleration.
+    omega_imu_radps : (N, 3) angular rate in the IMU frame.
+    path_xy_m : (M, 2) the path on a fine time grid (for placing the street).
+    """
+
+    t_s: np.ndarray
+    T_level_imu: np.ndarray
+    rpy_rad: np.ndarray
+    v_level_mps: np.ndarray
+    a_level_mps2: np.ndarray
+    omega_imu_radps: np.ndarray
+    path_xy_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class SyntheticScene:
+    """Everything a drive is made of, before it is written."""
+
+    params: SyntheticParams
+    motion: TrueMotion
+    accel_mps2: np.ndarray
+    gyro_radps: np.ndarray
+    T_cam0_imu: np.ndarray
+    world: BoxWorld | None
+    noise_rng: np.random.Generator
+
+    @property
+    def T_level_cam0(self) -> np.ndarray:
+        """(N, 4, 4) true poses of cam0 in the level frame."""
+        return self.motion.T_level_imu @ inv_T(self.T_cam0_imu)
+
+
+def synthetic_T_cam0_imu() -> np.ndarray:
+    """A KITTI-like pose of the IMU in the rectified cam0: the IMU is 1.08 m behind, 0.73 m
+    below and 0.32 m left of cam0 (cf. 2011_09_30: -0.316, 0.734, -1.138), with a
+    misalignment of a few tenths of a degree. Axes: cam x = -imu y, y = -imu z, z = imu x."""
+    R_base = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])
+    R = so3_exp(np.array([0.004, -0.006, 0.003])) @ R_base
+    return make_T(R, np.array([-0.32, 0.73, -1.08]))
+
+
+# ------------------------------------------------------------------------- motion
+def _smootherstep(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    x = np.clip(x, 0.0, 1.0)
+    return x**3 * (10 - 15 * x + 6 * x**2), 30 * x**2 * (1 - x) ** 2
+
+
+def _speed(t: np.ndarray, rest_s: float, move_s: float, v_top: float) -> tuple[np.ndarray, ...]:
+    """Speed (m/s) and its derivative on the times ``t`` (s)."""
+    v, dv = np.zeros_like(t), np.zeros_like(t)
+    u = (t - rest_s) / move_s
+    for (u0, s0), (u1, s1) in zip(_SPEED_KNOTS[:-1], _SPEED_KNOTS[1:]):
+        m = (u >= u0) & (u <= u1) if u0 > 0 else (u <= u1)
+        f, df = _smootherstep((u[m] - u0) / (u1 - u0))
+        v[m] = v_top * (s0 + (s1 - s0) * f)
+        dv[m] = v_top * (s1 - s0) * df / ((u1 - u0) * move_s)
+    last = u > 1.0
+    v[last] = v_top * _SPEED_KNOTS[-1][1]
+    return v, dv
+
+
+def _curvature(s: np.ndarray, total_m: float, turns: tuple) -> np.ndarray:
+    """Curvature (1/m) along arc length ``s``: sin^2 bumps turning by each angle, the angle
+    reduced where needed so that the turn radius stays above ``_MIN_RADIUS_M``."""
+    k = np.zeros_like(s)
+    for f0, f1, angle in turns:
+        s0, length = f0 * total_m, (f1 - f0) * total_m
+        if length <= 0:
+            continue
+        angle = np.sign(angle) * min(abs(angle), length / (2.0 * _MIN_RADIUS_M))
+        x = (s - s0) / length
+        m = (x >= 0) & (x <= 1)
+        k[m] += angle * 2.0 / length * np.sin(np.pi * x[m]) ** 2
+    return k
+
+
+def _cumtrapz(y: np.ndarray, dt: float) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * dt)])
+
+
+def _body_rate(rpy: np.ndarray, rpy_dot: np.ndarray) -> np.ndarray:
+    """Angular rate in the body frame from ZYX Euler angles and their rates."""
+    r, p = rpy[:, 0], rpy[:, 1]
+    dr, dp, dy = rpy_dot.T
+    return np.stack([dr - dy * np.sin(p),
+                     dp * np.cos(r) + dy * np.sin(r) * np.cos(p),
+                     -dp * np.sin(r) + dy * np.cos(r) * np.cos(p)], axis=1)
+
+
+def simulate_motion(params: SyntheticParams, rng: np.random.Generator) -> TrueMotion:
+    """The true car motion sampled at the frame times (see the module docstring)."""
+    t_end = (params.n_frames - 1) / params.rate_hz
+    dt = 1.0 / (params.rate_hz * _OVERSAMPLE)
+    t = np.arange(params.n_frames * _OVERSAMPLE - _OVERSAMPLE + 1) * dt
+    rest = min(params.rest_start_s, 0.3 * t_end)
+    move = t_end - rest
+    steep = max(abs(b[1] - a[1]) / (b[0] - a[0]) for a, b in zip(_SPEED_KNOTS, _SPEED_KNOTS[1:]))
+    v_top = min(params.max_speed_mps, params.max_accel_mps2 * move / (1.875 * steep))
+    v, dv = _speed(t, rest, move, v_top)
+    s = _cumtrapz(v, dt)
+    sign = rng.choice([-1.0, 1.0], size=2)
+    turns = ((0.2, 0.5, sign[0] * rng.uniform(0.45, 0.65)),
+             (0.68, 0.95, sign[1] * rng.uniform(0.7, 0.95)))
+    kappa = _curvature(s, max(s[-1], 1e-9), turns)
+    yaw_rate = v * kappa
+    yaw = rng.uniform(-np.pi, np.pi) + _cumtrapz(yaw_rate, dt)
+    x, y = _cumtrapz(v * np.cos(yaw), dt), _cumtrapz(v * np.sin(yaw), dt)
+    a_lat = v * yaw_rate
+    osc = (v / max(v_top, 1e-9))
+    ph = rng.uniform(0, 2 * np.pi, size=2)
+    pitch = (rng.normal(0, 0.004) - 0.006 * dv
+             + 0.002 * osc * np.sin(2 * np.pi * 0.7 * t + ph[0]))
+    roll = (rng.normal(0, 0.004) + 0.008 * a_lat
+            + 0.0015 * osc * np.sin(2 * np.pi * 0.45 * t + ph[1]))
+    rpy = np.stack([roll, pitch, yaw], axis=1)
+    rpy_dot = np.stack([np.gradient(roll, dt), np.gradient(pitch, dt), yaw_rate], axis=1)
+    c, sn = np.cos(yaw), np.sin(yaw)
+    a_level = np.stack([dv * c - a_lat * sn, dv * sn + a_lat * c, np.zeros_like(t)], axis=1)
+    v_level = np.stack([v * c, v * sn, np.zeros_like(t)], axis=1)
+    k = np.arange(params.n_frames) * _OVERSAMPLE
+    R = rot_from_rpy(roll[k], pitch[k], yaw[k])
+    p = np.stack([x[k], y[k], np.zeros(len(k))], axis=1)
+    return TrueMotion(t_s=t[k], T_level_imu=make_T(R, p), rpy_rad=rpy[k],
+                      v_level_mps=v_level[k], a_level_mps2=a_level[k],
+                      omega_imu_radps=_body_rate(rpy[k], rpy_dot[k]),
+                      path_xy_m=np.stack([x, y], axis=1)[:: _OVERSAMPLE // 4])
+
+
+def imu_readings(motion: TrueMotion, params: SyntheticParams,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Measured ``(accel_mps2, gyro_radps)``, (N, 3) each, in the IMU frame."""
+    R = motion.T_level_imu[:, :3, :3]
+    g = np.array([0.0, 0.0, -GRAVITY_MPS2])
+    f_true = np.einsum("nji,nj->ni", R, motion.a_level_mps2 - g)
+    n = len(f_true)
+    accel = (f_true + rng.normal(0, params.accel_bias_mps2, 3)
+             + rng.normal(0, params.accel_noise_mps2, (n, 3)))
+    gyro = (motion.omega_imu_radps + rng.normal(0, params.gyro_bias_radps, 3)
+            + rng.normal(0, params.gyro_noise_radps, (n, 3)))
+    return accel, gyro
+
+
+def oxts_records(motion: TrueMotion, accel_mps2: np.ndarray, gyro_radps: np.ndarray,
+                 params: SyntheticParams) -> np.ndarray:
+    """(N, 30) OXTS records: true lla/attitude/velocity, measured accelerations and rates."""
+    origin = np.array([params.origin_lat_deg, params.origin_lon_deg, params.origin_alt_m])
+    lla = level_m_to_lla(motion.T_level_imu[:, :3, 3], origin)
+    rpy = motion.rpy_rad.copy()
+    rpy[:, 2] = wrap_angle(rpy[:, 2])
+    v = motion.v_level_mps
+    yaw = rpy[:, 2]
+    vf = v[:, 0] * np.cos(yaw) + v[:, 1] * np.sin(yaw)
+    vl = -v[:, 0] * np.sin(yaw) + v[:, 1] * np.cos(yaw)
+    R_tilt = rot_from_rpy(rpy[:, 0], rpy[:, 1], np.zeros(len(rpy)))  # body -> yaw-only frame
+    a_flu = np.einsum("nij,nj->ni", R_tilt, accel_mps2)
+    w_flu = np.einsum("nij,nj->ni", R_tilt, gyro_radps)
+    n = len(lla)
+    status = np.tile([0.02, 0.01, 4.0, 10.0, 4.0, 4.0, 4.0], (n, 1))
+    return np.column_stack([lla, rpy, v[:, 1], v[:, 0], vf, vl, v[:, 2], accel_mps2, a_flu,
+                            gyro_radps, w_flu, status])
+
+
+# ----------------------------------------------------------------------- scene, render
+def synthetic_scene(params: SyntheticParams, rng: np.random.Generator) -> SyntheticScene:
+    """Build the drive's motion, IMU readings and world (no files written)."""
+    r_motion, r_imu, r_world, r_noise = rng.spawn(4)
+    motion = simulate_motion(params, r_motion)
+    accel, gyro = imu_readings(motion, params, r_imu)
+    world = None
+    if params.render_images:
+        world = build_world(motion.path_xy_m, -params.imu_height_m, r_world,
+                            params.texture_size_px)
+    return SyntheticScene(params, motion, accel, gyro, synthetic_T_cam0_imu(), world, r_noise)
+
+
+def render_stereo(scene: SyntheticScene, k: int) -> tuple[np.ndarray, ...]:
+    """Noise-free ``(left, right, depth_left_m)`` of frame ``k`` (float32 0..1, depth in m)."""
+    p = scene.params
+    T_w_c0 = scene.T_level_cam0[k]
+    left, depth = render_view(scene.world, T_w_c0, p.K, p.image_size_px)
+    T_w_c1 = T_w_c0 @ make_T(np.eye(3), np.array([p.baseline_m, 0.0, 0.0]))
+    right, _ = render_view(scene.world, T_w_c1, p.K, p.image_size_px)
+    return left, right, depth
+
+
+def _to_u8(img: np.ndarray, std: float, rng: np.random.Generator) -> np.ndarray:
+    noisy = img * np.float32(255.0) + np.float32(std) * rng.standard_normal(img.shape,
+                                                                            dtype=np.float32)
+    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+
+
+def _write_calib(date_dir: Path, params: SyntheticParams, T_cam0_imu: np.ndarray) -> None:
+    K = params.K
+    P0 = np.hstack([K, np.zeros((3, 1))])
+    P1 = P0.copy()
+    P1[0, 3] = -params.fx_px * params.baseline_m
+    kitti.write_cam_to_cam(date_dir / "calib_cam_to_cam.txt", kitti.RectifiedCamCalib(
+        params.image_size_px, P0, P1, np.eye(3)))
+    # a KITTI-like velodyne in between: T_cam_velo @ T_velo_imu == T_cam0_imu
+    T_velo_imu = make_T(np.eye(3), np.array([-0.81, 0.32, -0.80]))
+    kitti.write_rigid_calib(date_dir / "calib_imu_to_velo.txt", T_velo_imu)
+    kitti.write_rigid_calib(date_dir / "calib_velo_to_cam.txt", T_cam0_imu @ inv_T(T_velo_imu))
+
+
+def generate_drive(out_dir: Path, params: SyntheticParams, rng: np.random.Generator) -> None:
+    """Write a complete KITTI-raw drive (calibration, OXTS, stereo images) under ``out_dir``.
+
+    The same ``params`` and seed of ``rng`` give byte-identical files.
+    """
+    scene = synthetic_scene(params, rng)
+    date_dir = Path(out_dir) / params.date
+    drive_dir = date_dir / f"{params.date}_drive_{params.drive}_sync"
+    drive_dir.mkdir(parents=True, exist_ok=True)
+    _write_calib(date_dir, params, scene.T_cam0_imu)
+    t0_ns = np.datetime64(params.start_time, "ns").astype(np.int64)
+    t_ns = t0_ns + np.rint(scene.motion.t_s * 1e9).astype(np.int64)
+    rec = oxts_records(scene.motion, scene.accel_mps2, scene.gyro_radps, params)
+    kitti.write_oxts(drive_dir / "oxts", rec, t_ns)
+    if scene.world is None:
+        return
+    dirs = [drive_dir / name for name in ("image_00", "image_01")]
+    for d in dirs:
+        (d / "data").mkdir(parents=True, exist_ok=True)
+        kitti.write_raw_timestamps(d / "timestamps.txt", t_ns)
+    for k in range(params.n_frames):
+        left, right, _ = render_stereo(scene, k)
+        for d, img in zip(dirs, (left, right)):
+            write_gray_png(d / "data" / f"{k:010d}.png",
+                           _to_u8(img, params.image_noise_std, scene.noise_rng))

@@ -1,0 +1,113 @@
+"""odofuse.fusion: estimators fusing IMU, stereo VO and GPS in the level (ENU) frame.
+
+``run_fusion(inputs, estimator, params, sensors, rng)`` dispatches on the estimator name:
+
+- ``"joint"`` (default): odofuse's error-state Kalman filter (:mod:`.joint`);
+- ``"cascade"``: the thesis's cascaded particle filters (:mod:`.cascade`);
+- ``"ekf"``, ``"ukf"``: filterpy peers; ``"gtsam"``: optional factor graph (:mod:`.peers`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from odofuse.errors import ConfigError
+from odofuse.fusion.cascade import CascadeParams, Stage, run_cascade
+from odofuse.fusion.inputs import FusionInputs, FusionResult, align_gps
+from odofuse.fusion.joint import JointParams, run_joint
+from odofuse.fusion.peers import GtsamParams, PeerParams, run_ekf, run_gtsam, run_ukf
+from odofuse.fusion.pf import ParticleFilter
+
+__all__ = [
+    "ESTIMATORS",
+    "DEFAULT_ESTIMATOR",
+    "run_fusion",
+    "make_params",
+    "FusionInputs",
+    "FusionResult",
+    "align_gps",
+    "CascadeParams",
+    "Stage",
+    "run_cascade",
+    "JointParams",
+    "run_joint",
+    "PeerParams",
+    "GtsamParams",
+    "run_ekf",
+    "run_ukf",
+    "run_gtsam",
+    "ParticleFilter",
+]
+
+DEFAULT_ESTIMATOR = "joint"
+
+ESTIMATORS: dict[str, tuple[type, Callable[..., FusionResult]]] = {
+    "joint": (JointParams, run_joint),
+    "cascade": (CascadeParams, run_cascade),
+    "ekf": (PeerParams, run_ekf),
+    "ukf": (PeerParams, run_ukf),
+    "gtsam": (GtsamParams, run_gtsam),
+}
+
+
+def make_params(estimator: str, params: Mapping[str, Any] | Any | None) -> Any:
+    """The estimator's params dataclass from a mapping (unknown key -> :class:`ConfigError`).
+
+    An instance of the right dataclass is passed through unchanged.
+    """
+    if estimator not in ESTIMATORS:
+        raise ConfigError(f"fusion.estimator: unknown {estimator!r}; choose one of "
+                          f"{sorted(ESTIMATORS)}")
+    cls = ESTIMATORS[estimator][0]
+    if params is None:
+        return cls()
+    if isinstance(params, cls):
+        return params
+    if not isinstance(params, Mapping):
+        raise ConfigError(f"fusion.params: expected a mapping for {estimator!r}, got "
+                          f"{type(params).__name__}")
+    names = {f.name for f in dataclasses.fields(cls)}
+    for key in params:
+        if key not in names:
+            raise ConfigError(f"fusion.{estimator}.{key}: unknown key; known: {sorted(names)}")
+    values = dict(params)
+    for key, value in values.items():
+        if isinstance(value, list):
+            values[key] = tuple(value)
+    try:
+        return cls(**values)
+    except TypeError as exc:
+        raise ConfigError(f"fusion.{estimator}: {exc}") from exc
+
+
+def run_fusion(
+    inputs: FusionInputs,
+    estimator: str = DEFAULT_ESTIMATOR,
+    params: Mapping[str, Any] | Any | None = None,
+    sensors: frozenset[str] | set[str] | None = None,
+    rng: np.random.Generator | None = None,
+) -> FusionResult:
+    """Run ``estimator`` on ``inputs`` with the given sensor subset.
+
+    Parameters
+    ----------
+    inputs : estimator inputs. estimator : one of :data:`ESTIMATORS`.
+    params : that estimator's settings (mapping or its params dataclass; None: defaults).
+    sensors : subset of {"imu", "vision", "gps"}; None uses every sensor present.
+    rng : random generator (needed by "cascade"; the Kalman filters are deterministic).
+
+    Raises
+    ------
+    ConfigError : unknown estimator, unknown parameter key or sensor name.
+    """
+    prm = make_params(estimator, params)
+    if sensors is not None:
+        sensors = frozenset(sensors)
+        bad = sensors - {"imu", "vision", "gps"}
+        if bad:
+            raise ConfigError(f"fusion.sensors: unknown {sorted(bad)}; use imu, vision, gps")
+    return ESTIMATORS[estimator][1](inputs, prm, sensors, rng)

@@ -1,0 +1,194 @@
+"""What every estimator reads (:class:`FusionInputs`) and returns (:class:`FusionResult`).
+
+Navigation frame: ``level`` = local ENU axes (x east, y north, z up) with its origin at the
+dataset's first fix; body frame ``imu`` (x forward, y left, z up). Pure data, no I/O.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from odofuse.core.geometry import inv_T
+from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
+from odofuse.errors import FusionError
+
+if TYPE_CHECKING:
+    from odofuse.core.imu import InitialState
+    from odofuse.core.sigma import SensorSigma
+
+__all__ = ["SigmaLike", "InitLike", "FusionInputs", "FusionResult", "align_gps"]
+
+
+@runtime_checkable
+class SigmaLike(Protocol):
+    """What fusion needs of ``odofuse.core.sigma.SensorSigma``.
+
+    ``position_m`` : std of the sensor's position error (m), per axis.
+    ``orientation_rad`` : std of its orientation error (rad), or NaN/None when it has none.
+    """
+
+    position_m: float
+    orientation_rad: float | None
+
+
+@runtime_checkable
+class InitLike(Protocol):
+    """What fusion needs of ``odofuse.core.imu.InitialState`` (all in the level frame)."""
+
+    p_level_m: np.ndarray
+    v_level_mps: np.ndarray
+    R_level_imu: np.ndarray
+
+
+def _arr(a: object, shape: tuple[int | None, ...], name: str) -> np.ndarray:
+    out = np.array(a, dtype=float)
+    ok = out.ndim == len(shape) and all(s is None or s == d for s, d in zip(shape, out.shape))
+    if not ok:
+        raise FusionError(f"FusionInputs.{name}: expected shape {shape}, got {out.shape}")
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True)
+class FusionInputs:
+    """Synchronised estimator inputs, one entry per frame.
+
+    Attributes
+    ----------
+    t_s : (N,) frame times (s), strictly increasing.
+    imu : IMU samples at the same ``t_s`` (IMU frame, accel with gravity), or None.
+    imu_track : IMU dead reckoning ``T_level_imu`` at ``t_s``, or None.
+    vo_T_prev_curr : (N-1, 4, 4) relative poses of cam0 between frames, or None.
+    vo_failed : (N-1,) bool, True where the VO pair failed (its pose is then ignored).
+    T_cam0_imu : (4, 4) pose of the IMU in cam0; needed with VO.
+    gps : noisy fixes (``p_enu_m`` in the level frame), possibly with gaps, or None.
+    sigmas : ``{"vision" | "imu" | "gps": SensorSigma}``.
+    init : initial state (from the first GPS fixes / accelerometer, never ground truth).
+    """
+
+    t_s: np.ndarray
+    init: InitialState
+    sigmas: Mapping[str, SensorSigma] = field(default_factory=dict)
+    imu: ImuSamples | None = None
+    imu_track: Trajectory | None = None
+    vo_T_prev_curr: np.ndarray | None = None
+    vo_failed: np.ndarray | None = None
+    T_cam0_imu: np.ndarray | None = None
+    gps: GpsFixes | None = None
+
+    def __post_init__(self) -> None:
+        t = _arr(self.t_s, (None,), "t_s")
+        if len(t) < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise FusionError("FusionInputs.t_s: need >= 2 finite, strictly increasing times")
+        object.__setattr__(self, "t_s", t)
+        n = len(t)
+        if self.imu is not None and len(self.imu) != n:
+            raise FusionError(f"FusionInputs.imu: {len(self.imu)} samples for {n} frames")
+        if self.imu_track is not None and len(self.imu_track) != n:
+            raise FusionError(f"FusionInputs.imu_track: {len(self.imu_track)} poses for {n} frames")
+        if self.vo_T_prev_curr is not None:
+            vo = _arr(self.vo_T_prev_curr, (n - 1, 4, 4), "vo_T_prev_curr")
+            object.__setattr__(self, "vo_T_prev_curr", vo)
+            failed = np.zeros(n - 1, bool) if self.vo_failed is None else np.array(
+                self.vo_failed, dtype=bool)
+            if failed.shape != (n - 1,):
+                raise FusionError(f"FusionInputs.vo_failed: expected ({n - 1},), got "
+                                  f"{failed.shape}")
+            failed = failed | ~np.all(np.isfinite(vo.reshape(n - 1, -1)), axis=1)
+            failed.setflags(write=False)
+            object.__setattr__(self, "vo_failed", failed)
+            if self.T_cam0_imu is None:
+                raise FusionError("FusionInputs: vo_T_prev_curr given without T_cam0_imu")
+        if self.T_cam0_imu is not None:
+            object.__setattr__(self, "T_cam0_imu", _arr(self.T_cam0_imu, (4, 4), "T_cam0_imu"))
+        for key in self.sigmas:
+            if key not in ("vision", "imu", "gps"):
+                raise FusionError(f"FusionInputs.sigmas: unknown key {key!r} "
+                                  "(expected 'vision', 'imu', 'gps')")
+        for name in ("p_level_m", "v_level_mps", "R_level_imu"):
+            if not hasattr(self.init, name):
+                raise FusionError(f"FusionInputs.init: missing attribute {name!r}")
+
+    @property
+    def n(self) -> int:
+        """Number of frames."""
+        return len(self.t_s)
+
+    def available(self) -> frozenset[str]:
+        """Sensors present in these inputs (``"imu"``, ``"vision"``, ``"gps"``)."""
+        have = set()
+        if self.imu is not None or self.imu_track is not None:
+            have.add("imu")
+        if self.vo_T_prev_curr is not None:
+            have.add("vision")
+        if self.gps is not None and len(self.gps) > 0:
+            have.add("gps")
+        return frozenset(have)
+
+    def sigma(self, sensor: str) -> Any:
+        """The :class:`SensorSigma` of ``sensor``; :class:`FusionError` naming the key if absent."""
+        if sensor not in self.sigmas:
+            raise FusionError(f"FusionInputs.sigmas: no entry for {sensor!r} "
+                              f"(have {sorted(self.sigmas)})")
+        return self.sigmas[sensor]
+
+    def vo_T_imuprev_imucurr(self) -> np.ndarray:
+        """(N-1, 4, 4) VO motion of the IMU: ``inv(T_cam0_imu) @ T_prev_curr @ T_cam0_imu``."""
+        if self.vo_T_prev_curr is None or self.T_cam0_imu is None:
+            raise FusionError("FusionInputs: no visual odometry")
+        return inv_T(self.T_cam0_imu) @ self.vo_T_prev_curr @ self.T_cam0_imu
+
+    def T_level_imu0(self) -> np.ndarray:
+        """(4, 4) initial pose from :attr:`init`."""
+        T = np.eye(4)
+        T[:3, :3] = np.asarray(self.init.R_level_imu, float)
+        T[:3, 3] = np.asarray(self.init.p_level_m, float)
+        return T
+
+
+def align_gps(t_s: np.ndarray, gps: GpsFixes | None, tol_s: float | None = None) -> np.ndarray:
+    """GPS positions on the frame clock: (N, 3) ``p_level_m``, NaN rows where no fix.
+
+    A fix is assigned to the nearest frame when within ``tol_s`` (default: half the median
+    frame interval).
+    """
+    t_s = np.asarray(t_s, float)
+    out = np.full((len(t_s), 3), np.nan)
+    if gps is None or len(gps) == 0:
+        return out
+    tol = 0.5 * float(np.median(np.diff(t_s))) if tol_s is None else tol_s
+    idx = np.clip(np.searchsorted(t_s, gps.t_s), 1, len(t_s) - 1)
+    idx = np.where(np.abs(t_s[idx - 1] - gps.t_s) < np.abs(t_s[idx] - gps.t_s), idx - 1, idx)
+    ok = np.abs(t_s[idx] - gps.t_s) <= tol
+    out[idx[ok]] = gps.p_enu_m[ok]
+    return out
+
+
+@dataclass(frozen=True)
+class FusionResult:
+    """An estimator's output.
+
+    Attributes
+    ----------
+    trajectory : ``Trajectory(t_s, T_level_imu, world="level", body="imu")``.
+    spread_m : (N,) particle-cloud position spread, or sqrt of the position covariance trace (m).
+    n_gps_rejected : GPS fixes rejected by innovation gating.
+    info : free-form extras (intermediate stage tracks, timings, settings).
+    """
+
+    trajectory: Trajectory
+    spread_m: np.ndarray
+    n_gps_rejected: int = 0
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        s = np.array(self.spread_m, dtype=float)
+        if s.shape != (len(self.trajectory),):
+            raise FusionError(f"FusionResult.spread_m: expected ({len(self.trajectory)},), "
+                              f"got {s.shape}")
+        s.setflags(write=False)
+        object.__setattr__(self, "spread_m", s)

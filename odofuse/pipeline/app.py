@@ -1,0 +1,291 @@
+"""Orchestration of one Hydra job: ``mode=run`` / ``mode=report`` / ``mode=evaluate``.
+
+This is the only module (with ``__main__`` and the sweep callback) that knows about Hydra.
+Library functions receive plain config subtrees through the declared DAG.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import sys
+import uuid
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from odofuse.errors import ConfigError, OdofuseError
+from odofuse.pipeline.cache import Cache
+from odofuse.pipeline.dag import load_dag
+from odofuse.pipeline.progress import make_progress
+from odofuse.pipeline.runner import StepContext, StepRecord, run_dag
+
+__all__ = ["task", "execute", "write_run_folder", "rebuild_report", "set_threads"]
+
+log = logging.getLogger("odofuse")
+RUN_FILES = ("config.yaml", "steps.json", "metrics.json")
+
+
+def set_threads(n: int) -> None:
+    """Limit OpenCV and BLAS/OpenMP threads of this process (2 sweep jobs share 2 cores)."""
+    import cv2
+
+    cv2.setNumThreads(int(n))
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(int(n))
+    except ImportError:  # pragma: no cover - threadpoolctl is a dependency
+        pass
+
+
+def task(cfg: DictConfig) -> float | None:
+    """The Hydra task function: one run folder per job."""
+    from hydra.core.hydra_config import HydraConfig
+
+    try:
+        plain = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
+        set_threads(plain["runtime"]["threads"])
+        mode = plain["mode"]
+        if mode == "run":
+            run_dir = Path(HydraConfig.get().runtime.output_dir)
+            return run_and_write(plain, run_dir)
+        if mode == "report":
+            rebuild_report(plain)
+            return None
+        if mode == "evaluate":
+            run_dir = Path(HydraConfig.get().runtime.output_dir)
+            evaluate_mode(plain, run_dir)
+            return None
+        raise ConfigError(f"mode: unknown mode {mode!r}; use run, report or evaluate")
+    except OdofuseError as exc:
+        log.error("%s", exc)
+        print(f"odofuse: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from exc
+
+
+def execute(
+    plain: Mapping[str, Any],
+    wanted: tuple[str, ...] = ("report",),
+    compute: bool = True,
+    on_call: Callable[[str], None] | None = None,
+) -> tuple[dict[str, Any], list[StepRecord]]:
+    """Run the declared DAG for a resolved config (plain containers)."""
+    dag = load_dag()
+    cache = Cache(Path(plain["paths"]["cache_dir"]))
+    sensors = plain["sensors"]["use"]
+    ctx = StepContext(progress=make_progress(bool(plain["runtime"]["progress"])))
+
+    def run_variants(names: tuple[str, ...]) -> dict[str, dict[str, Any]]:
+        """The sensor tracks of other drives (``calibration.sequences``), through the cache."""
+        out = {}
+        for name in names:
+            variant = variant_config(plain, name)
+            wanted_here = [s for s in ("dataset", "gps", "vo", "imu") if dag.allowed(s, sensors)]
+            arts, _ = run_dag(dag, variant, cache, sensors, wanted_here, ctx=ctx,
+                              compute=compute, on_call=on_call)
+            out[arts["dataset"].name] = arts
+        return out
+
+    ctx.run_variants = run_variants
+    return run_dag(dag, plain, cache, sensors, wanted, ctx=ctx, compute=compute,
+                   on_call=on_call)
+
+
+def variant_config(plain: Mapping[str, Any], name: str) -> dict[str, Any]:
+    """The config of another drive of the same dataset kind (for calibration)."""
+    import copy
+
+    variant = copy.deepcopy(dict(plain))
+    ds = variant["dataset"]
+    kind = ds["name"]
+    if kind == "synthetic":
+        try:
+            ds["seed"] = int(name)
+        except ValueError as exc:
+            raise ConfigError(f"calibration.sequences: synthetic drives are named by seed, "
+                              f"got {name!r}") from exc
+    elif kind == "kitti_odometry":
+        ds["sequence"] = name
+    elif kind == "kitti_raw":
+        date, _, drive = name.rpartition("/")
+        ds["drive"] = drive
+        ds["date"] = date or ds["date"]
+    ds["first"], ds["last"], ds["step"] = 0, None, 1
+    variant["calibration"] = {"sequences": []}
+    return variant
+
+
+def run_and_write(plain: Mapping[str, Any], run_dir: Path,
+                  on_call: Callable[[str], None] | None = None) -> float | None:
+    """``mode=run``: execute the DAG, then write the run-folder contract into ``run_dir``."""
+    results, records = execute(plain, on_call=on_call)
+    write_run_folder(run_dir, plain, results["metrics"], results["report"], records)
+    print_summary(results["metrics"], thesis=plain["experiment"]["name"] == "thesis")
+    return _headline(results["metrics"])
+
+
+def print_summary(metrics: Mapping[str, Any], thesis: bool) -> None:
+    """Print the run's tables: the thesis's Tables 4-7 layout, and the standard metrics."""
+    from odofuse.report.run_report import rms_table, sigma_table, standard_table
+
+    tables = [standard_table(metrics["models"])]
+    if thesis:
+        tables = [sigma_table(metrics.get("sigmas")), rms_table(metrics["models"]), *tables]
+    for table in tables:
+        print(table.to_markdown())
+        print()
+
+
+def _headline(metrics: Mapping[str, Any]) -> float | None:
+    models = metrics.get("models", {})
+    if not models:
+        return None
+    last = list(models)[-1]
+    value = models[last].get("ate_rmse_m")
+    return None if value is None else float(value)
+
+
+def _trajectory_files(metrics: Mapping[str, Any]) -> dict[str, bytes]:
+    from odofuse.io.trajectory_files import kitti_poses_text, tum_text
+
+    files: dict[str, bytes] = {}
+    for model, traj in metrics.get("trajectories", {}).items():
+        files[f"trajectories/{model}.kitti.txt"] = kitti_poses_text(traj.T_world_body).encode()
+        files[f"trajectories/{model}.tum.txt"] = tum_text(traj).encode()
+    gt = metrics.get("ground_truth")
+    if gt is not None:
+        files["trajectories/ground_truth.kitti.txt"] = kitti_poses_text(gt.T_world_body).encode()
+        files["trajectories/ground_truth.tum.txt"] = tum_text(gt).encode()
+    return files
+
+
+def write_run_folder(
+    run_dir: Path,
+    plain: Mapping[str, Any],
+    metrics: Mapping[str, Any],
+    report_files: Mapping[str, bytes],
+    records: list[StepRecord],
+) -> None:
+    """Write the run-folder contract; files appear whole or not at all.
+
+    Everything is written into a staging folder inside ``run_dir`` first and moved into place
+    only when all of it has been written, so a failing run leaves no half-written contract.
+    """
+    files: dict[str, bytes] = {
+        "config.yaml": OmegaConf.to_yaml(OmegaConf.create(dict(plain))).encode(),
+        "steps.json": json.dumps([r.as_json() for r in records], indent=1).encode(),
+        "metrics.json": json.dumps(_json_metrics(metrics), indent=1, sort_keys=True).encode(),
+    }
+    files.update(_trajectory_files(metrics))
+    files.update(report_files)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    staging = run_dir / f".partial-{uuid.uuid4().hex[:8]}"
+    try:
+        for rel, data in files.items():
+            path = staging / rel
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(data)
+        for rel in files:
+            target = run_dir / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(staging / rel, target)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    log.info("run folder: %s", run_dir)
+
+
+def _json_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """``metrics.json``: per model its figures (units in the keys), plus run facts."""
+    out: dict[str, Any] = {"models": {}}
+    for model, figures in metrics.get("models", {}).items():
+        out["models"][model] = {k: _finite_or_none(v) for k, v in figures.items()}
+    for key in ("frame", "sigmas", "calibration", "info"):
+        if key in metrics:
+            out[key] = _jsonable(metrics[key])
+    return out
+
+
+def _finite_or_none(v: Any) -> Any:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return v
+    return f if f == f and abs(f) != float("inf") else None
+
+
+def _jsonable(obj: Any) -> Any:
+    import dataclasses
+
+    import numpy as np
+
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: _jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, frozenset, set)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist() if obj.size <= 16 else f"array{obj.shape}"
+    if isinstance(obj, (np.floating, float)):
+        return _finite_or_none(float(obj))
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj
+
+
+def rebuild_report(plain: Mapping[str, Any]) -> list[Path]:
+    """``mode=report report.run_dir=DIR``: rebuild a run's (or a sweep's) tables and plots.
+
+    Reads the resolved ``config.yaml`` of each run, fetches every artefact from the cache
+    (computing nothing: a missing entry is an error) and rewrites the report files.
+    """
+    from odofuse.pipeline.steps import render_report
+
+    run_dir = plain["report"]["run_dir"]
+    if not run_dir:
+        raise ConfigError("report.run_dir: give the run or sweep folder to rebuild")
+    root = Path(run_dir)
+    runs = [root] if (root / "config.yaml").is_file() else sorted(
+        p.parent for p in root.glob("*/config.yaml"))
+    if not runs:
+        raise ConfigError(f"report.run_dir: no config.yaml in {root} or its sub-folders")
+    for run in runs:
+        job = OmegaConf.to_container(OmegaConf.load(run / "config.yaml"), resolve=True)
+        job["runtime"] = dict(plain["runtime"])
+        results, records = execute(job, wanted=("metrics", "calibration", "dataset"),
+                                   compute=False)
+        report = render_report(results["dataset"], results["metrics"], results["calibration"],
+                               {k: job[k] for k in ("report", "sensors", "experiment")})
+        write_run_folder(run, job, results["metrics"], report, records)
+    if len(runs) > 1 or root not in runs:
+        from odofuse.pipeline.callbacks import write_sweep_summary
+
+        write_sweep_summary(root)
+    return runs
+
+
+def evaluate_mode(plain: Mapping[str, Any], run_dir: Path) -> dict[str, float]:
+    """``mode=evaluate``: metrics of ``eval.estimate`` against ``eval.reference``."""
+    from odofuse.report.evaluate import evaluate_files
+
+    ev = plain["eval"]
+    if not ev["estimate"] or not ev["reference"]:
+        raise ConfigError("eval.estimate and eval.reference: both files are required")
+    figures = evaluate_files(Path(ev["estimate"]), Path(ev["reference"]), fmt=ev["format"],
+                             align=ev["align"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    doc = {"models": {"estimate": {k: _finite_or_none(v) for k, v in figures.items()}},
+           "estimate": ev["estimate"], "reference": ev["reference"], "format": ev["format"],
+           "align": ev["align"]}
+    tmp = run_dir / f".metrics-{uuid.uuid4().hex[:8]}.json"
+    tmp.write_text(json.dumps(doc, indent=1, sort_keys=True))
+    os.replace(tmp, run_dir / "metrics.json")
+    width = max(len(k) for k in figures) if figures else 0
+    for k, v in figures.items():
+        print(f"{k:<{width}}  {v:.6f}")
+    return figures

@@ -1,0 +1,53 @@
+"""Typed artefacts the pipeline steps hand each other (stored by ``odofuse.io.artefacts``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from odofuse.core.imu import DeadReckoning
+from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
+from odofuse.vision.vo import VoResult
+
+__all__ = ["VoTrack", "GpsTrack", "ImuTrack", "Calibration"]
+
+
+@dataclass(frozen=True)
+class VoTrack:
+    """The ``vo`` step: per-pair results and the chained cam0 trajectory (cam0_first/cam0)."""
+
+    result: VoResult
+    trajectory: Trajectory
+    fault_frames: np.ndarray
+
+
+@dataclass(frozen=True)
+class GpsTrack:
+    """The ``gps`` step: degraded fixes (level frame), the GPS-alone track, its sigma."""
+
+    fixes: GpsFixes
+    trajectory: Trajectory
+    sigma_enu_m: np.ndarray
+    jumped: np.ndarray
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class ImuTrack:
+    """The ``imu`` step: the IMU samples used (faults applied) and the dead reckoning."""
+
+    samples: ImuSamples
+    dead_reckoning: DeadReckoning
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """The ``calibration`` step: a sigma per sensor and what it was calibrated on."""
+
+    sigmas: dict[str, Any]
+    source: str
+    sequences: tuple[str, ...]
+    leakage: bool
+    detail: dict[str, Any] = field(default_factory=dict)

@@ -1,0 +1,123 @@
+"""The top-level config schema (``base_config``) and its registration in the ConfigStore.
+
+Group schemas are derived from the library's own parameter dataclasses
+(:func:`odofuse.pipeline.schema.schema_of`), so there is one definition of each parameter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, make_dataclass
+from typing import Any, List, Optional  # noqa: UP035
+
+from hydra.core.config_store import ConfigStore
+
+from odofuse.pipeline.schema import (
+    EvalConf,
+    ExperimentConf,
+    PathsConf,
+    ReportConf,
+    RuntimeConf,
+    SensorsConf,
+    schema_of,
+)
+
+__all__ = ["register_configs", "DATASET_KINDS"]
+
+DATASET_KINDS = ("synthetic", "kitti_odometry", "kitti_raw")
+
+
+@dataclass
+class SigmaConf:
+    """Where sensor sigmas come from; datasheet figures for ``source=manufacturer``.
+
+    Each ``*_m`` figure is quoted in ``*_unit`` (a Table 3 measure) and converted to a
+    per-axis RMS sigma; orientation figures are per-step standard deviations (rad).
+    """
+
+    source: str = "ground_truth"
+    vision_position_m: float = 0.05
+    vision_position_unit: str = "RMS"
+    vision_orientation_rad: float = 0.002
+    imu_position_m: float = 0.05
+    imu_position_unit: str = "RMS"
+    imu_orientation_rad: float = 0.0005
+
+
+@dataclass
+class CalibrationConf:
+    """``sequences``: calibrate sigmas on these drives instead of the evaluated one."""
+
+    sequences: List[str] = field(default_factory=list)  # noqa: UP006
+
+
+@dataclass
+class MetricsConf:
+    """Evaluation settings (alignment of the headline ATE, RPE deltas, segment lengths)."""
+
+    ate_align: str = "se3"
+    rpe_delta_frames: int = 1
+    kitti_lengths_m: List[float] = field(  # noqa: UP006
+        default_factory=lambda: [100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0])
+
+
+def _build_base() -> type:
+    from odofuse.core.faults import FaultParams
+    from odofuse.core.gnss import GpsParams
+    from odofuse.core.imu import ImuParams
+    from odofuse.data.synthetic import SyntheticParams
+    from odofuse.pipeline.fusion_params import FusionParams
+    from odofuse.vision.depth import DepthParams
+    from odofuse.vision.vo import VoParams
+
+    dataset = make_dataclass("DatasetConf", [
+        ("name", str, field(default="synthetic")),
+        ("root", Optional[str], field(default=None)),  # noqa: UP045
+        ("sequence", Optional[str], field(default=None)),  # noqa: UP045
+        ("date", Optional[str], field(default=None)),  # noqa: UP045
+        ("drive", Optional[str], field(default=None)),  # noqa: UP045
+        ("raw_root", Optional[str], field(default=None)),  # noqa: UP045
+        ("first", int, field(default=0)),
+        ("last", Optional[int], field(default=None)),  # noqa: UP045
+        ("step", int, field(default=1)),
+        ("seed", int, field(default=0)),
+        ("synthetic", schema_of(SyntheticParams),
+         field(default_factory=schema_of(SyntheticParams))),
+    ])
+    groups: list[tuple[str, Any]] = [
+        ("dataset", dataset),
+        ("sensors", SensorsConf),
+        ("sigma", SigmaConf),
+        ("calibration", CalibrationConf),
+        ("fusion", schema_of(FusionParams)),
+        ("depth", schema_of(DepthParams)),
+        ("vo", schema_of(VoParams)),
+        ("imu", schema_of(ImuParams)),
+        ("gps", schema_of(GpsParams)),
+        ("faults", schema_of(FaultParams)),
+        ("metrics", MetricsConf),
+        ("paths", PathsConf),
+        ("experiment", ExperimentConf),
+        ("report", ReportConf),
+        ("eval", EvalConf),
+        ("runtime", RuntimeConf),
+    ]
+    fields: list[tuple[str, Any, Any]] = [
+        ("seed", int, field(default=0)),
+        ("mode", str, field(default="run")),
+    ]
+    fields += [(name, tp, field(default_factory=tp)) for name, tp in groups]
+    return make_dataclass("OdofuseConf", fields)
+
+
+_REGISTERED = False
+
+
+def register_configs() -> None:
+    """Store ``base_config`` (the whole tree's schema) in Hydra's ConfigStore (idempotent)."""
+    global _REGISTERED
+    if _REGISTERED:
+        return
+    cs = ConfigStore.instance()
+    base = _build_base()
+    cs.store(name="base_config", node=base)
+    _REGISTERED = True

@@ -1,0 +1,139 @@
+"""The step DAG, read from a declaration file (``pipelines/odometry.yaml``).
+
+Steps are plain functions; this module only knows their names, inputs, config subtrees,
+versions and sensor requirements, and computes which of them a sensor set needs.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from odofuse.errors import ConfigError
+
+__all__ = ["StepSpec", "Dag", "load_dag", "PIPELINES_DIR"]
+
+PIPELINES_DIR = Path(__file__).resolve().parents[2] / "pipelines"
+
+
+@dataclass(frozen=True)
+class StepSpec:
+    """One declared step. ``inputs`` are step names; ``optional`` the subset that may be None."""
+
+    name: str
+    fn: str
+    inputs: tuple[str, ...]
+    optional: tuple[str, ...]
+    config: tuple[str, ...]
+    version: int | str
+    requires: tuple[str, ...] = ()
+    cache: bool = True
+    compress: bool = False
+
+    def function(self) -> Callable[..., Any]:
+        module, _, attr = self.fn.partition(":")
+        try:
+            return getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError(f"step {self.name}: cannot import {self.fn}: {exc}") from exc
+
+
+@dataclass(frozen=True)
+class Dag:
+    steps: dict[str, StepSpec]
+
+    def order(self) -> list[str]:
+        """Topological order (declaration order where free)."""
+        done: list[str] = []
+        visiting: set[str] = set()
+
+        def visit(name: str) -> None:
+            if name in done:
+                return
+            if name in visiting:
+                raise ConfigError(f"pipeline: cycle through step {name}")
+            visiting.add(name)
+            for dep in self.steps[name].inputs:
+                visit(dep)
+            visiting.discard(name)
+            done.append(name)
+
+        for name in self.steps:
+            visit(name)
+        return done
+
+    def allowed(self, name: str, sensors: Iterable[str]) -> bool:
+        """Whether step ``name`` may run under the sensor set (its ``requires`` is met)."""
+        req = self.steps[name].requires
+        return not req or bool(set(sensors) & set(req))
+
+    def active(self, sensors: Iterable[str], wanted: Iterable[str]) -> list[str]:
+        """Steps needed for ``wanted`` under the sensor set, in run order.
+
+        A step whose ``requires`` is not met is pruned; a step that needs a pruned step as a
+        mandatory input is an error.
+        """
+        sensors = set(sensors)
+        allowed = {n for n in self.steps if self.allowed(n, sensors)}
+        needed: set[str] = set()
+
+        def need(name: str, by: str) -> None:
+            if name not in self.steps:
+                raise ConfigError(f"pipeline: unknown step {name!r} (needed by {by})")
+            if name not in allowed:
+                raise ConfigError(f"pipeline: step {by} needs {name}, which the sensor set "
+                                  f"{sorted(sensors)} prunes")
+            if name in needed:
+                return
+            needed.add(name)
+            spec = self.steps[name]
+            for dep in spec.inputs:
+                if dep in spec.optional and dep not in allowed:
+                    continue
+                need(dep, name)
+
+        for w in wanted:
+            need(w, "the run")
+        return [n for n in self.order() if n in needed]
+
+
+def load_dag(path: Path | None = None) -> Dag:
+    """Read a pipeline declaration; malformed entries raise ConfigError naming the step."""
+    path = path or PIPELINES_DIR / "odometry.yaml"
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError(f"{path}: cannot read the pipeline declaration: {exc}") from exc
+    steps: dict[str, StepSpec] = {}
+    known = {"fn", "inputs", "optional", "config", "version", "requires", "cache", "compress"}
+    for name, raw in (doc or {}).get("steps", {}).items():
+        unknown = set(raw) - known
+        if unknown or "fn" not in raw or "version" not in raw:
+            raise ConfigError(f"{path}: step {name}: needs fn and version; unknown keys "
+                              f"{sorted(unknown)}")
+        inputs = tuple(str(i) for i in raw.get("inputs", []))
+        optional = tuple(str(i) for i in raw.get("optional", []))
+        if set(optional) - set(inputs):
+            raise ConfigError(f"{path}: step {name}: optional {sorted(set(optional) - set(inputs))}"
+                              " are not among its inputs")
+        steps[name] = StepSpec(
+            name=name,
+            fn=raw["fn"],
+            inputs=inputs,
+            optional=optional,
+            config=tuple(raw.get("config", [])),
+            version=raw["version"],
+            requires=tuple(raw.get("requires", [])),
+            cache=bool(raw.get("cache", True)),
+            compress=bool(raw.get("compress", False)),
+        )
+    for spec in steps.values():
+        for dep in spec.inputs:
+            if dep not in steps:
+                raise ConfigError(f"{path}: step {spec.name}: unknown input {dep!r}")
+    return Dag(steps)

@@ -1,0 +1,41 @@
+"""Progress bars for long steps (tqdm): frames processed, rate, time left; quiet under CI."""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+from typing import Any
+
+__all__ = ["make_progress"]
+
+
+class _Null:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self) -> _Null:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+
+def make_progress(enabled: bool) -> Callable[[str, int], Any]:
+    """A factory ``(description, total) -> bar`` with ``update(n)`` and ``close()``.
+
+    Bars are off when ``enabled`` is False, when ``CI`` is set, or when stderr is no TTY.
+    """
+    quiet = (not enabled) or bool(os.environ.get("CI")) or not sys.stderr.isatty()
+
+    def factory(desc: str, total: int) -> Any:
+        if quiet:
+            return _Null()
+        from tqdm import tqdm
+
+        return tqdm(total=total, desc=desc, unit="frame", leave=False, dynamic_ncols=True)
+
+    return factory

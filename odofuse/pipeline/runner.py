@@ -1,0 +1,133 @@
+"""Walks the declared DAG: computes keys, serves cache hits, runs misses, records timing.
+
+The runner, not the step, loads inputs, computes the key, checks the cache, writes
+atomically and records what happened (``steps.json``).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from odofuse.errors import CacheError
+from odofuse.pipeline.cache import Cache, step_key
+from odofuse.pipeline.dag import Dag
+
+__all__ = ["StepRecord", "StepContext", "run_dag", "select"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class StepRecord:
+    """What happened to one step in one run (a row of ``steps.json``)."""
+
+    step: str
+    key: str | None
+    cache: str  # "hit", "miss" or "uncached"
+    seconds: float
+    version: int | str
+
+    def as_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass
+class StepContext:
+    """Side channels a step may use; nothing here changes its result."""
+
+    progress: Callable[[str, int], Any] = field(default=lambda desc, total: _NullBar())
+    log: logging.Logger = field(default=log)
+    run_variants: Callable[[tuple[str, ...]], dict[str, dict[str, Any]]] | None = None
+
+
+class _NullBar:
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def select(cfg: Mapping[str, Any], dotted: str) -> Any:
+    """The value at ``dotted`` (``"paths.cache_dir"``) of a plain nested dict."""
+    node: Any = cfg
+    for part in dotted.split("."):
+        node = node[part]
+    return node
+
+
+def _subtree(cfg: Mapping[str, Any], keys: Iterable[str]) -> dict[str, Any]:
+    return {k: select(cfg, k) for k in keys}
+
+
+def run_dag(
+    dag: Dag,
+    cfg: Mapping[str, Any],
+    cache: Cache,
+    sensors: Iterable[str],
+    wanted: Iterable[str],
+    ctx: StepContext | None = None,
+    compute: bool = True,
+    on_call: Callable[[str], None] | None = None,
+) -> tuple[dict[str, Any], list[StepRecord]]:
+    """Run (or fetch) every step ``wanted`` needs under ``sensors``.
+
+    Parameters
+    ----------
+    cfg : the resolved config as plain containers.
+    compute : False for ``mode=report``: a cache miss is an error, nothing is computed.
+    on_call : called with the step name each time a step function actually executes
+        (a call counter for tests).
+
+    Returns
+    -------
+    ``(artefacts by step name, records in run order)``; pruned optional inputs are None.
+    """
+    ctx = ctx or StepContext()
+    results: dict[str, Any] = {}
+    keys: dict[str, str] = {}
+    records: list[StepRecord] = []
+    fingerprint = ""
+    for name in dag.active(sensors, wanted):
+        spec = dag.steps[name]
+        sub = _subtree(cfg, spec.config)
+        inputs = {dep: results.get(dep) for dep in spec.inputs}
+        t0 = time.perf_counter()
+        if not spec.cache:
+            # cheap or lazy steps (the dataset reader, the on-demand depth source): run every
+            # time; their key still chains into their dependants' keys
+            results[name] = spec.function()(**inputs, cfg=sub, ctx=ctx)
+            fingerprint = getattr(results[name], "fingerprint", fingerprint) or fingerprint
+            keys[name] = step_key(name, spec.version, sub,
+                                  {d: keys[d] for d in spec.inputs if d in keys}, fingerprint)
+            records.append(StepRecord(name, keys[name], "uncached", time.perf_counter() - t0,
+                                      spec.version))
+            continue
+        key = step_key(name, spec.version, sub,
+                       {d: keys[d] for d in spec.inputs if d in keys}, fingerprint)
+        keys[name] = key
+        hit = cache.load(name, key)
+        if hit is not None:
+            results[name] = hit[0]
+            status = "hit"
+        elif not compute:
+            raise CacheError(f"step {name} (key {key[:12]}) is not in the cache "
+                             f"{cache.root}: run the pipeline first")
+        else:
+            if on_call:
+                on_call(name)
+            log.info("running step %s", name)
+            artefact = spec.function()(**inputs, cfg=sub, ctx=ctx)
+            cache.store(name, key, artefact, compress=spec.compress, meta={
+                "version": spec.version, "config": sub, "inputs": {
+                    d: keys[d] for d in spec.inputs if d in keys},
+                "data_fingerprint": fingerprint,
+                "seconds": time.perf_counter() - t0})
+            results[name] = artefact
+            status = "miss"
+        records.append(StepRecord(name, key, status, time.perf_counter() - t0, spec.version))
+    return results, records

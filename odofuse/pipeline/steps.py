@@ -1,0 +1,434 @@
+"""The step functions named in ``pipelines/odometry.yaml``.
+
+Each is a pure function ``(inputs..., cfg, ctx) -> artefact``: ``cfg`` is the step's own
+resolved config subtree (the keys declared for it), ``ctx`` only carries progress bars and
+logging. They adapt plain config to the library's parameter dataclasses and call the
+library; the runner does the caching.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from odofuse.core.faults import (
+    FaultParams,
+    GpsFaults,
+    ImuFaults,
+    VisionFaults,
+    apply_gps_faults,
+    apply_imu_faults,
+    in_windows,
+    vision_fault_frames,
+)
+from odofuse.core.frames import T_cam0first_level, level_to_cam0_first, level_truth
+from odofuse.core.gnss import GpsParams, gps_trajectory, simulate_gps
+from odofuse.core.imu import ImuParams, run_dead_reckoning
+from odofuse.core.metrics import associate_by_time, standard_metrics
+from odofuse.core.sigma import (
+    SensorSigma,
+    calibrate,
+    match_times,
+    sigma_from_ground_truth,
+    sigma_from_manufacturer,
+)
+from odofuse.core.types import Trajectory
+from odofuse.data.sequence import Sequence
+from odofuse.errors import ConfigError, MissingDataError
+from odofuse.pipeline.artefacts import Calibration, GpsTrack, ImuTrack, VoTrack
+from odofuse.pipeline.fusion_params import FusionParams
+from odofuse.pipeline.runner import StepContext
+from odofuse.pipeline.schema import to_params
+
+__all__ = [
+    "load_dataset",
+    "depth_step",
+    "vo_step",
+    "gps_step",
+    "imu_step",
+    "calibration_step",
+    "fusion_step",
+    "metrics_step",
+    "report_step",
+    "render_report",
+    "fused_models",
+]
+
+log = logging.getLogger("odofuse")
+
+# Independent random streams per step, all derived from the config's ``seed``.
+_STREAM = {"gps": 11, "gps_faults": 12, "imu_faults": 21, "fusion": 31}
+
+
+def _rng(seed: int, stream: str) -> np.random.Generator:
+    return np.random.default_rng([int(seed), _STREAM[stream]])
+
+
+# ---------------------------------------------------------------------------- dataset
+def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
+    """``dataset``: read (or, for ``synthetic``, generate once and read) the drive."""
+    from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
+    from odofuse.data.synthetic import SyntheticParams
+
+    ds = cfg["dataset"]
+    name = ds["name"]
+    if name == "synthetic":
+        params = to_params(SyntheticParams, ds["synthetic"])
+        seq = load_synthetic(Path(cfg["paths.cache_dir"]), params, seed=int(ds["seed"]))
+        if ds["first"] or ds["last"] is not None or ds["step"] != 1:
+            ranged = load_kitti_raw(Path(seq.source), params.date, params.drive, ds["first"],
+                                    ds["last"], ds["step"])
+            seq = dataclasses.replace(ranged, name=seq.name, source=seq.source)
+        return seq
+    if not ds["root"]:
+        raise ConfigError(f"dataset.root: dataset {name} needs the folder of the data")
+    root = Path(ds["root"])
+    if name == "kitti_odometry":
+        if not ds["sequence"]:
+            raise ConfigError("dataset.sequence: required for kitti_odometry (e.g. '06')")
+        raw = Path(ds["raw_root"]) if ds["raw_root"] else None
+        return load_kitti_odometry(root, str(ds["sequence"]), ds["first"], ds["last"],
+                                   ds["step"], raw_root=raw)
+    if name == "kitti_raw":
+        if not ds["date"] or not ds["drive"]:
+            raise ConfigError("dataset.date and dataset.drive: required for kitti_raw")
+        return load_kitti_raw(root, str(ds["date"]), str(ds["drive"]), ds["first"], ds["last"],
+                              ds["step"])
+    raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, kitti_odometry "
+                      "or kitti_raw")
+
+
+# ------------------------------------------------------------------------------ vision
+@dataclass(frozen=True)
+class StereoFeatureSource:
+    """``depth`` output: stereo keypoints with depth per frame, computed on demand.
+
+    Dense disparity maps are large and cheap to recompute relative to their storage, so the
+    depth step is not cached on its own (its key still chains into ``vo``); its work runs
+    inside the ``vo`` step when that one misses the cache.
+    """
+
+    frames: Any
+    calib: Any
+    vo: Any
+    depth: Any
+    fault_frames: np.ndarray
+    fault_mode: str
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def features(self, i: int, detector: Any = None) -> Any:
+        from odofuse.vision.vo import empty_frame_features, frame_features
+
+        if self.fault_frames[i]:
+            if self.fault_mode == "drop":
+                return empty_frame_features(self.vo.detector)
+            left = self.frames.left(i)
+            value = 0 if self.fault_mode == "black" else 255
+            img = np.full_like(left, value)
+            return frame_features(img, img, self.calib, self.vo, self.depth, detector)
+        left, right = self.frames.pair(i)
+        return frame_features(left, right, self.calib, self.vo, self.depth, detector)
+
+
+def _vision_params(cfg: Mapping[str, Any]) -> tuple[Any, Any]:
+    from odofuse.vision.depth import DepthParams
+    from odofuse.vision.vo import VoParams
+
+    return to_params(VoParams, cfg["vo"]), to_params(DepthParams, cfg["depth"])
+
+
+def depth_step(dataset: Sequence, cfg: Mapping[str, Any], ctx: StepContext) -> Any:
+    """``depth``: the stereo depth of every frame's keypoints (SGBM, BM or sparse)."""
+    from odofuse.vision.depth import DepthParams
+
+    faults = to_params(VisionFaults, cfg["faults.vision"])
+    frames = dataset.require_frames()
+    return StereoFeatureSource(
+        frames, dataset.require_calib(), None, to_params(DepthParams, cfg["depth"]),
+        vision_fault_frames(dataset.t_s, faults), faults.mode)
+
+
+def vo_step(dataset: Sequence, depth: StereoFeatureSource, cfg: Mapping[str, Any],
+            ctx: StepContext) -> VoTrack:
+    """``vo``: frame-to-frame stereo VO (P3P-RANSAC + refinement) over the feature source."""
+    from odofuse.vision.vo import run_vo_on_features
+
+    vo, dp = _vision_params(cfg)
+    source = dataclasses.replace(depth, vo=vo, depth=dp)
+    bar = ctx.progress("vo", len(source))
+    try:
+        result = run_vo_on_features(len(source), source.features, dataset.require_calib(), vo,
+                                    progress=bar.update)
+    finally:
+        bar.close()
+    traj = Trajectory(dataset.t_s, result.T_first_cam0(), world="cam0_first", body="cam0")
+    if result.n_failed:
+        log.warning("vo: %d of %d frame pairs failed (constant-velocity carried)",
+                    result.n_failed, len(result))
+    return VoTrack(result, traj, depth.fault_frames)
+
+
+# --------------------------------------------------------------------------------- gps
+def gps_step(dataset: Sequence, cfg: Mapping[str, Any], ctx: StepContext) -> GpsTrack:
+    """``gps``: degrade the dataset's (RTK-grade) fixes to the configured service class."""
+    truth = dataset.require_gps()
+    params = to_params(GpsParams, cfg["gps"])
+    noisy = simulate_gps(truth, params, _rng(cfg["seed"], "gps"))
+    faults = to_params(GpsFaults, cfg["faults.gps"])
+    noisy, jumped = apply_gps_faults(noisy, faults, float(dataset.t_s[0]),
+                                     _rng(cfg["seed"], "gps_faults"))
+    if len(noisy) < 2:
+        raise MissingDataError("gps: fewer than 2 fixes left after outages")
+    detail = (f"{params.service} quoted in {params.accuracy_unit}: per-axis sigma "
+              f"{params.sigma_horizontal_m:.3f} m; {len(truth) - len(noisy)} fixes removed; "
+              f"{int(jumped.sum())} jumps")
+    return GpsTrack(noisy, gps_trajectory(noisy), params.sigma_enu_m, jumped, detail)
+
+
+# --------------------------------------------------------------------------------- imu
+def _level_truth(dataset: Sequence) -> Trajectory | None:
+    if dataset.gps is None or dataset.oxts is None:
+        return None
+    return level_truth(dataset.gps, dataset.oxts.rpy_rad)
+
+
+def imu_step(dataset: Sequence, gps: GpsTrack, cfg: Mapping[str, Any],
+             ctx: StepContext) -> ImuTrack:
+    """``imu``: rest bias, initial state from the stated source, dead reckoning."""
+    params = to_params(ImuParams, cfg["imu"])
+    samples = apply_imu_faults(dataset.require_imu(), to_params(ImuFaults, cfg["faults.imu"]),
+                               _rng(cfg["seed"], "imu_faults"))
+    gt = v_enu = None
+    if params.init_source == "ground_truth":
+        gt = _level_truth(dataset)
+        if gt is None:
+            raise MissingDataError("imu.init_source=ground_truth: the dataset has no OXTS truth")
+        v_enu = dataset.oxts.v_enu_mps
+    dr = run_dead_reckoning(samples, params, gps=gps.fixes, ground_truth=gt, v_enu_mps=v_enu)
+    return ImuTrack(samples, dr)
+
+
+# ------------------------------------------------------------------------- calibration
+def _tracks_vs_truth(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
+                     gps: GpsTrack | None) -> dict[str, tuple[Trajectory, Trajectory, str]]:
+    """Per sensor: (track, ground truth in the same frames, kind)."""
+    out: dict[str, tuple[Trajectory, Trajectory, str]] = {}
+    truth = _level_truth(dataset)
+    if vo is not None:
+        out["vision"] = (vo.trajectory, dataset.require_ground_truth(), "relative")
+    if imu is not None and truth is not None:
+        out["imu"] = (imu.dead_reckoning.trajectory, truth, "relative")
+    if gps is not None and truth is not None:
+        est, ref = match_times(gps.trajectory, truth)
+        out["gps"] = (est, ref, "absolute")
+    return out
+
+
+def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
+                     gps: GpsTrack, cfg: Mapping[str, Any], ctx: StepContext) -> Calibration:
+    """``calibration``: a sigma per sensor, from ground truth or from datasheet figures.
+
+    With ``sigma=ground_truth`` each sensor is run alone and the std of its error against
+    ground truth is taken (thesis 3.4/4.3/5.1): per-step increment errors for VO and IMU
+    dead reckoning, absolute errors for GPS. ``calibration.sequences`` names other drives to
+    calibrate on (no leakage); their tracks come from the same cached steps.
+    """
+    sensors = set(cfg["sensors"]["use"])
+    source = cfg["sigma"]["source"]
+    if source == "manufacturer":
+        return _manufacturer_sigmas(cfg["sigma"], gps, sensors)
+    if source != "ground_truth":
+        raise ConfigError(f"sigma.source: {source!r} is not ground_truth or manufacturer")
+    others = tuple(str(s) for s in cfg["calibration"]["sequences"])
+    if others:
+        runs = ctx.run_variants(others)
+        pairs: dict[str, list[tuple[Trajectory, Trajectory]]] = {}
+        kinds: dict[str, str] = {}
+        for arts in runs.values():
+            for sensor, (est, ref, kind) in _tracks_vs_truth(
+                    arts["dataset"], arts.get("vo"), arts.get("imu"), arts.get("gps")).items():
+                pairs.setdefault(sensor, []).append((est, ref))
+                kinds[sensor] = kind
+        sigmas = {s: calibrate(p, kinds[s], names=list(runs), evaluated=dataset.name)
+                  for s, p in pairs.items() if s in sensors or s == "gps"}
+        return Calibration(sigmas, "ground_truth", tuple(runs), leakage=False)
+    sigmas = {s: sigma_from_ground_truth(est, ref, kind)
+              for s, (est, ref, kind) in _tracks_vs_truth(dataset, vo, imu, gps).items()}
+    return Calibration(sigmas, "ground_truth", (dataset.name,), leakage=True,
+                       detail={"note": "calibrated on the evaluated drive (thesis practice)"})
+
+
+def _manufacturer_sigmas(sig: Mapping[str, Any], gps: GpsTrack,
+                         sensors: set[str]) -> Calibration:
+    sigmas = {
+        "vision": sigma_from_manufacturer(sig["vision_position_m"], sig["vision_position_unit"],
+                                          sig["vision_orientation_rad"], "vision datasheet"),
+        "imu": sigma_from_manufacturer(sig["imu_position_m"], sig["imu_position_unit"],
+                                       sig["imu_orientation_rad"], "imu datasheet"),
+        "gps": SensorSigma(float(gps.sigma_enu_m[0]), None, "manufacturer", gps.detail),
+    }
+    return Calibration(sigmas, "manufacturer", (), leakage=False)
+
+
+# ------------------------------------------------------------------------------ fusion
+def fused_models(sensors: list[str]) -> list[str]:
+    """Fused sensor models of a run: the full set, and vision_imu inside vision_imu_gps."""
+    order = [s for s in ("vision", "imu", "gps") if s in sensors]
+    models = []
+    if {"vision", "imu", "gps"} <= set(order):
+        models.append("vision_imu")
+    if len(order) > 1:
+        models.append("_".join(order))
+    return models
+
+
+def _fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gps: GpsTrack,
+                   calibration: Calibration) -> Any:
+    from odofuse.core.imu import ImuParams, initial_state
+    from odofuse.fusion.inputs import FusionInputs
+
+    if imu is not None:
+        init = imu.dead_reckoning.init
+    else:
+        init = initial_state(dataset.require_imu(), ImuParams(), gps=gps.fixes)
+    T_cam0_imu = dataset.calib.T_cam0_imu if dataset.calib is not None else None
+    return FusionInputs(
+        t_s=dataset.t_s, init=init, sigmas=dict(calibration.sigmas),
+        imu=imu.samples if imu is not None else None,
+        imu_track=imu.dead_reckoning.trajectory if imu is not None else None,
+        vo_T_prev_curr=vo.result.T_prev_curr if vo is not None else None,
+        vo_failed=vo.result.failed if vo is not None else None,
+        T_cam0_imu=T_cam0_imu, gps=gps.fixes)
+
+
+def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gps: GpsTrack,
+                calibration: Calibration, cfg: Mapping[str, Any], ctx: StepContext) -> dict:
+    """``fusion``: one estimate per fused sensor model (``fusion.estimator`` chooses how)."""
+    from odofuse.fusion import run_fusion
+
+    params = to_params(FusionParams, cfg["fusion"])
+    sensors = list(cfg["sensors"]["use"])
+    inputs = _fusion_inputs(dataset, vo, imu, gps, calibration)
+    out = {}
+    for k, model in enumerate(fused_models(sensors)):
+        rng = np.random.default_rng([int(cfg["seed"]), _STREAM["fusion"], k])
+        out[model] = run_fusion(inputs, params.estimator, params.settings(),
+                                frozenset(model.split("_")), rng)
+    return out
+
+
+# ----------------------------------------------------------------------------- metrics
+def _output_frame(dataset: Sequence) -> tuple[str, Any]:
+    """("cam0_first", T_cam0first_level) with cameras and IMU extrinsics, else ("level", None)."""
+    if dataset.has_cameras and dataset.calib.T_cam0_imu is not None:
+        truth = _level_truth(dataset)
+        if truth is not None:
+            return "cam0_first", T_cam0first_level(truth.T_world_body[0], dataset.calib.T_cam0_imu)
+    if dataset.has_cameras:
+        return "cam0_first", None
+    return "level", None
+
+
+def _to_output(traj: Trajectory, dataset: Sequence, frame: str, T_c0f_level: Any,
+               absolute: bool) -> Trajectory:
+    """A track in the run's output frame.
+
+    In the cam0-first frame, models with GPS are absolute: their level-frame poses go through
+    the fixed change of frame ``T_cam0first_level`` (from the true first pose when the
+    dataset has one; it feeds no estimator). Models without GPS are relative, like VO and
+    KITTI's convention: they are anchored on their own first pose.
+    """
+    if frame == "level" or traj.world == "cam0_first":
+        return traj
+    if not absolute or T_c0f_level is None:
+        T_c0f_level = T_cam0first_level(traj.T_world_body[0], dataset.calib.T_cam0_imu)
+    return level_to_cam0_first(traj, dataset.calib.T_cam0_imu, T_c0f_level)
+
+
+def _window_errors(est: Trajectory, ref: Trajectory, faults: FaultParams) -> dict[str, float]:
+    """Position error RMS during each fault window and for 10 s after it."""
+    out: dict[str, float] = {}
+    err = np.linalg.norm(est.p_world_m - ref.p_world_m, axis=1)
+    t = est.t_s - ref.t_s[0]
+    for sensor, windows in faults.windows().items():
+        for k, (a, b) in enumerate(windows):
+            for label, (lo, hi) in (("during", (a, b)), ("after10s", (b, b + 10.0))):
+                mask = in_windows(t, ((lo, hi),))
+                key = f"fault_{sensor}{k}_{label}_rmse_m"
+                out[key] = float(np.sqrt(np.mean(err[mask] ** 2))) if mask.any() else float("nan")
+            sel = in_windows(t, ((a, b),))
+            if sel.sum() > 1:
+                out[f"fault_{sensor}{k}_distance_m"] = float(np.linalg.norm(
+                    np.diff(ref.p_world_m[sel], axis=0), axis=1).sum())
+    return out
+
+
+def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gps: GpsTrack,
+                 fusion: dict, calibration: Calibration, cfg: Mapping[str, Any],
+                 ctx: StepContext) -> dict:
+    """``metrics``: every sensor model's trajectory in the output frame, and its figures."""
+    sensors = set(cfg["sensors"]["use"])
+    frame, T_c0f_level = _output_frame(dataset)
+    gt = dataset.ground_truth
+    singles: dict[str, Trajectory] = {}
+    if "vision" in sensors and vo is not None:
+        singles["vision"] = vo.trajectory
+    if "imu" in sensors and imu is not None:
+        singles["imu"] = imu.dead_reckoning.trajectory
+    if "gps" in sensors:
+        singles["gps"] = gps.trajectory
+    tracks = {m: _to_output(t, dataset, frame, T_c0f_level, "gps" in m.split("_"))
+              for m, t in singles.items()}
+    spreads = {}
+    for model, res in fusion.items():
+        tracks[model] = _to_output(res.trajectory, dataset, frame, T_c0f_level,
+                                   "gps" in model.split("_"))
+        spreads[model] = np.asarray(res.spread_m)
+    faults = to_params(FaultParams, cfg["faults"])
+    models: dict[str, dict[str, float]] = {}
+    for model, traj in tracks.items():
+        figures: dict[str, float] = {}
+        if gt is not None:
+            est, ref = associate_by_time(traj, gt, max_diff_s=0.02)
+            figures.update(standard_metrics(est, ref))
+            figures.update(_window_errors(est, ref, faults))
+        if model == "vision":
+            figures["vo_failed_pairs"] = float(vo.result.n_failed)
+            figures["vo_inliers_mean"] = float(np.mean(vo.result.n_inliers))
+            figures["vo_reproj_rms_px"] = float(np.nanmean(vo.result.reproj_rms_px))
+        if model in fusion:
+            figures["gps_rejected"] = float(fusion[model].n_gps_rejected)
+        models[model] = figures
+    return {"frame": frame, "trajectories": tracks, "ground_truth": gt, "models": models,
+            "spreads": spreads, "faults": faults.name,
+            "sigmas": {s: dataclasses.asdict(v) for s, v in calibration.sigmas.items()},
+            "calibration": {"source": calibration.source, "sequences": calibration.sequences,
+                            "leakage": calibration.leakage}}
+
+
+# ------------------------------------------------------------------------------ report
+def render_report(dataset: Sequence, metrics: Mapping[str, Any], calibration: Calibration,
+                  cfg: Mapping[str, Any]) -> dict[str, bytes]:
+    """Report files (Markdown, HTML, PNG plots) of a run, as bytes (deterministic)."""
+    from odofuse.report import render_run_report
+
+    sigmas = {s: {"position_m": v.position_m, "orientation_rad": v.orientation_rad}
+              for s, v in calibration.sigmas.items()}
+    title = (f"odofuse: {dataset.name}, sensors {cfg['sensors']['name']}, "
+             f"experiment {cfg['experiment']['name']}")
+    return render_run_report(metrics["trajectories"], metrics["ground_truth"], metrics["models"],
+                             metrics["spreads"], sigmas, title, thesis_tables=True)
+
+
+def report_step(dataset: Sequence, metrics: dict, calibration: Calibration,
+                cfg: Mapping[str, Any], ctx: StepContext) -> dict[str, bytes]:
+    """``report``: the run's report files (the runner copies them into the run folder)."""
+    return render_report(dataset, metrics, calibration, cfg)

@@ -1,0 +1,247 @@
+"""One run's report: ``report.md``, a self-contained ``report.html`` and ``plots/*.png``.
+
+:func:`render_run_report` is pure (returns ``{relative path: bytes}``);
+:func:`write_run_report` writes those files. Both are deterministic: rendering the same
+inputs twice gives identical bytes.
+"""
+
+from __future__ import annotations
+
+import html
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from odofuse.core.types import Trajectory
+from odofuse.report._render import Table, fmt_num, html_page, png_data_uri
+from odofuse.report.plots import (
+    paired_with_ground_truth,
+    plot_error_histograms,
+    plot_heading_error,
+    plot_particle_spread,
+    plot_position_error,
+    plot_trajectories_top,
+)
+from odofuse.report.thesis import MODEL_LABELS, SENSOR_LABELS, THESIS_FIGURES
+
+__all__ = [
+    "STANDARD_COLUMNS",
+    "render_run_report",
+    "sigma_table",
+    "rms_table",
+    "standard_table",
+    "write_files",
+    "write_run_report",
+]
+
+# Headline metrics shown for every model (keys of odofuse.core.metrics.standard_metrics).
+STANDARD_COLUMNS: tuple[str, ...] = (
+    "ate_rmse_m",
+    "ate_se3_rmse_m",
+    "ate_sim3_rmse_m",
+    "rpe_trans_rmse_m",
+    "rpe_rot_rmse_deg",
+    "kitti_t_err_pct",
+    "kitti_r_err_deg_per_100m",
+    "drift_pct",
+    "position_rms_2d_m",
+)
+
+_PLOT_CAPTIONS = {
+    "trajectories": "Top view: every sensor model against the ground truth.",
+    "position_error": "Position error norm over time (symmetric log scale).",
+    "heading_error": "Heading error (twist about the vertical axis) over time.",
+    "error_histograms": "Histograms of the position error.",
+    "particle_spread": "Spread of the particle cloud over time.",
+}
+
+
+def _thesis(v: float | None) -> str:
+    """A thesis figure exactly as printed there (``-`` where the thesis has none)."""
+    return "-" if v is None else f"{v:g}"
+
+
+def _sigma(values: Mapping[str, float] | None, quantity: str) -> float | None:
+    """A sensor's sigma for ``quantity`` under the keys ``<q>_m``/``<q>_rad`` or ``<q>``."""
+    if not values:
+        return None
+    for key in (f"{quantity}_m", f"{quantity}_rad", quantity):
+        if key in values:
+            return values[key]
+    return None
+
+
+def sigma_table(sigmas: Mapping[str, Mapping[str, float]] | None) -> Table:
+    """Thesis Tables 4 and 5: std of error per sensor (position m, orientation rad)."""
+    sig = sigmas or {}
+    pos, ori = THESIS_FIGURES["table4_position_std_m"], THESIS_FIGURES["table5_orientation_std_rad"]
+    sensors = list(SENSOR_LABELS) + [s for s in sig if s not in SENSOR_LABELS]
+    rows = [
+        [
+            SENSOR_LABELS.get(s, s),
+            fmt_num(_sigma(sig.get(s), "position")),
+            _thesis(pos.get(s)),
+            fmt_num(_sigma(sig.get(s), "orientation")),
+            _thesis(ori.get(s)),
+        ]
+        for s in sensors
+    ]
+    return Table(
+        "Tables 4-5: standard deviation of error per sensor",
+        ["sensor", "position std (m)", "thesis T4", "orientation std (rad)", "thesis T5"],
+        rows,
+        note="Thesis values have no stated unit; read as m and rad.",
+    )
+
+
+def rms_table(metrics: Mapping[str, Mapping[str, float]]) -> Table:
+    """Thesis Tables 6 and 7: RMS position and orientation error per sensor model."""
+    pos, ori = THESIS_FIGURES["table6_position_rms_m"], THESIS_FIGURES["table7_orientation_rms_rad"]
+    rows = []
+    for key, label in MODEL_LABELS.items():
+        m = metrics.get(key, {})
+        rows.append(
+            [
+                label,
+                fmt_num(m.get("position_rms_m")),
+                _thesis(pos[key]),
+                fmt_num(m.get("orientation_rms_rad")),
+                _thesis(ori[key]),
+            ]
+        )
+    return Table(
+        "Tables 6-7: RMS error per sensor model",
+        ["model", "position RMS (m)", "thesis T6", "orientation RMS (rad)", "thesis T7"],
+        rows,
+        note="'-': model not run here, or not reported by the thesis.",
+    )
+
+
+def _model_order(metrics: Mapping[str, Mapping[str, float]]) -> list[str]:
+    known = [k for k in MODEL_LABELS if k in metrics]
+    return known + [k for k in metrics if k not in MODEL_LABELS]
+
+
+def standard_table(metrics: Mapping[str, Mapping[str, float]]) -> Table:
+    """The standard metrics (ATE, RPE, KITTI segment errors, drift) per model."""
+    rows = [
+        [m] + [fmt_num(metrics[m].get(c)) for c in STANDARD_COLUMNS] for m in _model_order(metrics)
+    ]
+    return Table(
+        "Standard metrics",
+        ["model", *STANDARD_COLUMNS],
+        rows,
+        note="ATE without alignment, after SE(3) and Sim(3) Umeyama alignment; "
+        "RPE over 1 frame; KITTI devkit errors over 100-800 m segments "
+        "('-' when the path is shorter than 100 m).",
+    )
+
+
+def _all_metrics_table(metrics: Mapping[str, Mapping[str, float]]) -> Table:
+    models = _model_order(metrics)
+    keys = sorted({k for m in models for k in metrics[m]})
+    rows = [[k] + [fmt_num(metrics[m].get(k)) for m in models] for k in keys]
+    return Table("All metrics", ["metric", *models], rows)
+
+
+def _plots(
+    trajectories: Mapping[str, Trajectory],
+    ground_truth: Trajectory | None,
+    spreads: Mapping[str, np.ndarray],
+) -> dict[str, bytes]:
+    plots: dict[str, bytes] = {}
+    if trajectories or ground_truth is not None:
+        plots["trajectories"] = plot_trajectories_top(trajectories, ground_truth)
+    if ground_truth is not None and trajectories:
+        pairs = paired_with_ground_truth(trajectories, ground_truth)
+        if pairs:
+            plots["position_error"] = plot_position_error(pairs)
+            plots["heading_error"] = plot_heading_error(pairs)
+            plots["error_histograms"] = plot_error_histograms(pairs)
+    if spreads:
+        plots["particle_spread"] = plot_particle_spread(spreads, trajectories)
+    return plots
+
+
+def render_run_report(
+    trajectories: Mapping[str, Trajectory],
+    ground_truth: Trajectory | None,
+    metrics: Mapping[str, Mapping[str, float]],
+    spreads: Mapping[str, np.ndarray],
+    sigmas: Mapping[str, Mapping[str, float]] | None,
+    title: str,
+    thesis_tables: bool = True,
+) -> dict[str, bytes]:
+    """Render the run report: ``{"report.md", "report.html", "plots/<name>.png": bytes}``.
+
+    Parameters
+    ----------
+    trajectories : model key (``imu``, ``vision``, ``vision_imu``, ``gps``,
+        ``vision_imu_gps``, or any other) -> estimated trajectory.
+    ground_truth : reference trajectory in the same world, or None (no error plots).
+    metrics : model key -> :func:`odofuse.core.metrics.standard_metrics` dict.
+    spreads : model key -> (N,) or (N, k) particle-cloud spread (m); may be empty.
+    sigmas : sensor (``vision``, ``imu``, ``gps``) -> ``{"position_m": .., "orientation_rad":
+        ..}`` standard deviations fed to the filter, or None.
+    title : page title. thesis_tables : include Tables 4-7 beside the thesis's figures.
+    """
+    plots = _plots(trajectories, ground_truth, spreads)
+    tables = [sigma_table(sigmas), rms_table(metrics)] if thesis_tables else []
+    tables += [standard_table(metrics)] if metrics else []
+
+    md = [f"# {title}", ""]
+    body = []
+    for t in tables:
+        md += [t.to_markdown(), ""]
+        body.append(t.to_html())
+    md.append("## Plots\n")
+    body.append("<h2>Plots</h2>")
+    for name, png in plots.items():
+        cap = _PLOT_CAPTIONS[name]
+        md += [f"![{cap}](plots/{name}.png)", ""]
+        body.append(
+            f'<figure><img alt="{html.escape(name)}" src="{png_data_uri(png)}">'
+            f"<figcaption>{html.escape(cap)}</figcaption></figure>"
+        )
+    if metrics:
+        everything = _all_metrics_table(metrics)
+        md += ["", everything.to_markdown()]
+        body.append(everything.to_html())
+    files = {f"plots/{name}.png": png for name, png in plots.items()}
+    files["report.md"] = "\n".join(md).encode()
+    files["report.html"] = html_page(title, "\n".join(body)).encode()
+    return files
+
+
+def write_files(out_dir: Path, files: Mapping[str, bytes]) -> dict[str, Path]:
+    """Write ``{relative path: bytes}`` under ``out_dir``; returns ``{relative path: Path}``."""
+    out = {}
+    for rel, data in files.items():
+        path = Path(out_dir) / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+        out[rel] = path
+    return out
+
+
+def write_run_report(
+    out_dir: Path,
+    trajectories: Mapping[str, Trajectory],
+    ground_truth: Trajectory | None,
+    metrics: Mapping[str, Mapping[str, float]],
+    spreads: Mapping[str, np.ndarray],
+    sigmas: Mapping[str, Mapping[str, float]] | None,
+    title: str,
+    thesis_tables: bool = True,
+) -> dict[str, Path]:
+    """Write :func:`render_run_report`'s files under ``out_dir``.
+
+    Returns
+    -------
+    ``{"report.md": Path, "report.html": Path, "plots/trajectories.png": Path, ...}``.
+    """
+    files = render_run_report(
+        trajectories, ground_truth, metrics, spreads, sigmas, title, thesis_tables
+    )
+    return write_files(out_dir, files)

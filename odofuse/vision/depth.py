@@ -1,0 +1,466 @@
+"""Stereo disparity and depth on rectified grayscale pairs (OpenCV).
+
+Three methods, chosen by :class:`DepthParams.method`:
+
+- ``"sgbm"`` (default, the thesis's choice): dense semi-global block matching
+  (``cv2.StereoSGBM``), the disparity of a keypoint is read from the dense map;
+- ``"bm"``: dense block matching (``cv2.StereoBM``), faster, with holes;
+- ``"sparse"``: no dense map. Each given left keypoint is matched along its rectified row in
+  the right image (normalised cross-correlation of a patch, ``cv2.matchTemplate``) with a
+  uniqueness test and parabolic sub-pixel refinement. Much faster than a dense map when only
+  a few thousand keypoints need depth (the fast VO preset).
+
+Disparities are in pixels, ``NaN`` where invalid; depth is ``fx * baseline / disparity``
+(metres, along the optical axis of cam0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import cv2
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from odofuse.errors import ConfigError, VisionError
+
+__all__ = [
+    "DepthParams",
+    "disparity_px",
+    "depth_from_disparity",
+    "sample_disparity_px",
+    "sparse_disparity_px",
+    "row_match_disparity_px",
+    "row_search_disparity_px",
+    "keypoint_disparity_px",
+]
+
+_SGBM_MODES = {
+    "sgbm": cv2.STEREO_SGBM_MODE_SGBM,
+    "hh": cv2.STEREO_SGBM_MODE_HH,
+    "sgbm_3way": cv2.STEREO_SGBM_MODE_SGBM_3WAY,
+    "hh4": cv2.STEREO_SGBM_MODE_HH4,
+}
+
+
+@dataclass(frozen=True)
+class DepthParams:
+    """Stereo matching settings.
+
+    Attributes
+    ----------
+    method : ``"sgbm"`` (default), ``"bm"`` or ``"sparse"``.
+    num_disparities : disparity search range (px), a positive multiple of 16.
+    min_disparity : smallest disparity searched (px).
+    block_size : matching block side (px), odd; BM needs >= 5.
+    p1, p2 : SGBM smoothness penalties; ``None`` gives ``8 * block_size**2`` and
+        ``32 * block_size**2`` (OpenCV's recommended values for one channel).
+    disp12_max_diff : left-right consistency tolerance (px), negative disables.
+    uniqueness_ratio : margin (percent) by which the best cost must beat the second best.
+    speckle_window_size : largest speckle region (px) removed, 0 disables.
+    speckle_range : disparity variation within a connected component (px).
+    pre_filter_cap : clipping of the prefiltered image.
+    mode : SGBM variant: ``"sgbm"`` (5 directions), ``"hh"`` (8 directions, full DP),
+        ``"sgbm_3way"``, ``"hh4"``.
+    sample_radius_px : reading a keypoint's disparity from a dense map: median of the valid
+        values in the ``(2r+1)^2`` window around the rounded position (0: that pixel only).
+    sample_max_spread_px : reject a keypoint whose window disparities spread (max - min) more
+        than this (depth discontinuity); ``inf`` disables.
+    patch_radius_px : sparse method: half side of the matched patch (px).
+    min_ncc : sparse method: smallest normalised cross-correlation accepted.
+    sparse_uniqueness : row search: the second best cost ``1 - ncc`` (more than 1 px away
+        from the best) must exceed the best by this fraction.
+    row_band_px : row matching: right keypoints within this many rows are candidates.
+    row_ratio : row matching: descriptor ratio test among the candidates.
+    refine_px : row matching: NCC refinement range around the descriptor match (px).
+    """
+
+    method: Literal["sgbm", "bm", "sparse"] = "sgbm"
+    num_disparities: int = 128
+    min_disparity: int = 0
+    block_size: int = 5
+    p1: int | None = None
+    p2: int | None = None
+    disp12_max_diff: int = 1
+    uniqueness_ratio: int = 10
+    speckle_window_size: int = 100
+    speckle_range: int = 2
+    pre_filter_cap: int = 63
+    mode: str = "sgbm_3way"
+    sample_radius_px: int = 1
+    sample_max_spread_px: float = 1.0
+    patch_radius_px: int = 5
+    min_ncc: float = 0.8
+    sparse_uniqueness: float = 0.02
+    row_band_px: float = 2.0
+    row_ratio: float = 0.9
+    refine_px: int = 2
+
+    def __post_init__(self) -> None:
+        if self.method not in ("sgbm", "bm", "sparse"):
+            raise ConfigError(f"depth.method: unknown {self.method!r} (sgbm, bm, sparse)")
+        if self.num_disparities <= 0 or self.num_disparities % 16:
+            raise ConfigError(
+                f"depth.num_disparities: must be a positive multiple of 16, got "
+                f"{self.num_disparities}")
+        if self.block_size < 1 or self.block_size % 2 == 0:
+            raise ConfigError(f"depth.block_size: must be odd and >= 1, got {self.block_size}")
+        if self.method == "bm" and not 5 <= self.block_size <= 255:
+            raise ConfigError(f"depth.block_size: BM needs 5..255, got {self.block_size}")
+        if self.mode not in _SGBM_MODES:
+            raise ConfigError(f"depth.mode: unknown {self.mode!r} ({', '.join(_SGBM_MODES)})")
+        if self.patch_radius_px < 1:
+            raise ConfigError(f"depth.patch_radius_px: must be >= 1, got {self.patch_radius_px}")
+        if self.sample_radius_px < 0:
+            raise ConfigError(f"depth.sample_radius_px: must be >= 0, got {self.sample_radius_px}")
+        if not -1.0 <= self.min_ncc <= 1.0:
+            raise ConfigError(f"depth.min_ncc: must be in [-1, 1], got {self.min_ncc}")
+
+    @classmethod
+    def fast(cls) -> DepthParams:
+        """The fast preset: sparse row matching at the keypoints (no dense map)."""
+        return cls(method="sparse")
+
+    def with_(self, **changes: object) -> DepthParams:
+        """A copy with some fields changed (validated)."""
+        return replace(self, **changes)
+
+
+def _check_pair(left: np.ndarray, right: np.ndarray) -> None:
+    for name, img in (("left", left), ("right", right)):
+        if img.ndim != 2 or img.dtype != np.uint8:
+            raise VisionError(f"{name} image must be (H, W) uint8, got {img.shape} {img.dtype}")
+    if left.shape != right.shape:
+        raise VisionError(f"stereo images differ in size: {left.shape} vs {right.shape}")
+
+
+def _matcher(params: DepthParams) -> cv2.StereoMatcher:
+    if params.method == "bm":
+        m = cv2.StereoBM_create(numDisparities=params.num_disparities, blockSize=params.block_size)
+        m.setMinDisparity(params.min_disparity)
+        m.setUniquenessRatio(params.uniqueness_ratio)
+        m.setSpeckleWindowSize(params.speckle_window_size)
+        m.setSpeckleRange(params.speckle_range)
+        m.setDisp12MaxDiff(params.disp12_max_diff)
+        m.setPreFilterCap(min(params.pre_filter_cap, 63))
+        return m
+    area = params.block_size**2
+    return cv2.StereoSGBM_create(
+        minDisparity=params.min_disparity,
+        numDisparities=params.num_disparities,
+        blockSize=params.block_size,
+        P1=8 * area if params.p1 is None else params.p1,
+        P2=32 * area if params.p2 is None else params.p2,
+        disp12MaxDiff=params.disp12_max_diff,
+        preFilterCap=params.pre_filter_cap,
+        uniquenessRatio=params.uniqueness_ratio,
+        speckleWindowSize=params.speckle_window_size,
+        speckleRange=params.speckle_range,
+        mode=_SGBM_MODES[params.mode],
+    )
+
+
+def disparity_px(left: np.ndarray, right: np.ndarray, params: DepthParams) -> np.ndarray:
+    """Dense disparity of the left image (SGBM or BM).
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 rectified grayscale images of cam0 and cam1.
+    params : ``method`` must be ``"sgbm"`` or ``"bm"`` (sparse has no dense map).
+
+    Returns
+    -------
+    (H, W) float32 disparity (px, sub-pixel to 1/16), NaN where invalid.
+    """
+    if params.method == "sparse":
+        raise ConfigError("depth.method: 'sparse' has no dense disparity map "
+                          "(use sparse_disparity_px)")
+    _check_pair(left, right)
+    raw = _matcher(params).compute(left, right)
+    disp = raw.astype(np.float32) / 16.0
+    disp[raw <= 16 * params.min_disparity] = np.nan  # OpenCV marks invalid as min_disp - 1
+    disp[~(disp > 0)] = np.nan
+    return disp
+
+
+def depth_from_disparity(disparity_px: np.ndarray, fx_px: float, baseline_m: float) -> np.ndarray:
+    """Depth along the optical axis, ``fx * baseline / disparity``.
+
+    Parameters
+    ----------
+    disparity_px : array of disparities (px), any shape; NaN, non-finite or <= 0 is invalid.
+    fx_px : focal length (px). baseline_m : stereo baseline (m).
+
+    Returns
+    -------
+    Array of the same shape, float64 depth (m), NaN where the disparity is invalid.
+    """
+    if not fx_px > 0 or not baseline_m > 0:
+        raise VisionError(f"depth_from_disparity: fx_px={fx_px} and baseline_m={baseline_m} "
+                          "must be > 0")
+    d = np.asarray(disparity_px, dtype=float)
+    valid = np.isfinite(d) & (d > 0)
+    out = np.full(d.shape, np.nan)
+    out[valid] = fx_px * baseline_m / d[valid]
+    return out
+
+
+def sample_disparity_px(disp_map_px: np.ndarray, uv_px: np.ndarray,
+                        radius_px: int = 1, max_spread_px: float = np.inf) -> np.ndarray:
+    """Disparity of keypoints read from a dense map.
+
+    Parameters
+    ----------
+    disp_map_px : (H, W) disparity map, NaN invalid.
+    uv_px : (N, 2) pixel positions (column u, row v) in the left image.
+    radius_px : median over the valid values of the ``(2r+1)^2`` window at the rounded position.
+    max_spread_px : NaN where the window's valid values spread more than this (an edge).
+
+    Returns
+    -------
+    (N,) float64 disparities (px), NaN where invalid or outside the image.
+    """
+    uv = np.asarray(uv_px, dtype=float).reshape(-1, 2)
+    h, w = disp_map_px.shape
+    r = int(radius_px)
+    u = np.rint(uv[:, 0]).astype(int)
+    v = np.rint(uv[:, 1]).astype(int)
+    inside = (u >= r) & (u < w - r) & (v >= r) & (v < h - r)
+    out = np.full(len(uv), np.nan)
+    if not inside.any():
+        return out
+    offs = np.arange(-r, r + 1)
+    rows = v[inside, None, None] + offs[None, :, None]
+    cols = u[inside, None, None] + offs[None, None, :]
+    win = disp_map_px[rows, cols].reshape(int(inside.sum()), -1).astype(float)
+    centre = win[:, win.shape[1] // 2]
+    n_valid = np.isfinite(win).sum(axis=1)
+    ok = np.isfinite(centre) & (n_valid >= max(1, win.shape[1] // 2))
+    med = np.full(len(win), np.nan)
+    if ok.any():
+        med[ok] = np.nanmedian(win[ok], axis=1)
+        spread = np.nanmax(win[ok], axis=1) - np.nanmin(win[ok], axis=1)
+        med[np.flatnonzero(ok)[spread > max_spread_px]] = np.nan
+    out[inside] = med
+    return out
+
+
+def _parabola_offset(c_m: np.ndarray, c_0: np.ndarray, c_p: np.ndarray) -> np.ndarray:
+    """Sub-pixel offset in [-0.5, 0.5] of the extremum of a parabola through 3 samples."""
+    denom = c_m - 2.0 * c_0 + c_p
+    with np.errstate(divide="ignore", invalid="ignore"):
+        off = np.where(np.abs(denom) > 1e-12, 0.5 * (c_m - c_p) / denom, 0.0)
+    return np.clip(off, -0.5, 0.5)
+
+
+def sparse_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray,
+                        params: DepthParams, desc: np.ndarray | None = None,
+                        right_uv_px: np.ndarray | None = None,
+                        right_desc: np.ndarray | None = None) -> np.ndarray:
+    """Disparity at given left keypoints by matching along the rectified row.
+
+    With right-image keypoints and descriptors (``desc``, ``right_uv_px``, ``right_desc``)
+    this is :func:`row_match_disparity_px` (fast, ORB-SLAM2's stereo matching); without,
+    it is :func:`row_search_disparity_px` (an exhaustive NCC search along the row).
+    """
+    if desc is not None and right_uv_px is not None and right_desc is not None:
+        return row_match_disparity_px(left, right, uv_px, desc, right_uv_px, right_desc, params)
+    return row_search_disparity_px(left, right, uv_px, params)
+
+
+def row_match_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray,
+                           desc: np.ndarray, right_uv_px: np.ndarray, right_desc: np.ndarray,
+                           params: DepthParams) -> np.ndarray:
+    """Disparity of left keypoints matched to right keypoints on the same row band.
+
+    Each left descriptor is matched (ratio test ``params.row_ratio``) among the right
+    keypoints within ``params.row_band_px`` rows and the disparity range; the integer
+    disparity is then refined by NCC of a ``(2r+1)^2`` patch over +-``params.refine_px``
+    pixels with a parabolic sub-pixel fit (as ORB-SLAM2's ``ComputeStereoMatches``).
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 rectified images. uv_px : (N, 2) left keypoints (px).
+    desc : (N, D) their descriptors (uint8: Hamming, else L2).
+    right_uv_px : (M, 2) right keypoints (px). right_desc : (M, D) their descriptors.
+
+    Returns
+    -------
+    (N,) float64 disparity (px), NaN where no reliable match was found.
+    """
+    _check_pair(left, right)
+    uv = np.asarray(uv_px, dtype=float).reshape(-1, 2)
+    ur = np.asarray(right_uv_px, dtype=float).reshape(-1, 2)
+    out = np.full(len(uv), np.nan)
+    if len(uv) == 0 or len(ur) < 2:
+        return out
+    q, t = _row_band_pairs(uv, ur, params)
+    if len(q) == 0:
+        return out
+    dist = _descriptor_distance(desc[q], right_desc[t])
+    best_q, best_t = _ratio_test(q, t, dist, params.row_ratio)
+    if len(best_q) == 0:
+        return out
+    d0 = uv[best_q, 0] - ur[best_t, 0]
+    out[best_q] = _refine_ncc(left, right, uv[best_q], d0, params)
+    return out
+
+
+def _row_band_pairs(uv: np.ndarray, ur: np.ndarray,
+                    params: DepthParams) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate (left, right) index pairs on the same row band within the disparity range."""
+    order = np.argsort(ur[:, 1], kind="stable")
+    v_sorted = ur[order, 1]
+    lo = np.searchsorted(v_sorted, uv[:, 1] - params.row_band_px, side="left")
+    hi = np.searchsorted(v_sorted, uv[:, 1] + params.row_band_px, side="right")
+    counts = hi - lo
+    q = np.repeat(np.arange(len(uv)), counts)
+    starts = np.repeat(lo - np.r_[0, np.cumsum(counts)[:-1]], counts)
+    t = order[np.arange(len(q)) + starts]
+    du = uv[q, 0] - ur[t, 0]
+    d_lo = params.min_disparity
+    keep = (du >= d_lo) & (du <= d_lo + params.num_disparities - 1)
+    return q[keep], t[keep]
+
+
+_POPCOUNT = np.array([bin(i).count("1") for i in range(256)], dtype=np.int32)
+
+
+def _descriptor_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise distance of paired descriptors: Hamming for uint8, L2 otherwise."""
+    if a.dtype == np.uint8:
+        return _POPCOUNT[np.bitwise_xor(a, b)].sum(axis=1).astype(float)
+    return np.linalg.norm(a.astype(np.float32) - b.astype(np.float32), axis=1).astype(float)
+
+
+def _ratio_test(q: np.ndarray, t: np.ndarray, dist: np.ndarray,
+                ratio: float) -> tuple[np.ndarray, np.ndarray]:
+    """Best candidate of each query that beats its second best by ``ratio``."""
+    order = np.lexsort((dist, q))
+    q, t, dist = q[order], t[order], dist[order]
+    first = np.r_[True, q[1:] != q[:-1]]
+    idx = np.flatnonzero(first)
+    has_second = np.r_[idx[1:], len(q)] - idx > 1
+    second = np.where(has_second, dist[np.minimum(idx + 1, len(q) - 1)], np.inf)
+    ok = dist[idx] < ratio * second
+    return q[idx[ok]], t[idx[ok]]
+
+
+def _refine_ncc(left: np.ndarray, right: np.ndarray, uv: np.ndarray, d0: np.ndarray,
+                params: DepthParams) -> np.ndarray:
+    """Sub-pixel disparity by NCC over integer disparities round(d0) +- refine_px (vectorised)."""
+    h, w = left.shape
+    r, k = params.patch_radius_px, params.refine_px
+    u = np.rint(uv[:, 0]).astype(int)
+    v = np.rint(uv[:, 1]).astype(int)
+    offs = np.arange(-k - 1, k + 2)  # one more each side for the parabola
+    d_int = np.rint(d0).astype(int)[:, None] + offs[None, :]  # (K, 2k+3)
+    c_right = u[:, None] - d_int
+    ok = (v >= r) & (v < h - r) & (u >= r) & (u < w - r) & \
+        (c_right.min(axis=1) >= r) & (c_right.max(axis=1) < w - r) & (d_int.min(axis=1) > 0)
+    out = np.full(len(uv), np.nan)
+    if not ok.any():
+        return out
+    win_l = sliding_window_view(left, (2 * r + 1, 2 * r + 1))
+    win_r = sliding_window_view(right, (2 * r + 1, 2 * r + 1))
+    u, v, c_right, d_int = u[ok], v[ok], c_right[ok], d_int[ok]
+    pl = _zero_mean_unit(win_l[v - r, u - r].reshape(len(u), 1, -1))
+    pr = _zero_mean_unit(win_r[v[:, None] - r, c_right - r].reshape(len(u), len(offs), -1))
+    score = np.einsum("kin,kjn->kj", pl, pr)  # (K, 2k+3)
+    inner = score[:, 1:-1]
+    j = np.argmax(inner, axis=1) + 1
+    rows = np.arange(len(u))
+    best = score[rows, j]
+    off = _parabola_offset(score[rows, j - 1], best, score[rows, j + 1])
+    disp = d_int[rows, j] + off  # score index j is disparity d_int[:, j], increasing with j
+    disp[(best < params.min_ncc) | ~np.isfinite(best)] = np.nan
+    out[ok] = disp
+    return out
+
+
+def _zero_mean_unit(p: np.ndarray) -> np.ndarray:
+    p = p.astype(np.float32)
+    p = p - p.mean(axis=-1, keepdims=True)
+    return p / (np.linalg.norm(p, axis=-1, keepdims=True) + 1e-6)
+
+
+def row_search_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray,
+                            params: DepthParams) -> np.ndarray:
+    """Disparity at given left keypoints by an exhaustive NCC search along the rectified row.
+
+    For each keypoint, the ``(2r+1)^2`` left patch at the rounded position is compared with
+    every right patch on the same row, from disparity ``min_disparity`` to
+    ``min_disparity + num_disparities - 1``, by zero-mean normalised cross-correlation
+    (``cv2.TM_CCOEFF_NORMED``). The best score must exceed ``min_ncc`` and beat the best score
+    farther than 1 px away by the ``sparse_uniqueness`` margin; a parabola through the scores
+    around the peak gives the sub-pixel disparity.
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 rectified images of cam0 and cam1.
+    uv_px : (N, 2) keypoints (u column, v row) in the left image.
+    params : matching settings (``patch_radius_px``, ``num_disparities``, ...).
+
+    Returns
+    -------
+    (N,) float64 disparity (px), NaN where no reliable match was found.
+    """
+    _check_pair(left, right)
+    uv = np.asarray(uv_px, dtype=float).reshape(-1, 2)
+    h, w = left.shape
+    r = params.patch_radius_px
+    d_lo, d_n = params.min_disparity, params.num_disparities
+    out = np.full(len(uv), np.nan)
+    u_all = np.rint(uv[:, 0]).astype(int)
+    v_all = np.rint(uv[:, 1]).astype(int)
+    for i in range(len(uv)):
+        u, v = u_all[i], v_all[i]
+        if v < r or v >= h - r or u < r or u >= w - r:
+            continue
+        # right patch centres from u - d_hi to u - d_lo, clipped to the image
+        c_lo = max(r, u - (d_lo + d_n - 1))
+        c_hi = u - d_lo
+        if c_hi - c_lo < 2:
+            continue
+        tmpl = left[v - r:v + r + 1, u - r:u + r + 1]
+        strip = right[v - r:v + r + 1, c_lo - r:c_hi + r + 1]
+        score = cv2.matchTemplate(strip, tmpl, cv2.TM_CCOEFF_NORMED)[0]  # index j: centre c_lo+j
+        out[i] = _pick_disparity(score, u - c_lo, params)
+    return out
+
+
+def _pick_disparity(score: np.ndarray, u_minus_clo: int, params: DepthParams) -> float:
+    """Sub-pixel disparity from NCC scores along the row (index j is right column c_lo + j)."""
+    j = int(np.argmax(score))
+    best = float(score[j])
+    if not np.isfinite(best) or best < params.min_ncc or j == 0 or j == len(score) - 1:
+        return np.nan
+    far = np.abs(np.arange(len(score)) - j) > 1
+    if far.any():
+        second = float(score[far].max())
+        if (1.0 - second) < (1.0 - best) * (1.0 + params.sparse_uniqueness) + 1e-3:
+            return np.nan  # the best must beat the second best clearly in cost (1 - ncc)
+    off = float(_parabola_offset(score[j - 1:j], score[j:j + 1], score[j + 1:j + 2])[0])
+    # disparity = u - (c_lo + j + off); parabola on a score (maximum) uses the same offset formula
+    return float(u_minus_clo - (j + off))
+
+
+def keypoint_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray,
+                          params: DepthParams, desc: np.ndarray | None = None,
+                          right_uv_px: np.ndarray | None = None,
+                          right_desc: np.ndarray | None = None) -> np.ndarray:
+    """Disparity of left keypoints with the method of ``params``.
+
+    Dense methods compute the full map then read it with :func:`sample_disparity_px`; the
+    sparse method matches only the keypoints (:func:`sparse_disparity_px`, by descriptors
+    when the right image's keypoints and descriptors are given).
+
+    Returns
+    -------
+    (N,) float64 disparities (px), NaN where invalid.
+    """
+    if params.method == "sparse":
+        return sparse_disparity_px(left, right, uv_px, params, desc, right_uv_px, right_desc)
+    disp = disparity_px(left, right, params)
+    return sample_disparity_px(disp, uv_px, params.sample_radius_px, params.sample_max_spread_px)

@@ -1,0 +1,275 @@
+"""Ray-cast renderer of the synthetic street (exact pinhole geometry, band-limited textures).
+
+The world is a ground plane ``z = ground_z_m`` plus solid boxes standing on it (buildings,
+parked cars, poles), each rotated about ``z``. For every pixel the ray of the rectified
+pinhole camera is intersected with the ground and the boxes (slab test, boxes culled by
+their projected bounding rectangle); the nearest hit is textured from a periodic texture
+pyramid with trilinear mip-mapping chosen from the pixel footprint, which keeps distant
+texture from aliasing. Pixel ``(u, v)`` (0-based, centre at integer coordinates, OpenCV's
+convention) shows the surface point ``X`` with ``K @ X_cam ~ (u, v, 1)``.
+Shading is Lambertian (depends on the face normal only), so intensities do not change
+with the viewpoint.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import scipy.fft
+
+__all__ = ["TexturePyramid", "BoxWorld", "make_pyramid", "fractal_texture", "render_view"]
+
+_NEAR_M = 0.05
+
+
+@dataclass(frozen=True)
+class TexturePyramid:
+    """Periodic texture and its 2x2 box-filtered mip levels.
+
+    Attributes
+    ----------
+    levels : float32 (S / 2**l, S / 2**l) arrays, level 0 finest, values ~[0, 1].
+    texel_m : size of a level-0 texel on the surface (m).
+    """
+
+    levels: tuple[np.ndarray, ...]
+    texel_m: float
+
+
+@dataclass(frozen=True)
+class BoxWorld:
+    """Ground plane and boxes standing on it (world frame: z up).
+
+    Attributes
+    ----------
+    ground_z_m : height of the ground plane.
+    center_xy_m : (M, 2) box centres. yaw_rad : (M,) rotation about z.
+    half_xy_m : (M, 2) half length (local x) and half width (local y). height_m : (M,).
+    tex_offset_m : (M, 2) offset of the box's texture coordinates.
+    albedo : (M,) brightness factor of each box.
+    ground, facade : texture pyramids. sun_dir : (3,) unit direction towards the light.
+    """
+
+    ground_z_m: float
+    center_xy_m: np.ndarray
+    yaw_rad: np.ndarray
+    half_xy_m: np.ndarray
+    height_m: np.ndarray
+    tex_offset_m: np.ndarray
+    albedo: np.ndarray
+    ground: TexturePyramid
+    facade: TexturePyramid
+    sun_dir: np.ndarray
+
+
+def make_pyramid(tex: np.ndarray, texel_m: float, n_levels: int = 8) -> TexturePyramid:
+    """Mip pyramid of a periodic square texture with power-of-two size (2x2 means)."""
+    levels = [np.ascontiguousarray(tex, dtype=np.float32)]
+    while len(levels) < n_levels and levels[-1].shape[0] >= 8:
+        a = levels[-1]
+        s = a.shape[0] // 2
+        levels.append(np.ascontiguousarray(a.reshape(s, 2, s, 2).mean(axis=(1, 3))))
+    return TexturePyramid(tuple(levels), float(texel_m))
+
+
+def fractal_texture(size: int, rng: np.random.Generator, beta: float = 1.0,
+                    min_period_px: float = 2.5) -> np.ndarray:
+    """Periodic multi-scale noise: white noise shaped by ``|f|^-beta`` in the Fourier
+    domain, no energy above ``1 / min_period_px``; zero mean, unit std, (size, size)."""
+    white = rng.standard_normal((size, size), dtype=np.float32)
+    f = scipy.fft.rfft2(white)
+    fy = np.fft.fftfreq(size).astype(np.float32)[:, None]
+    fx = np.fft.rfftfreq(size).astype(np.float32)[None, :]
+    fr = np.hypot(fx, fy)
+    fr[0, 0] = 1.0
+    gain = fr ** (-beta) * (fr < 1.0 / min_period_px)
+    gain[0, 0] = 0.0
+    out = scipy.fft.irfft2(f * gain, s=(size, size))
+    return out / out.std()
+
+
+def _remap_level(tex: np.ndarray, scale: float, u_m: np.ndarray, v_m: np.ndarray) -> np.ndarray:
+    """Bilinear lookup of one mip level at surface coordinates (m), periodic."""
+    s = tex.shape[0]
+    mx = (u_m * np.float32(scale) - np.float32(0.5)).astype(np.float32, copy=False)
+    my = (v_m * np.float32(scale) - np.float32(0.5)).astype(np.float32, copy=False)
+    mx -= np.floor(mx / s) * s
+    my -= np.floor(my / s) * s
+    cols = 4096
+    rows = -(-len(mx) // cols)
+    pad = rows * cols - len(mx)
+    mx = np.pad(mx, (0, pad)).reshape(rows, cols)
+    my = np.pad(my, (0, pad)).reshape(rows, cols)
+    val = cv2.remap(tex, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+    return val.reshape(-1)[: len(u_m)]
+
+
+def _sample(pyr: TexturePyramid, u_m: np.ndarray, v_m: np.ndarray, lod: np.ndarray) -> np.ndarray:
+    """Trilinear texture lookup at flat surface coordinates (m) with mip level ``lod``."""
+    n_lvl = len(pyr.levels)
+    lod = np.clip(lod, 0.0, n_lvl - 1.0).astype(np.float32)
+    lo = np.minimum(lod.astype(np.int8), max(n_lvl - 2, 0))
+    frac = lod - lo
+    out = np.empty(len(lod), np.float32)
+    for lvl in range(n_lvl):
+        sel = np.flatnonzero(lo == lvl)
+        if not len(sel):
+            continue
+        u, v = u_m[sel], v_m[sel]
+        sc = 1.0 / (pyr.texel_m * 2.0**lvl)
+        v0 = _remap_level(pyr.levels[lvl], sc, u, v)
+        if lvl + 1 < n_lvl:
+            v1 = _remap_level(pyr.levels[lvl + 1], sc / 2, u, v)
+            v0 += frac[sel] * (v1 - v0)
+        out[sel] = v0
+    return out
+
+
+def _box_rect(world: BoxWorld, k: int, R_cw: np.ndarray, t_cw: np.ndarray, K: np.ndarray,
+              size: tuple[int, int]) -> tuple[int, int, int, int] | None:
+    """Pixel rectangle ``(u0, u1, v0, v1)`` (exclusive ends) covering box ``k``, or None."""
+    c, s = np.cos(world.yaw_rad[k]), np.sin(world.yaw_rad[k])
+    hx, hy = world.half_xy_m[k]
+    lx = np.array([-hx, hx, hx, -hx] * 2)
+    ly = np.array([-hy, -hy, hy, hy] * 2)
+    z0 = world.ground_z_m
+    zz = np.array([z0] * 4 + [z0 + world.height_m[k]] * 4)
+    X = np.stack([world.center_xy_m[k, 0] + c * lx - s * ly,
+                  world.center_xy_m[k, 1] + s * lx + c * ly, zz], axis=1)
+    P = X @ R_cw.T + t_cw
+    front = P[:, 2] > _NEAR_M
+    if not front.any():
+        return None
+    pts = [P[front]]
+    edges = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4),
+             (0, 4), (1, 5), (2, 6), (3, 7)]
+    for a, b in edges:
+        if front[a] != front[b]:
+            lam = (_NEAR_M - P[a, 2]) / (P[b, 2] - P[a, 2])
+            pts.append((P[a] + lam * (P[b] - P[a]))[None])
+    Q = np.concatenate(pts)
+    uv = Q[:, :2] / Q[:, 2:3] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    w, h = size
+    u0, v0 = np.floor(uv.min(axis=0)).astype(int)
+    u1, v1 = np.ceil(uv.max(axis=0)).astype(int) + 1
+    u0, u1, v0, v1 = max(u0, 0), min(u1, w), max(v0, 0), min(v1, h)
+    if u0 >= u1 or v0 >= v1:
+        return None
+    return u0, u1, v0, v1
+
+
+def _hit_boxes(world: BoxWorld, o: np.ndarray, d: np.ndarray, T_cam_world: np.ndarray,
+               K: np.ndarray, size: tuple[int, int]) -> tuple[np.ndarray, ...]:
+    """Nearest box hit per pixel: depth (inf = none), box id, face (0: x, 1: y, 2: top)."""
+    w, h = size
+    depth = np.full((h, w), np.inf, np.float32)
+    box_id = np.full((h, w), -1, np.int32)
+    face = np.zeros((h, w), np.int8)
+    R_cw, t_cw = T_cam_world[:3, :3], T_cam_world[:3, 3]
+    z0 = world.ground_z_m
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for k in range(len(world.yaw_rad)):
+            rect = _box_rect(world, k, R_cw, t_cw, K, size)
+            if rect is None:
+                continue
+            u0, u1, v0, v1 = rect
+            dx, dy, dz = (a[v0:v1, u0:u1] for a in d)
+            c, s = np.float32(np.cos(world.yaw_rad[k])), np.float32(np.sin(world.yaw_rad[k]))
+            ox, oy = (float(v) for v in o[:2] - world.center_xy_m[k])
+            olx, oly = float(c * ox + s * oy), float(-s * ox + c * oy)
+            dlx, dly = c * dx + s * dy, -s * dx + c * dy
+            hx, hy = (float(v) for v in world.half_xy_m[k])
+            oz, top = float(z0 - o[2]), float(z0 + world.height_m[k] - o[2])
+            ax, bx = (-hx - olx) / dlx, (hx - olx) / dlx
+            ay, by = (-hy - oly) / dly, (hy - oly) / dly
+            az, bz = oz / dz, top / dz
+            nx, ny, nz = np.minimum(ax, bx), np.minimum(ay, by), np.minimum(az, bz)
+            t_near = np.maximum(np.maximum(nx, ny), nz)
+            t_far = np.minimum(np.minimum(np.maximum(ax, bx), np.maximum(ay, by)),
+                               np.maximum(az, bz))
+            best = depth[v0:v1, u0:u1]
+            m = (t_near <= t_far) & (t_near > 0) & (t_near < best)
+            if not m.any():
+                continue
+            best[m] = t_near[m]
+            box_id[v0:v1, u0:u1][m] = k
+            f = np.where(nx[m] >= ny[m], np.where(nx[m] >= nz[m], 0, 2),
+                         np.where(ny[m] >= nz[m], 1, 2))
+            face[v0:v1, u0:u1][m] = f
+    return depth, box_id, face
+
+
+def _shade_boxes(world: BoxWorld, o: np.ndarray, d: tuple[np.ndarray, ...], t: np.ndarray,
+                 ids: np.ndarray, face: np.ndarray, fx: float) -> np.ndarray:
+    """Intensities (0..1) of box hits given flat arrays of depth, id, face and ray dirs."""
+    f32 = np.float32
+    dx, dy, dz = d
+    px, py, pz = (float(o[i]) + t * d[i] for i in range(3))
+    c = np.cos(world.yaw_rad).astype(f32)[ids]
+    s = np.sin(world.yaw_rad).astype(f32)[ids]
+    ex = px - world.center_xy_m[:, 0].astype(f32)[ids]
+    ey = py - world.center_xy_m[:, 1].astype(f32)[ids]
+    lx, ly = c * ex + s * ey, s * -ex + c * ey
+    is_x, is_top = face == 0, face == 2
+    u = np.where(is_x, ly, lx) + world.tex_offset_m[:, 0].astype(f32)[ids] + f32(37.0) * face
+    v = np.where(is_top, ly, pz - f32(world.ground_z_m)) + world.tex_offset_m[:, 1].astype(f32)[ids]
+    ndl = np.abs(np.where(is_x, c * dx + s * dy, np.where(is_top, dz, c * dy - s * dx)))
+    lod = np.log2(t / (f32(fx * world.facade.texel_m) * np.sqrt(np.maximum(ndl, f32(1e-6)))))
+    # Lambertian shade per box face: 0 +x, 1 -x, 2 +y, 3 -y, 4 top
+    yaw = world.yaw_rad[:, None] + np.array([0.0, np.pi, np.pi / 2, -np.pi / 2])
+    lam = np.cos(yaw) * world.sun_dir[0] + np.sin(yaw) * world.sun_dir[1]
+    lam = np.concatenate([lam, np.full((len(yaw), 1), world.sun_dir[2])], axis=1)
+    table = ((0.55 + 0.45 * np.clip(lam, 0.0, 1.0)) * world.albedo[:, None]).astype(f32)
+    side = np.where(is_x, lx < 0, ly < 0).astype(np.int8)
+    fidx = np.where(is_top, 4, 2 * face + side)
+    return table[ids, fidx] * _sample(world.facade, u, v, lod + f32(0.5))
+
+
+def render_view(world: BoxWorld, T_world_cam: np.ndarray, K: np.ndarray,
+                size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Render one rectified pinhole view.
+
+    Parameters
+    ----------
+    world : the scene.
+    T_world_cam : (4, 4) pose of the camera (x right, y down, z forward) in the world.
+    K : (3, 3) intrinsics (px). size : (width, height) in pixels.
+
+    Returns
+    -------
+    intensity : (H, W) float32, 0..1 (no sensor noise).
+    depth_m : (H, W) float32 z of the hit point in the camera frame (inf for the sky).
+    """
+    w, h = size
+    fx = float(K[0, 0])
+    xn = ((np.arange(w, dtype=np.float64) - K[0, 2]) / K[0, 0]).astype(np.float32)[None, :]
+    yn = ((np.arange(h, dtype=np.float64) - K[1, 2]) / K[1, 1]).astype(np.float32)[:, None]
+    R = T_world_cam[:3, :3].astype(np.float32)
+    o = T_world_cam[:3, 3]
+    d = tuple(R[i, 0] * xn + R[i, 1] * yn + R[i, 2] for i in range(3))
+    T_cam_world = np.linalg.inv(T_world_cam)
+    depth, ids, face = _hit_boxes(world, o, d, T_cam_world, K, size)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_g = np.where(d[2] < 0, float(world.ground_z_m - o[2]) / d[2], np.inf)
+    ground = t_g < depth
+    depth = np.where(ground, t_g, depth)
+    img = np.empty((h, w), np.float32)
+    # sky: smooth gradient with elevation (no texture)
+    elev = d[2] / np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+    img[:] = 0.62 + 0.3 * np.clip(elev, 0.0, 1.0)
+    g = np.flatnonzero(ground)
+    if len(g):
+        tg = depth.reshape(-1)[g]
+        gx = float(o[0]) + tg * d[0].reshape(-1)[g]
+        gy = float(o[1]) + tg * d[1].reshape(-1)[g]
+        ndl = np.abs(d[2].reshape(-1)[g])
+        lod = np.log2(tg / (np.float32(fx * world.ground.texel_m) * np.sqrt(ndl)))
+        img.reshape(-1)[g] = 0.85 * _sample(world.ground, gx, gy, lod + np.float32(0.5))
+    b = np.flatnonzero(~ground & (ids >= 0))
+    if len(b):
+        db = tuple(a.reshape(-1)[b] for a in d)
+        img.reshape(-1)[b] = _shade_boxes(world, o, db, depth.reshape(-1)[b],
+                                          ids.reshape(-1)[b], face.reshape(-1)[b], fx)
+    return img, depth

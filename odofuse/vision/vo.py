@@ -1,0 +1,387 @@
+"""Frame-to-frame stereo visual odometry, the thesis's recipe (ch. 3) and beyond.
+
+For each frame ``t`` the left image's keypoints are detected and described once (SIFT by
+default, ORB for the fast preset) and given a disparity (dense SGBM map by default, sparse
+row matching for the fast preset), hence a 3-D point in cam0 at ``t``. For each pair
+``(t, t+1)``:
+
+1. match descriptors ``t -> t+1`` (Lowe's ratio test, optionally mutual best);
+2. 3-D points at ``t`` with a valid depth in ``[min_depth_m, max_depth_m]`` and their matched
+   2-D keypoints at ``t+1`` go to ``cv2.solvePnPRansac`` with P3P hypotheses (4 points per
+   hypothesis) and inliers by reprojection error: this gives ``T_curr_prev``;
+3. **beyond** the thesis, the RANSAC pose is refined on all inliers: ``"lm"`` runs
+   ``cv2.solvePnPRefineLM``; ``"stereo_ba"`` (default) runs a two-frame stereo bundle
+   adjustment (pose and inlier points, reprojection in the left and right images of both
+   frames, Huber loss), which also uses the depth measured at ``t+1`` and removes most of the
+   bias of noisy stereo depth;
+4. a pair with too few matches or inliers (a black frame, a blur) is not an error: it is
+   marked failed and the previous relative motion is carried (constant velocity).
+
+``T_prev_curr`` is the pose of cam0 at ``t+1`` in cam0 at ``t`` (``inv(T_curr_prev)``).
+RANSAC draws from OpenCV's RNG, which is re-seeded from ``VoParams.seed`` before each pair,
+so a run is deterministic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import cv2
+import numpy as np
+
+from odofuse.core.geometry import chain_relative, inv_T, make_T
+from odofuse.core.types import StereoCalib
+from odofuse.data.sequence import StereoFrames
+from odofuse.errors import ConfigError, VisionError
+from odofuse.vision._features import Features, detect, empty_features, make_detector, match
+from odofuse.vision._stereo_ba import StereoObs, refine_stereo_ba, triangulate_rectified
+from odofuse.vision.depth import DepthParams, keypoint_disparity_px
+
+__all__ = ["VoParams", "VoResult", "run_vo", "run_vo_on_features", "empty_frame_features",
+           "estimate_pose_pnp", "FrameFeatures",
+           "frame_features", "estimate_pair"]
+
+_PNP_FLAGS = {
+    "P3P": cv2.SOLVEPNP_P3P,
+    "AP3P": cv2.SOLVEPNP_AP3P,
+    "ITERATIVE": cv2.SOLVEPNP_ITERATIVE,
+    "SQPNP": cv2.SOLVEPNP_SQPNP,
+    "EPNP": cv2.SOLVEPNP_EPNP,
+}
+
+
+@dataclass(frozen=True)
+class VoParams:
+    """Visual odometry settings.
+
+    Attributes
+    ----------
+    detector : ``"sift"`` (default) or ``"orb"``.
+    n_features : most keypoints kept per image (0: all, SIFT only).
+    ratio : Lowe's ratio test threshold (best / second-best distance).
+    mutual : keep a match only when it is also the best match backwards.
+    bucket_cell_px, bucket_per_cell : keep the strongest ``bucket_per_cell`` keypoints in each
+        square cell (spreads features over the image); 0 disables.
+    pnp : RANSAC minimal solver: ``"P3P"`` (default), ``"AP3P"``, ``"ITERATIVE"``,
+        ``"SQPNP"``, ``"EPNP"``.
+    reprojection_error_px : RANSAC inlier threshold (px), also the inlier threshold after
+        refinement.
+    iterations : RANSAC iterations. confidence : RANSAC confidence.
+    min_matches : fewer 3-D/2-D matches than this fails the pair.
+    min_inliers : fewer RANSAC inliers than this fails the pair.
+    refine : ``"none"`` (RANSAC pose), ``"lm"`` (``cv2.solvePnPRefineLM`` on the inliers,
+        default) or ``"stereo_ba"`` (two-frame stereo bundle adjustment on the inliers).
+    huber_px : robust loss scale of ``stereo_ba`` (px).
+    ba_max_nfev : evaluation budget of ``stereo_ba``.
+    min_depth_m : 3-D points nearer than this are not used (m).
+    max_depth_m : 3-D points farther than this are not used (m); ``None`` (default) means
+        ``max_depth_baselines * baseline``.
+    max_depth_baselines : the depth limit in stereo baselines when ``max_depth_m`` is None.
+        40 is ORB-SLAM2's "close point" rule (``ThDepth``): beyond about 40 baselines a
+        one-frame stereo depth is too uncertain to constrain the translation (on KITTI,
+        21.5 m, a disparity of 17.7 px). Far keypoints still serve as 2-D matches.
+    max_step_m : a relative translation longer than this (m per frame) fails the pair.
+    seed : seed of OpenCV's RNG before each pair's RANSAC.
+    """
+
+    detector: Literal["sift", "orb"] = "sift"
+    n_features: int = 3000
+    ratio: float = 0.8
+    mutual: bool = True
+    bucket_cell_px: int = 0
+    bucket_per_cell: int = 0
+    pnp: str = "P3P"
+    reprojection_error_px: float = 1.0
+    iterations: int = 300
+    confidence: float = 0.999
+    min_matches: int = 12
+    min_inliers: int = 10
+    refine: Literal["none", "lm", "stereo_ba"] = "lm"
+    huber_px: float = 1.0
+    ba_max_nfev: int = 20
+    min_depth_m: float = 1.0
+    max_depth_m: float | None = None
+    max_depth_baselines: float = 40.0
+    max_step_m: float = 5.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.detector not in ("sift", "orb"):
+            raise ConfigError(f"vo.detector: unknown {self.detector!r} (sift, orb)")
+        if self.pnp not in _PNP_FLAGS:
+            raise ConfigError(f"vo.pnp: unknown {self.pnp!r} ({', '.join(_PNP_FLAGS)})")
+        if self.refine not in ("none", "lm", "stereo_ba"):
+            raise ConfigError(f"vo.refine: unknown {self.refine!r} (none, lm, stereo_ba)")
+        if self.n_features < 0 or (self.detector == "orb" and self.n_features == 0):
+            raise ConfigError(f"vo.n_features: must be > 0 (>= 0 for SIFT), got {self.n_features}")
+        if not 0.0 < self.ratio <= 1.0:
+            raise ConfigError(f"vo.ratio: must be in (0, 1], got {self.ratio}")
+        if not 0.0 < self.confidence < 1.0:
+            raise ConfigError(f"vo.confidence: must be in (0, 1), got {self.confidence}")
+        if self.reprojection_error_px <= 0 or self.iterations <= 0:
+            raise ConfigError("vo.reprojection_error_px and vo.iterations must be > 0")
+        if self.min_inliers < 4 or self.min_matches < 4:
+            raise ConfigError("vo.min_inliers and vo.min_matches must be >= 4 (P3P + 1)")
+        hi = np.inf if self.max_depth_m is None else self.max_depth_m
+        if not 0.0 <= self.min_depth_m < hi or self.max_depth_baselines <= 0:
+            raise ConfigError(f"vo: need 0 <= min_depth_m < max_depth_m and "
+                              f"max_depth_baselines > 0, got {self.min_depth_m}, "
+                              f"{self.max_depth_m}, {self.max_depth_baselines}")
+
+    @classmethod
+    def thesis(cls) -> VoParams:
+        """The thesis's recipe: SIFT, ratio test, P3P-RANSAC, no refinement."""
+        return cls(mutual=False, refine="none", reprojection_error_px=2.0,
+                   max_depth_m=1e6, min_depth_m=0.0)
+
+    def depth_limit_m(self, baseline_m: float) -> float:
+        """The largest depth of a usable 3-D point (m) for a rig with this baseline."""
+        if self.max_depth_m is not None:
+            return float(self.max_depth_m)
+        return float(self.max_depth_baselines * baseline_m)
+
+    @classmethod
+    def fast(cls) -> VoParams:
+        """The fast preset (pair with :meth:`DepthParams.fast`): ORB 3000, no mutual check,
+        depth limit 60 baselines (sparse depth gives fewer 3-D points), LM refinement."""
+        return cls(detector="orb", n_features=3000, ratio=0.8, mutual=False,
+                   max_depth_baselines=60.0)
+
+    def with_(self, **changes: object) -> VoParams:
+        """A copy with some fields changed (validated)."""
+        return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class VoResult:
+    """Frame-to-frame VO over N frames.
+
+    Attributes
+    ----------
+    T_prev_curr : (N-1, 4, 4) pose of cam0 at ``t+1`` in cam0 at ``t``.
+    n_matches : (N-1,) descriptor matches with a valid 3-D point at ``t``.
+    n_inliers : (N-1,) RANSAC inliers (0 for a failed pair).
+    reproj_rms_px : (N-1,) RMS reprojection error of the inliers at ``t+1`` after refinement
+        (px), NaN for a failed pair.
+    failed : (N-1,) True where the pair failed and the previous motion was carried.
+    """
+
+    T_prev_curr: np.ndarray
+    n_matches: np.ndarray
+    n_inliers: np.ndarray
+    reproj_rms_px: np.ndarray
+    failed: np.ndarray
+
+    def __post_init__(self) -> None:
+        T = np.array(self.T_prev_curr, dtype=float).reshape(-1, 4, 4)
+        n = len(T)
+        arrays = {"n_matches": (self.n_matches, int), "n_inliers": (self.n_inliers, int),
+                  "reproj_rms_px": (self.reproj_rms_px, float), "failed": (self.failed, bool)}
+        if not np.all(np.isfinite(T)):
+            raise VisionError("VoResult: non-finite relative poses")
+        T.setflags(write=False)
+        object.__setattr__(self, "T_prev_curr", T)
+        for name, (value, dtype) in arrays.items():
+            arr = np.array(value, dtype=dtype).reshape(-1)
+            if len(arr) != n:
+                raise VisionError(f"VoResult.{name}: {len(arr)} values for {n} pairs")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+
+    def __len__(self) -> int:
+        return len(self.T_prev_curr)
+
+    @property
+    def n_failed(self) -> int:
+        """Number of failed pairs."""
+        return int(self.failed.sum())
+
+    def T_first_cam0(self) -> np.ndarray:
+        """(N, 4, 4) chained trajectory: pose of cam0 at each frame in cam0 at frame 0."""
+        return chain_relative(self.T_prev_curr)
+
+
+@dataclass(frozen=True)
+class FrameFeatures:
+    """Everything the VO keeps of one frame.
+
+    Attributes
+    ----------
+    feats : left keypoints (u, v) px and descriptors.
+    disp_px : (N,) disparity of each keypoint (px), NaN where stereo failed.
+    p_cam0_m : (N, 3) 3-D point of each keypoint in cam0 (m), NaN where no depth.
+    """
+
+    feats: Features
+    disp_px: np.ndarray
+    p_cam0_m: np.ndarray
+
+
+def frame_features(left: np.ndarray, right: np.ndarray, calib: StereoCalib, vo: VoParams,
+                   depth: DepthParams, detector: cv2.Feature2D | None = None) -> FrameFeatures:
+    """Detect, describe and triangulate the left keypoints of one stereo pair.
+
+    With sparse depth the right image's keypoints are detected too and matched along the row.
+    """
+    det = detector if detector is not None else make_detector(vo.detector, vo.n_features)
+    feats = detect(left, det, vo.detector, vo.bucket_cell_px, vo.bucket_per_cell)
+    if len(feats) == 0:
+        disp = np.zeros(0)
+    elif depth.method == "sparse":
+        right_feats = detect(right, det, vo.detector)
+        disp = keypoint_disparity_px(left, right, feats.uv_px, depth, feats.desc,
+                                     right_feats.uv_px, right_feats.desc)
+    else:
+        disp = keypoint_disparity_px(left, right, feats.uv_px, depth)
+    p = triangulate_rectified(feats.uv_px, disp, calib.K, calib.baseline_m)
+    return FrameFeatures(feats, disp, p)
+
+
+@dataclass(frozen=True)
+class _PairEstimate:
+    T_prev_curr: np.ndarray | None
+    n_matches: int
+    n_inliers: int
+    reproj_rms_px: float
+
+
+def estimate_pose_pnp(p_prev_m: np.ndarray, uv_curr_px: np.ndarray, K: np.ndarray,
+                      vo: VoParams) -> tuple[np.ndarray | None, np.ndarray]:
+    """P3P-RANSAC pose of the current camera from 3-D points of the previous one.
+
+    Parameters
+    ----------
+    p_prev_m : (M, 3) points in cam0 at ``t`` (m). uv_curr_px : (M, 2) their pixels at ``t+1``.
+    K : (3, 3) intrinsics. vo : RANSAC settings (``pnp``, ``reprojection_error_px``, ...).
+
+    Returns
+    -------
+    ``(T_curr_prev, inliers)``: the (4, 4) pose of cam0 at ``t`` in cam0 at ``t+1`` (None when
+    RANSAC fails) and the (K,) indices of the inliers. With ``refine="lm"`` the pose is refined
+    on the inliers by ``cv2.solvePnPRefineLM``.
+    """
+    obj = np.ascontiguousarray(p_prev_m, dtype=np.float64).reshape(-1, 1, 3)
+    img = np.ascontiguousarray(uv_curr_px, dtype=np.float64).reshape(-1, 1, 2)
+    Kc = np.asarray(K, dtype=np.float64)
+    if len(obj) < 4:
+        return None, np.zeros(0, dtype=int)
+    cv2.setRNGSeed(vo.seed)
+    ok, rvec, tvec, inl = cv2.solvePnPRansac(
+        obj, img, Kc, None, iterationsCount=vo.iterations,
+        reprojectionError=vo.reprojection_error_px, confidence=vo.confidence,
+        flags=_PNP_FLAGS[vo.pnp])
+    if not ok or inl is None or len(inl) < 4:
+        return None, np.zeros(0, dtype=int)
+    inliers = inl.reshape(-1).astype(int)
+    if vo.refine == "lm":
+        rvec, tvec = cv2.solvePnPRefineLM(obj[inliers], img[inliers], Kc, None, rvec, tvec)
+    R, _ = cv2.Rodrigues(rvec)
+    return make_T(R, tvec.reshape(3)), inliers
+
+
+def _reproj_rms(T_curr_prev: np.ndarray, p_prev_m: np.ndarray, uv_px: np.ndarray,
+                K: np.ndarray) -> float:
+    p = p_prev_m @ T_curr_prev[:3, :3].T + T_curr_prev[:3, 3]
+    uv = p @ K.T
+    uv = uv[:, :2] / uv[:, 2:3]
+    return float(np.sqrt(np.mean(np.sum((uv - uv_px) ** 2, axis=1))))
+
+
+def estimate_pair(prev: FrameFeatures, curr: FrameFeatures, calib: StereoCalib,
+                  vo: VoParams) -> _PairEstimate:
+    """Relative pose of one frame pair; ``T_prev_curr`` None when the pair fails."""
+    fail = _PairEstimate(None, 0, 0, np.nan)
+    if len(prev.feats) < vo.min_matches or len(curr.feats) < vo.min_matches:
+        return fail
+    z = prev.p_cam0_m[:, 2]
+    usable = np.isfinite(z) & (z >= vo.min_depth_m) & (z <= vo.depth_limit_m(calib.baseline_m))
+    ab = match(prev.feats.desc, curr.feats.desc, vo.detector == "orb", vo.ratio, vo.mutual)
+    ab = ab[usable[ab[:, 0]]] if len(ab) else ab
+    n_matches = len(ab)
+    if n_matches < vo.min_matches:
+        return _PairEstimate(None, n_matches, 0, np.nan)
+    p_prev = prev.p_cam0_m[ab[:, 0]]
+    uv_curr = curr.feats.uv_px[ab[:, 1]]
+    T_cp, inl = estimate_pose_pnp(p_prev, uv_curr, calib.K, vo)
+    if T_cp is None or len(inl) < vo.min_inliers:
+        return _PairEstimate(None, n_matches, len(inl), np.nan)
+    if vo.refine == "stereo_ba":
+        a, b = ab[inl, 0], ab[inl, 1]
+        T_cp, _ = refine_stereo_ba(
+            T_cp, p_prev[inl], StereoObs(prev.feats.uv_px[a], prev.disp_px[a]),
+            StereoObs(curr.feats.uv_px[b], curr.disp_px[b]), calib.K, calib.baseline_m,
+            huber_px=vo.huber_px, max_nfev=vo.ba_max_nfev)
+    rms = _reproj_rms(T_cp, p_prev[inl], uv_curr[inl], calib.K)
+    T_pc = inv_T(T_cp)
+    if not np.all(np.isfinite(T_pc)) or np.linalg.norm(T_pc[:3, 3]) > vo.max_step_m:
+        return _PairEstimate(None, n_matches, len(inl), np.nan)
+    return _PairEstimate(T_pc, n_matches, len(inl), rms)
+
+
+def run_vo(frames: StereoFrames, calib: StereoCalib, vo: VoParams, depth: DepthParams,
+           progress: Callable[[int], None] | None = None) -> VoResult:
+    """Stereo VO over all frames (see the module docstring).
+
+    Parameters
+    ----------
+    frames : rectified stereo pairs (cam0 left, cam1 right), N >= 2.
+    calib : rectified intrinsics and baseline.
+    vo, depth : settings.
+    progress : called with 1 after each frame is processed (e.g. ``tqdm.update``).
+
+    Returns
+    -------
+    :class:`VoResult` with N-1 relative poses; failed pairs carry the previous motion
+    (identity before the first success).
+    """
+    det = make_detector(vo.detector, vo.n_features)
+
+    def features(i: int, detector: cv2.Feature2D | None = det) -> FrameFeatures:
+        left, right = frames.pair(i)
+        return frame_features(left, right, calib, vo, depth, detector)
+
+    return run_vo_on_features(len(frames), features, calib, vo, progress)
+
+
+def empty_frame_features(detector: str) -> FrameFeatures:
+    """Features of a frame that yields nothing (a dropped frame): every pair with it fails."""
+    return FrameFeatures(empty_features(detector), np.zeros(0), np.zeros((0, 3)))
+
+
+def run_vo_on_features(n: int, features: Callable[..., FrameFeatures], calib: StereoCalib,
+                       vo: VoParams, progress: Callable[[int], None] | None = None) -> VoResult:
+    """The VO loop over a source of per-frame stereo features (see :func:`run_vo`).
+
+    Parameters
+    ----------
+    n : number of frames (>= 2).
+    features : ``features(i, detector)`` -> :class:`FrameFeatures` of frame ``i``; each frame
+        is asked for once, in order (the pipeline's ``depth`` step provides it).
+    """
+    if n < 2:
+        raise VisionError(f"run_vo: need at least 2 frames, got {n}")
+    det = make_detector(vo.detector, vo.n_features)
+    T_rel = np.empty((n - 1, 4, 4))
+    n_matches = np.zeros(n - 1, dtype=int)
+    n_inliers = np.zeros(n - 1, dtype=int)
+    rms = np.full(n - 1, np.nan)
+    failed = np.zeros(n - 1, dtype=bool)
+    last_motion = np.eye(4)
+    prev = None
+    for i in range(n):
+        curr = features(i, det)
+        if prev is not None:
+            est = estimate_pair(prev, curr, calib, vo)
+            k = i - 1
+            n_matches[k], n_inliers[k], rms[k] = est.n_matches, est.n_inliers, est.reproj_rms_px
+            if est.T_prev_curr is None:
+                failed[k] = True
+                T_rel[k] = last_motion
+            else:
+                T_rel[k] = last_motion = est.T_prev_curr
+        prev = curr
+        if progress is not None:
+            progress(1)
+    return VoResult(T_rel, n_matches, n_inliers, rms, failed)

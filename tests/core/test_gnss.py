@@ -1,0 +1,221 @@
+"""GPS sensor model: thesis Tables 2-3, the ENU -> local rotation, noise, course over ground."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from odofuse.core.geometry import rpy_from_rot, wrap_angle
+from odofuse.core.gnss import (
+    ACCURACY_UNITS,
+    CONVERSION,
+    SERVICE_ACCURACY_M,
+    GpsParams,
+    convert_accuracy,
+    course_over_ground,
+    enu_to_local,
+    gps_trajectory,
+    local_to_enu,
+    outage_mask,
+    sigma_per_axis_m,
+    simulate_gps,
+)
+from odofuse.core.types import GpsFixes
+from odofuse.errors import ConfigError
+
+# KITTI 2011_09_26 latitude/longitude, for synthetic fixes.
+_LLA0 = np.array([49.0, 8.45, 120.0])
+
+
+def _fixes(p_enu_m: np.ndarray, dt_s: float = 0.1) -> GpsFixes:
+    n = len(p_enu_m)
+    return GpsFixes(np.arange(n) * dt_s, np.tile(_LLA0, (n, 1)), p_enu_m)
+
+
+# --- Tables 2 and 3 -------------------------------------------------------------------------
+
+
+def test_table2_values() -> None:
+    assert dict(SERVICE_ACCURACY_M) == {"SPS": 1.5, "SBAS": 0.6, "DGPS": 0.4, "PPP": 0.1,
+                                        "RTK": 0.01}
+
+
+def test_table3_thesis_examples() -> None:
+    assert convert_accuracy(1.5, "CEP", "RMS") == pytest.approx(1.27, abs=0.005)
+    assert convert_accuracy(1.0, "R95", "RMS") == pytest.approx(0.409)
+    assert convert_accuracy(2.0, "RMS", "2DRMS") == pytest.approx(5.66)
+    assert CONVERSION["R99.7"]["2DRMS"] == 0.830
+
+
+@pytest.mark.parametrize("a", ACCURACY_UNITS)
+@pytest.mark.parametrize("b", ACCURACY_UNITS)
+def test_table3_there_and_back_is_identity_within_rounding(a: str, b: str) -> None:
+    assert convert_accuracy(convert_accuracy(1.0, a, b), b, a) == pytest.approx(1.0, abs=5e-3)
+    # going through RMS agrees with the direct entry (the table is one scale per measure)
+    via_rms = convert_accuracy(convert_accuracy(1.0, a, "RMS"), "RMS", b)
+    assert via_rms == pytest.approx(convert_accuracy(1.0, a, b), rel=5e-3)
+
+
+def test_table3_rms_row_matches_circular_normal_theory() -> None:
+    """RMS = per-axis sigma: CEP, R95, R99.7 are quantiles of a 2-D circular normal."""
+    expected = {
+        "CEP": np.sqrt(chi2.ppf(0.5, 2)),
+        "DRMS": np.sqrt(2.0),
+        "R95": np.sqrt(chi2.ppf(0.95, 2)),
+        "2DRMS": 2.0 * np.sqrt(2.0),
+        "R99.7": np.sqrt(chi2.ppf(0.997, 2)),
+    }
+    for unit, factor in expected.items():
+        assert CONVERSION["RMS"][unit] == pytest.approx(factor, abs=0.01)
+
+
+def test_units_are_case_insensitive() -> None:
+    assert convert_accuracy(1.0, "r95", "rms") == convert_accuracy(1.0, "R95", "RMS")
+
+
+def test_unknown_unit_names_the_key_and_the_allowed_values() -> None:
+    with pytest.raises(ConfigError, match=r"gps\.accuracy_unit.*'CEP50'.*RMS, CEP, DRMS"):
+        convert_accuracy(1.0, "CEP50", "RMS")
+    with pytest.raises(ConfigError, match=r"gps\.accuracy_unit"):
+        sigma_per_axis_m("SPS", "sigma")
+
+
+def test_unknown_service_names_the_key_and_the_allowed_values() -> None:
+    with pytest.raises(ConfigError, match=r"gps\.service.*'GLONASS'.*SPS, SBAS, DGPS, PPP, RTK"):
+        sigma_per_axis_m("GLONASS", "RMS")
+    with pytest.raises(ConfigError, match=r"gps\.service"):
+        GpsParams(service="L5")
+
+
+def test_sigma_per_axis() -> None:
+    assert sigma_per_axis_m("SPS", "RMS") == 1.5
+    assert sigma_per_axis_m("sps", "CEP") == pytest.approx(1.5 * 0.849)
+    assert sigma_per_axis_m("RTK", "R95") == pytest.approx(0.01 * 0.409)
+    assert sigma_per_axis_m("SPS", "CEP", sigma_m=0.3) == 0.3
+    with pytest.raises(ConfigError, match=r"gps\.sigma_m"):
+        sigma_per_axis_m("SPS", "RMS", sigma_m=-1.0)
+
+
+# --- ENU -> local ---------------------------------------------------------------------------
+
+
+def test_enu_to_local_is_the_thesis_formula() -> None:
+    theta = 0.3
+    e, n, u = 3.0, -2.0, 1.5
+    L, M, U = enu_to_local(np.array([e, n, u]), theta)
+    assert L == pytest.approx(e * np.cos(theta) - n * np.sin(theta))
+    assert M == pytest.approx(e * np.sin(theta) + n * np.cos(theta))
+    assert U == u
+
+
+def test_enu_local_round_trip_and_norm() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        p = rng.normal(scale=100.0, size=(50, 3))
+        theta = rng.uniform(-np.pi, np.pi)
+        q = enu_to_local(p, theta)
+        np.testing.assert_allclose(np.linalg.norm(q, axis=1), np.linalg.norm(p, axis=1))
+        np.testing.assert_allclose(local_to_enu(q, theta), p, atol=1e-9)
+
+
+# --- parameters, simulation -----------------------------------------------------------------
+
+
+def test_gps_params_validate() -> None:
+    p = GpsParams()
+    assert (p.service, p.accuracy_unit, p.sigma_m) == ("SPS", "RMS", None)
+    np.testing.assert_allclose(p.sigma_enu_m, [1.5, 1.5, 2.25])
+    with pytest.raises(ConfigError, match=r"gps\.outages_s"):
+        GpsParams(outages_s=((5.0, 2.0),))
+    with pytest.raises(ConfigError, match=r"gps\.vertical_factor"):
+        GpsParams(vertical_factor=-1.0)
+
+
+def test_simulate_gps_noise_statistics_and_seed() -> None:
+    truth = _fixes(np.zeros((20000, 3)))
+    params = GpsParams(service="DGPS", accuracy_unit="CEP")
+    a = simulate_gps(truth, params, np.random.default_rng(7))
+    b = simulate_gps(truth, params, np.random.default_rng(7))
+    c = simulate_gps(truth, params, np.random.default_rng(8))
+    np.testing.assert_array_equal(a.p_enu_m, b.p_enu_m)
+    assert not np.allclose(a.p_enu_m, c.p_enu_m)
+    sigma = 0.4 * 0.849
+    std = a.p_enu_m.std(axis=0)
+    np.testing.assert_allclose(std, [sigma, sigma, 1.5 * sigma], rtol=0.03)
+    np.testing.assert_allclose(a.p_enu_m.mean(axis=0), 0.0, atol=0.02)
+    # noise is white: no correlation between consecutive fixes
+    e = a.p_enu_m[:, 0]
+    assert abs(np.corrcoef(e[:-1], e[1:])[0, 1]) < 0.03
+
+
+def test_simulate_gps_moves_lla_with_enu() -> None:
+    geodesy = pytest.importorskip("odofuse.core.geodesy")
+    truth = _fixes(np.zeros((200, 3)))
+    noisy = simulate_gps(truth, GpsParams(sigma_m=5.0), np.random.default_rng(1))
+    back = geodesy.lla_to_enu(noisy.lla_deg_deg_m, _LLA0)
+    np.testing.assert_allclose(back, noisy.p_enu_m, atol=1e-3)
+
+
+def test_outages_remove_fixes_without_changing_the_others() -> None:
+    truth = _fixes(np.zeros((100, 3)))
+    full = simulate_gps(truth, GpsParams(), np.random.default_rng(0))
+    cut = simulate_gps(truth, GpsParams(outages_s=((2.0, 3.0), (8.0, 100.0))),
+                       np.random.default_rng(0))
+    keep = ~outage_mask(truth.t_s, ((2.0, 3.0), (8.0, 100.0)))
+    assert len(cut) == keep.sum() == 100 - 10 - 20
+    assert not np.any((cut.t_s >= 2.0 - 1e-9) & (cut.t_s < 3.0 - 1e-9))
+    np.testing.assert_array_equal(cut.p_enu_m, full.p_enu_m[keep])
+
+
+# --- course over ground, GPS-alone track -----------------------------------------------------
+
+
+def _circle(n: int = 400, radius_m: float = 50.0, speed_mps: float = 10.0):
+    t = np.arange(n) * 0.1
+    ang = speed_mps / radius_m * t
+    p = np.stack([radius_m * np.sin(ang), radius_m * (1 - np.cos(ang)), np.zeros(n)], axis=1)
+    return t, p, ang  # heading = ang (starts east, turns left)
+
+
+def test_course_over_ground_on_a_circle() -> None:
+    t, p, heading = _circle()
+    yaw, v = course_over_ground(t, p, window_s=2.0, min_speed_mps=2.0)
+    inner = slice(20, -20)  # full windows
+    assert np.abs(wrap_angle(yaw[inner] - heading[inner])).max() < 1e-9
+    # the LS slope over a symmetric window on a circle is slightly below the speed
+    np.testing.assert_allclose(np.hypot(v[inner, 0], v[inner, 1]), 10.0, rtol=0.01)
+
+
+def test_course_is_held_while_slow() -> None:
+    t = np.arange(100) * 0.1
+    p = np.zeros((100, 3))
+    p[:50, 1] = 10.0 * t[:50]  # north at 10 m/s, then stopped
+    p[50:, 1] = p[49, 1]
+    yaw, _ = course_over_ground(t, p, window_s=1.0, min_speed_mps=2.0)
+    np.testing.assert_allclose(yaw, np.pi / 2, atol=1e-9)
+    yaw0, _ = course_over_ground(t, np.zeros((100, 3)))
+    np.testing.assert_array_equal(yaw0, 0.0)
+
+
+def test_gps_trajectory_frames_and_noisy_heading() -> None:
+    t, p, heading = _circle(n=600)
+    noisy = simulate_gps(_fixes(p), GpsParams(), np.random.default_rng(11))
+    traj = gps_trajectory(noisy)
+    assert (traj.world, traj.body) == ("level", "imu")
+    np.testing.assert_array_equal(traj.p_world_m, noisy.p_enu_m)
+    rpy = rpy_from_rot(traj.R_world_body)
+    np.testing.assert_allclose(rpy[:, :2], 0.0, atol=1e-12)
+    err = wrap_angle(rpy[20:-20, 2] - heading[20:-20])
+    assert np.degrees(np.std(err)) < 5.0  # SPS noise, 2 s window, 10 m/s
+
+
+@pytest.mark.kitti
+def test_gps_trajectory_yaw_on_drive_0020(kitti_root) -> None:
+    from tests.core.test_imu import load_raw
+
+    d = load_raw(kitti_root, "2011_09_30", "0020")
+    traj = gps_trajectory(simulate_gps(d.gps, GpsParams(), np.random.default_rng(0)))
+    yaw_gt = rpy_from_rot(d.ground_truth.R_world_body)[:, 2]
+    err = np.degrees(wrap_angle(rpy_from_rot(traj.R_world_body)[:, 2] - yaw_gt))
+    assert np.median(np.abs(err)) < 3.0

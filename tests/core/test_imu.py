@@ -1,0 +1,363 @@
+"""IMU dead reckoning: synthetic strapdown checks, rest/bias, initial state, real KITTI drives."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from odofuse.core.geometry import (
+    make_T,
+    rot_from_rpy,
+    rpy_from_rot,
+    so3_exp,
+    wrap_angle,
+)
+from odofuse.core.gnss import GpsParams, simulate_gps
+from odofuse.core.imu import (
+    ImuParams,
+    InitialState,
+    dead_reckon,
+    detect_rest_interval,
+    estimate_bias,
+    initial_state,
+    integrate_imu,
+    level_attitude,
+    rest_interval_from_seconds,
+    run_dead_reckoning,
+)
+from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
+from odofuse.errors import ConfigError, FusionError, MissingDataError
+
+G = 9.81
+E_UP = np.array([0.0, 0.0, 1.0])
+
+
+# --- real data helper (also used by test_gnss / test_sigma) ---------------------------------
+
+
+@dataclass(frozen=True)
+class RawDrive:
+    imu: ImuSamples
+    gps: GpsFixes
+    ground_truth: Trajectory  # T_level_imu
+    v_enu_mps: np.ndarray
+
+
+def _private_parser(root: Path, date: str, drive: str) -> RawDrive:
+    """Fallback OXTS reader (devkit Mercator) for when the data layer cannot be imported."""
+    oxts = root / "raw" / date / f"{date}_drive_{drive}_sync" / "oxts"
+    rec = np.array([np.loadtxt(f) for f in sorted((oxts / "data").glob("*.txt"))])
+    t = []
+    for line in (oxts / "timestamps.txt").read_text().split("\n"):
+        if line.strip():
+            h, m, s = line.split()[1].split(":")
+            t.append(int(h) * 3600 + int(m) * 60 + float(s))
+    t_s = np.array(t) - t[0]
+    lat, lon = np.radians(rec[:, 0]), np.radians(rec[:, 1])
+    er, scale = 6378137.0, np.cos(lat[0])
+    p = np.stack([scale * er * lon, scale * er * np.log(np.tan(np.pi / 4 + lat / 2)), rec[:, 2]],
+                 axis=1)
+    p -= p[0]
+    gt = Trajectory(t_s, make_T(rot_from_rpy(*rec[:, 3:6].T), p), "level", "imu")
+    return RawDrive(ImuSamples(t_s, rec[:, 11:14], rec[:, 17:20]),
+                    GpsFixes(t_s, rec[:, :3], p), gt, rec[:, [7, 6, 10]])
+
+
+@lru_cache(maxsize=4)
+def _load_cached(root: str, date: str, drive: str) -> RawDrive:
+    try:
+        from odofuse.data.loaders import load_kitti_raw
+    except ImportError:  # data layer still being written
+        return _private_parser(Path(root), date, drive)
+    seq = load_kitti_raw(Path(root) / "raw", date, drive)
+    return RawDrive(seq.imu, seq.gps, seq.ground_truth, np.asarray(seq.oxts.v_enu_mps))
+
+
+def load_raw(kitti_root: Path, date: str, drive: str) -> RawDrive:
+    """IMU, true GPS, ground truth ``T_level_imu`` and OXTS velocity of a raw drive."""
+    return _load_cached(str(kitti_root), date, drive)
+
+
+def error_at_m(traj: Trajectory, gt: Trajectory, t_s: float) -> float:
+    j = int(np.argmin(np.abs(gt.t_s - t_s)))
+    return float(np.linalg.norm(traj.p_world_m[j] - gt.p_world_m[j]))
+
+
+# --- synthetic IMU ------------------------------------------------------------------------
+
+
+def _imu_from_world(t_s, R_level_imu, a_level_mps2, w_body_radps) -> ImuSamples:
+    """Ideal specific force and rate of a body with attitude R, level acceleration a."""
+    f = np.einsum("nji,nj->ni", R_level_imu, a_level_mps2 + G * E_UP)
+    return ImuSamples(t_s, f, w_body_radps)
+
+
+def test_params_validate_and_name_the_key() -> None:
+    with pytest.raises(ConfigError, match=r"imu\.bias.*rest, none"):
+        ImuParams(bias="mean")
+    with pytest.raises(ConfigError, match=r"imu\.init_source"):
+        ImuParams(init_source="oracle")
+    with pytest.raises(ConfigError, match=r"imu\.integration"):
+        ImuParams(integration="rk4")
+    with pytest.raises(ConfigError, match=r"imu\.rest_s"):
+        ImuParams(rest_s=-1.0)
+    assert ImuParams().init_source == "gps"
+
+
+def test_initial_state_validates() -> None:
+    with pytest.raises(FusionError):
+        InitialState(np.zeros(3), np.zeros(3), 2 * np.eye(3), "rest")
+    with pytest.raises(FusionError):
+        InitialState(np.zeros(2), np.zeros(3), np.eye(3), "rest")
+
+
+def test_one_step_at_rest_stays_put() -> None:
+    imu = ImuSamples([0.0, 0.1], [[0, 0, G], [0, 0, G]], np.zeros((2, 3)))
+    init = InitialState(np.array([1.0, 2.0, 3.0]), np.zeros(3), np.eye(3), "rest")
+    traj = dead_reckon(imu, init, np.zeros(3), np.zeros(3), ImuParams())
+    np.testing.assert_allclose(traj.T_world_body[1], traj.T_world_body[0], atol=1e-15)
+    assert (traj.world, traj.body) == ("level", "imu")
+
+
+def test_tilted_rest_stays_put_for_a_minute() -> None:
+    rng = np.random.default_rng(0)
+    R0 = rot_from_rpy(*rng.uniform(-0.3, 0.3, 3))[0]
+    n = 601
+    t = np.arange(n) * 0.1
+    imu = _imu_from_world(t, np.tile(R0, (n, 1, 1)), np.zeros((n, 3)), np.zeros((n, 3)))
+    init = InitialState(np.zeros(3), np.zeros(3), R0, "rest")
+    traj = dead_reckon(imu, init, np.zeros(3), np.zeros(3), ImuParams())
+    assert np.abs(traj.p_world_m).max() < 1e-9
+
+
+def test_constant_rate_attitude_is_exact() -> None:
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        w = rng.normal(scale=0.3, size=3)
+        R0 = so3_exp(rng.normal(size=3))
+        t = np.sort(rng.uniform(0, 20, 200))  # irregular steps
+        R, _, _ = integrate_imu(t, np.zeros((200, 3)), np.tile(w, (200, 1)), R0, np.zeros(3),
+                                np.zeros(3), gravity_mps2=0.0)
+        expected = R0 @ so3_exp(np.outer(t - t[0], w))
+        assert np.abs(R - expected).max() < 1e-9
+
+
+def test_constant_acceleration_integrates_to_the_parabola() -> None:
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        a = rng.normal(size=3)
+        v0 = rng.normal(scale=5.0, size=3)
+        R0 = so3_exp(rng.normal(size=3))
+        n = 101
+        t = np.arange(n) * 0.1
+        imu = _imu_from_world(t, np.tile(R0, (n, 1, 1)), np.tile(a, (n, 1)), np.zeros((n, 3)))
+        init = InitialState(np.zeros(3), v0, R0, "rest")
+        traj = dead_reckon(imu, init, np.zeros(3), np.zeros(3), ImuParams())
+        expected = v0 * t[:, None] + 0.5 * a * t[:, None] ** 2
+        np.testing.assert_allclose(traj.p_world_m, expected, atol=1e-9)
+        # the thesis's p += v dt is off by 0.5 a dt t
+        thesis = dead_reckon(imu, init, np.zeros(3), np.zeros(3),
+                             ImuParams(integration="thesis"))
+        np.testing.assert_allclose(thesis.p_world_m - expected,
+                                   0.5 * a * 0.1 * t[:, None], atol=1e-9)
+
+
+def test_constant_turn_rate_integrates_to_the_circle() -> None:
+    """Car at constant speed and yaw rate: body accel (0, v w, g), rate (0, 0, w)."""
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        v, w = rng.uniform(5, 20), rng.uniform(-0.3, 0.3)
+        yaw0 = rng.uniform(-np.pi, np.pi)
+        n = 301
+        t = np.arange(n) * 0.1  # 30 s at 10 Hz
+        f = np.tile([0.0, v * w, G], (n, 1))
+        imu = ImuSamples(t, f, np.tile([0.0, 0.0, w], (n, 1)))
+        R0 = rot_from_rpy(0.0, 0.0, yaw0)[0]
+        init = InitialState(np.zeros(3), R0 @ [v, 0, 0], R0, "rest")
+        traj = dead_reckon(imu, init, np.zeros(3), np.zeros(3), ImuParams())
+        local = np.stack([v / w * np.sin(w * t), v / w * (1 - np.cos(w * t)), 0 * t], axis=1)
+        expected = local @ R0.T
+        err = np.linalg.norm(traj.p_world_m - expected, axis=1)
+        path_m = v * t[-1]
+        assert err.max() < 2e-3 * path_m  # 10 Hz trapezoid: O(dt^2) per unit time
+        yaw = rpy_from_rot(traj.R_world_body)[:, 2]
+        assert np.abs(wrap_angle(yaw - yaw0 - w * t)).max() < 1e-9
+
+
+def test_biases_are_removed() -> None:
+    rng = np.random.default_rng(4)
+    n = 200
+    t = np.arange(n) * 0.1
+    b_a, b_g = rng.normal(scale=0.1, size=3), rng.normal(scale=0.01, size=3)
+    imu = ImuSamples(t, np.tile([0, 0, G], (n, 1)) + b_a, np.tile(b_g, (n, 1)))
+    init = InitialState(np.zeros(3), np.zeros(3), np.eye(3), "rest")
+    clean = dead_reckon(imu, init, b_a, b_g, ImuParams())
+    raw = dead_reckon(imu, init, np.zeros(3), np.zeros(3), ImuParams())
+    assert np.abs(clean.p_world_m).max() < 1e-9
+    assert np.abs(raw.p_world_m).max() > 1.0
+
+
+def test_dead_reckoning_is_fast() -> None:
+    rng = np.random.default_rng(5)
+    n = 10_000
+    imu = ImuSamples(np.arange(n) * 0.01, rng.normal(size=(n, 3)) + [0, 0, G],
+                     rng.normal(scale=0.1, size=(n, 3)))
+    init = InitialState(np.zeros(3), np.zeros(3), np.eye(3), "rest")
+    t0 = time.perf_counter()
+    dead_reckon(imu, init, np.zeros(3), np.zeros(3), ImuParams())
+    assert time.perf_counter() - t0 < 1.0  # typically ~0.03 s
+
+
+# --- rest, levelling, bias ----------------------------------------------------------------
+
+
+def _rest_then_drive(rest_s: float, rng: np.random.Generator, n: int = 300) -> ImuSamples:
+    t = np.arange(n) * 0.1
+    f = np.tile([0.0, 0.0, G], (n, 1)) + rng.normal(scale=0.01, size=(n, 3))
+    w = rng.normal(scale=3e-4, size=(n, 3))
+    moving = t >= rest_s
+    f[moving] += rng.normal(scale=0.5, size=(moving.sum(), 3)) + [1.0, 0.0, 0.0]
+    w[moving] += rng.normal(scale=0.02, size=(moving.sum(), 3))
+    return ImuSamples(t, f, w)
+
+
+def test_detect_rest_interval() -> None:
+    rng = np.random.default_rng(6)
+    imu = _rest_then_drive(7.0, rng)
+    i0, i1 = detect_rest_interval(imu)
+    assert i0 == 0 and 6.0 <= imu.t_s[i1 - 1] < 7.0
+    moving = _rest_then_drive(0.0, rng)
+    assert detect_rest_interval(moving) is None
+    assert rest_interval_from_seconds(imu, 2.0) == (0, 21)
+    with pytest.raises(ConfigError, match=r"imu\.rest_s"):
+        rest_interval_from_seconds(imu, 0.01)
+
+
+def test_level_attitude_recovers_roll_pitch() -> None:
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        rpy = rng.uniform([-0.5, -0.5, -np.pi], [0.5, 0.5, np.pi])
+        R = rot_from_rpy(*rpy)[0]
+        R_est = level_attitude(R.T @ (G * E_UP), yaw_rad=rpy[2])
+        assert np.abs(R_est - R).max() < 1e-12
+
+
+def test_estimate_bias_at_rest() -> None:
+    rng = np.random.default_rng(8)
+    R = rot_from_rpy(0.03, -0.02, 1.0)[0]
+    b_g = np.array([1e-3, -2e-3, 5e-4])
+    scale_err = 0.05  # accelerometer bias along gravity: observable
+    n = 100
+    f = np.tile(R.T @ ((G + scale_err) * E_UP), (n, 1)) + rng.normal(scale=1e-3, size=(n, 3))
+    imu = ImuSamples(np.arange(n) * 0.1, f, b_g + rng.normal(scale=1e-5, size=(n, 3)))
+    b_a, b_g_est, R0 = estimate_bias(imu, 0, n, G)
+    np.testing.assert_allclose(b_g_est, b_g, atol=1e-5)
+    np.testing.assert_allclose(b_a, R.T @ (scale_err * E_UP), atol=1e-3)
+    np.testing.assert_allclose(rpy_from_rot(R0)[0, :2], [0.03, -0.02], atol=1e-3)
+    # thesis: level assumed, the tilt goes into the bias
+    b_a_thesis, _, R_id = estimate_bias(imu, 0, n, G, level=False)
+    np.testing.assert_allclose(b_a_thesis, f.mean(axis=0) - G * E_UP)
+    np.testing.assert_array_equal(R_id, np.eye(3))
+    with pytest.raises(FusionError):
+        estimate_bias(imu, 5, 5)
+
+
+# --- initial state ------------------------------------------------------------------------
+
+
+def _straight_drive(speed_mps=12.0, yaw=0.7, n=300):
+    t = np.arange(n) * 0.1
+    R = rot_from_rpy(0.0, 0.0, yaw)[0]
+    v = R @ [speed_mps, 0.0, 0.0]
+    p = np.outer(t, v)
+    imu = ImuSamples(t, np.tile([0, 0, G], (n, 1)), np.zeros((n, 3)))
+    gps = GpsFixes(t, np.tile([49.0, 8.4, 100.0], (n, 1)), p)
+    gt = Trajectory(t, make_T(np.tile(R, (n, 1, 1)), p), "level", "imu")
+    return imu, gps, gt, v, R
+
+
+def test_initial_state_from_gps_in_motion() -> None:
+    imu, gps, _, v, R = _straight_drive()
+    init = initial_state(imu, ImuParams(), gps=gps)
+    assert init.source == "gps"
+    np.testing.assert_allclose(init.v_level_mps, v, atol=1e-6)
+    np.testing.assert_allclose(init.p_level_m, 0.0, atol=1e-6)
+    assert np.abs(init.R_level_imu - R).max() < 1e-6
+    noisy = simulate_gps(gps, GpsParams(), np.random.default_rng(0))
+    init_n = initial_state(imu, ImuParams(), gps=noisy)
+    assert np.linalg.norm(init_n.v_level_mps - v) < 2.0
+    assert abs(wrap_angle(rpy_from_rot(init_n.R_level_imu)[0, 2] - 0.7)) < np.radians(5)
+
+
+def test_initial_state_sources_and_missing_data() -> None:
+    imu, gps, gt, v, R = _straight_drive()
+    with pytest.raises(MissingDataError, match="GPS"):
+        initial_state(imu, ImuParams())
+    with pytest.raises(MissingDataError, match="ground-truth"):
+        initial_state(imu, ImuParams(init_source="ground_truth"), gps=gps)
+    s_gt = initial_state(imu, ImuParams(init_source="ground_truth"), ground_truth=gt)
+    assert s_gt.source == "ground_truth"
+    np.testing.assert_allclose(s_gt.v_level_mps, v, atol=1e-9)
+    s_rest = initial_state(imu, ImuParams(init_source="rest"))
+    assert s_rest.source == "rest" and not s_rest.v_level_mps.any()
+    with pytest.raises(FusionError):
+        bad = Trajectory(gt.t_s, gt.T_world_body, "cam0_first", "cam0")
+        initial_state(imu, ImuParams(init_source="ground_truth"), ground_truth=bad)
+
+
+def test_run_dead_reckoning_ignores_ground_truth_unless_asked() -> None:
+    imu, gps, gt, _, _ = _straight_drive()
+    wrong = Trajectory(gt.t_s, make_T(np.tile(np.eye(3), (len(gt), 1, 1)), gt.p_world_m + 100),
+                       "level", "imu")
+    a = run_dead_reckoning(imu, ImuParams(), gps=gps)
+    b = run_dead_reckoning(imu, ImuParams(), gps=gps, ground_truth=wrong,
+                           v_enu_mps=np.ones((len(gt), 3)))
+    np.testing.assert_array_equal(a.trajectory.T_world_body, b.trajectory.T_world_body)
+    assert a.init.source == "gps" and "rest: rejected" in a.bias_detail  # constant velocity
+    np.testing.assert_allclose(a.trajectory.p_world_m, gt.p_world_m, atol=1e-6)
+
+
+# --- real KITTI drives --------------------------------------------------------------------
+
+
+@pytest.mark.kitti
+def test_rest_bias_correction_on_drive_0101(kitti_root) -> None:
+    """0101 stands still ~8 s; the error 10 s after it starts moving, with and without."""
+    d = load_raw(kitti_root, "2011_09_26", "0101")
+    i0, i1 = detect_rest_interval(d.imu)
+    assert i0 == 0 and 6.5 < d.imu.t_s[i1 - 1] < 8.3
+    speed = np.linalg.norm(d.v_enu_mps, axis=1)
+    t_move = d.imu.t_s[np.argmax(speed > 0.1)]
+    gps = simulate_gps(d.gps, GpsParams(), np.random.default_rng(0))
+
+    def err(**kw) -> float:
+        r = run_dead_reckoning(d.imu, ImuParams(**kw), gps=gps)
+        return error_at_m(r.trajectory, d.ground_truth, t_move + 10.0)
+
+    ours = err()  # levelled, rest biases
+    thesis = err(level=False)  # level assumed, mean at rest minus g e_z
+    none = err(level=False, bias="none")  # no correction at all
+    assert ours < 0.2 * none and thesis < 0.2 * none
+    assert ours < 8.0
+
+
+@pytest.mark.kitti
+def test_drive_0020_starts_moving_and_uses_gps(kitti_root) -> None:
+    d = load_raw(kitti_root, "2011_09_30", "0020")
+    assert detect_rest_interval(d.imu) is None
+    gps = simulate_gps(d.gps, GpsParams(), np.random.default_rng(0))
+    r_gps = run_dead_reckoning(d.imu, ImuParams(), gps=gps, ground_truth=d.ground_truth)
+    assert r_gps.init.source == "gps" and "no rest" in r_gps.bias_detail
+    assert np.linalg.norm(r_gps.init.v_level_mps - d.v_enu_mps[0]) < 1.5
+    r_gt = run_dead_reckoning(d.imu, ImuParams(init_source="ground_truth"),
+                              ground_truth=d.ground_truth, v_enu_mps=d.v_enu_mps)
+    assert r_gt.init.source == "ground_truth"
+    np.testing.assert_allclose(r_gt.init.v_level_mps, d.v_enu_mps[0])
+    for r in (r_gps, r_gt):
+        assert error_at_m(r.trajectory, d.ground_truth, 5.0) < 15.0
+        assert error_at_m(r.trajectory, d.ground_truth, 10.0) < 40.0

@@ -1,0 +1,261 @@
+"""Loaders on the real KITTI excerpts and on (copies of) the tiny synthetic drive."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from odofuse.core.geometry import inv_T
+from odofuse.data import loaders
+from odofuse.data.loaders import (
+    ODOMETRY_TO_RAW,
+    load_kitti_odometry,
+    load_kitti_raw,
+    load_synthetic,
+    synthetic_key,
+)
+from odofuse.data.sequence import Sequence
+from odofuse.errors import DataFormatError, MissingDataError
+from odofuse.io import kitti
+from odofuse.vision.image_io import write_gray_png
+from tests.data.conftest import TINY, TINY_SEED
+
+
+# ---------------------------------------------------------------------- real: odometry
+@pytest.mark.kitti
+def test_odometry_06(kitti_root: Path) -> None:
+    seq = load_kitti_odometry(kitti_root / "odometry", "06")
+    assert len(seq) == 51 and seq.name == "kitti_odometry/06"
+    assert seq.calib.baseline_m == pytest.approx(0.537, abs=1e-3)
+    assert seq.calib.image_size_px == (1226, 370)
+    img = seq.frames.left(50)
+    assert img.shape == (370, 1226) and img.dtype == np.uint8
+    gt = seq.ground_truth
+    assert (gt.world, gt.body) == ("cam0_first", "cam0")
+    np.testing.assert_allclose(gt.T_world_body[0], np.eye(4), atol=1e-9)
+    assert seq.t_s[0] == 0.0 and seq.t_s[-1] == pytest.approx(5.196, abs=1e-3)
+    assert seq.imu is None and seq.gps is None and seq.calib.T_cam0_imu is None
+    assert len(seq.fingerprint) == 64
+
+
+@pytest.mark.kitti
+def test_odometry_selection_rebases(kitti_root: Path) -> None:
+    full = load_kitti_odometry(kitti_root / "odometry", "06")
+    sub = load_kitti_odometry(kitti_root / "odometry", "06", first=10, last=40, step=10)
+    assert len(sub) == 4
+    np.testing.assert_allclose(sub.t_s, full.t_s[[10, 20, 30, 40]] - full.t_s[10])
+    T = full.ground_truth.T_world_body
+    np.testing.assert_allclose(sub.ground_truth.T_world_body[3], inv_T(T[10]) @ T[40],
+                               atol=1e-9)
+    assert sub.frames.left_paths[1].name == "000020.png"
+    assert sub.fingerprint != full.fingerprint
+
+
+@pytest.mark.kitti
+def test_odometry_beyond_images(kitti_root: Path) -> None:
+    with pytest.raises(MissingDataError, match="image_0"):
+        load_kitti_odometry(kitti_root / "odometry", "06", last=51)
+
+
+@pytest.mark.kitti
+def test_odometry_06_with_raw(kitti_root: Path) -> None:
+    seq = load_kitti_odometry(kitti_root / "odometry", "06", raw_root=kitti_root / "raw")
+    rec = kitti.read_oxts(kitti_root / "raw/2011_09_30/2011_09_30_drive_0020_sync/oxts")
+    assert len(seq.imu) == len(seq.gps) == 51
+    np.testing.assert_array_equal(seq.imu.accel_mps2, rec[:51, 11:14])
+    np.testing.assert_array_equal(seq.imu.gyro_radps, rec[:51, 17:20])
+    np.testing.assert_array_equal(seq.gps.lla_deg_deg_m, rec[:51, 0:3])
+    np.testing.assert_allclose(seq.gps.p_enu_m[0], 0.0, atol=1e-9)
+    np.testing.assert_array_equal(seq.oxts.rpy_rad, rec[:51, 3:6])
+    expected = kitti.read_raw_calib(kitti_root / "raw/2011_09_30").T_cam0_imu
+    np.testing.assert_array_equal(seq.require_T_cam0_imu(), expected)
+    # GPS (OXTS) path and odometry ground truth agree over the 5 s excerpt, up to the known
+    # along-track offset of ~1.3 m over the first frames (raw/CALIB_PROVENANCE.txt, check 3)
+    gps_len = np.linalg.norm(np.diff(seq.gps.p_enu_m, axis=0), axis=1).sum()
+    assert gps_len == pytest.approx(seq.ground_truth.path_length_m(), rel=0.04)
+    plain = load_kitti_odometry(kitti_root / "odometry", "06")
+    assert seq.fingerprint != plain.fingerprint
+
+
+@pytest.mark.kitti
+def test_odometry_offset_record_index(kitti_root: Path) -> None:
+    sub = load_kitti_odometry(kitti_root / "odometry", "06", first=5, last=9,
+                              raw_root=kitti_root / "raw")
+    rec = kitti.read_oxts(kitti_root / "raw/2011_09_30/2011_09_30_drive_0020_sync/oxts")
+    np.testing.assert_array_equal(sub.imu.accel_mps2, rec[5:10, 11:14])
+
+
+def _fake_odometry(root: Path, seq: str, n: int) -> None:
+    d = root / "dataset" / "sequences" / seq
+    for cam in ("image_0", "image_1"):
+        (d / cam).mkdir(parents=True)
+        for i in range(n):
+            write_gray_png(d / cam / f"{i:06d}.png", np.full((8, 12), 10 * i, np.uint8))
+    P0 = np.array([[100.0, 0, 6, 0], [0, 100, 4, 0], [0, 0, 1, 0]])
+    P1 = P0.copy()
+    P1[0, 3] = -50.0
+    kitti.write_odometry_calib(d / "calib.txt", {"P0": P0, "P1": P1})
+    kitti.write_times(d / "times.txt", np.arange(n + 2) * 0.1)
+
+
+def test_sequence_03_has_no_raw(tmp_path: Path) -> None:
+    _fake_odometry(tmp_path, "03", 3)
+    seq = load_kitti_odometry(tmp_path, "03")
+    assert len(seq) == 3 and seq.ground_truth is None and seq.calib.baseline_m == 0.5
+    with pytest.raises(MissingDataError, match="03 has no KITTI raw drive"):
+        load_kitti_odometry(tmp_path, "03", raw_root=tmp_path)
+
+
+def test_odometry_left_right_count_mismatch(tmp_path: Path) -> None:
+    _fake_odometry(tmp_path, "04", 3)
+    (tmp_path / "dataset/sequences/04/image_1/000002.png").unlink()
+    with pytest.raises(DataFormatError, match="3 images in .*image_0 but 2 in .*image_1"):
+        load_kitti_odometry(tmp_path, "04")
+
+
+def test_missing_sequence_folder(tmp_path: Path) -> None:
+    with pytest.raises(DataFormatError, match="missing folder"):
+        load_kitti_odometry(tmp_path, "06")
+
+
+def test_mapping_table() -> None:
+    assert "03" not in ODOMETRY_TO_RAW
+    assert ODOMETRY_TO_RAW["08"].start == 1100 and ODOMETRY_TO_RAW["08"].end == 5170
+    assert ODOMETRY_TO_RAW["00"].date == "2011_10_03" and ODOMETRY_TO_RAW["00"].drive == "0027"
+    assert ODOMETRY_TO_RAW["06"] == loaders.RawDriveRange("2011_09_30", "0020", 0, 1100)
+
+
+# --------------------------------------------------------------------------- real: raw
+@pytest.mark.kitti
+def test_raw_0020_path_length_matches_poses_06(kitti_root: Path) -> None:
+    seq = load_kitti_raw(kitti_root / "raw", "2011_09_30", "0020", last=1100)
+    assert seq.frames is None and len(seq) == 1101
+    gt = seq.ground_truth
+    assert (gt.world, gt.body) == ("level", "imu")
+    np.testing.assert_allclose(gt.p_world_m[0], 0.0, atol=1e-9)
+    T06 = kitti.read_poses(kitti_root / "odometry/dataset/poses/06.txt")
+    len06 = np.linalg.norm(np.diff(T06[:, :3, 3], axis=0), axis=1).sum()
+    assert gt.path_length_m() == pytest.approx(len06, rel=0.01)
+    assert seq.calib is not None and seq.calib.T_cam0_imu is not None
+    # synced 10 Hz; IMU, GPS and OXTS extras share the frame clock
+    assert np.median(np.diff(seq.t_s)) == pytest.approx(0.1, abs=0.01)
+    np.testing.assert_array_equal(seq.imu.t_s, seq.t_s)
+    # at the start the car stands still and the accelerometer sees gravity
+    assert np.linalg.norm(seq.imu.accel_mps2, axis=1).mean() == pytest.approx(9.81, abs=0.3)
+
+
+@pytest.mark.kitti
+@pytest.mark.parametrize("drive", ["0001", "0005", "0009", "0022", "0036", "0101"])
+def test_raw_2011_09_26_drives(kitti_root: Path, drive: str) -> None:
+    seq = load_kitti_raw(kitti_root / "raw", "2011_09_26", drive)
+    n = len(list((kitti_root / f"raw/2011_09_26/2011_09_26_drive_{drive}_sync/oxts/data")
+                 .glob("*.txt")))
+    assert len(seq) == n and seq.frames is None
+    assert seq.calib.image_size_px == (1242, 375)
+    v = np.linalg.norm(seq.oxts.v_enu_mps, axis=1)
+    dist = np.linalg.norm(np.diff(seq.gps.p_enu_m, axis=0), axis=1).sum()
+    assert dist == pytest.approx(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(seq.t_s)), rel=0.05,
+                                 abs=1.0)
+
+
+def test_raw_missing_drive(tmp_path: Path) -> None:
+    with pytest.raises(DataFormatError, match="missing folder"):
+        load_kitti_raw(tmp_path, "2011_09_30", "0020")
+
+
+# ---------------------------------------------------------------- synthetic through raw
+def _drive(cache: Path) -> Path:
+    return cache / "synthetic" / synthetic_key(TINY, TINY_SEED)
+
+
+def _copy(tiny_cache: Path, tmp_path: Path) -> Path:
+    dst = tmp_path / "drive"
+    shutil.copytree(_drive(tiny_cache), dst)
+    return dst
+
+
+def test_synthetic_loads_as_raw(tiny_seq: Sequence, tiny_cache: Path) -> None:
+    assert len(tiny_seq) == TINY.n_frames and tiny_seq.has_cameras
+    assert tiny_seq.ground_truth.world == "cam0_first"
+    assert tiny_seq.calib.baseline_m == pytest.approx(TINY.baseline_m)
+    again = load_kitti_raw(_drive(tiny_cache), TINY.date, TINY.drive)
+    assert again.fingerprint == tiny_seq.fingerprint
+    np.testing.assert_allclose(tiny_seq.t_s, np.arange(TINY.n_frames) / TINY.rate_hz,
+                               atol=1e-9)
+
+
+def test_frame_count_mismatch(tiny_cache: Path, tmp_path: Path) -> None:
+    root = _copy(tiny_cache, tmp_path)
+    drive = root / TINY.date / f"{TINY.date}_drive_{TINY.drive}_sync"
+    for cam in ("image_00", "image_01"):
+        (drive / cam / "data" / f"{TINY.n_frames - 1:010d}.png").unlink()
+    with pytest.raises(DataFormatError, match="frame-count mismatch") as info:
+        load_kitti_raw(root, TINY.date, TINY.drive)
+    assert str(drive / "image_00" / "data") in str(info.value)
+    assert str(drive / "oxts" / "data") in str(info.value)
+
+
+def test_unreadable_png_in_drive(tiny_cache: Path, tmp_path: Path) -> None:
+    root = _copy(tiny_cache, tmp_path)
+    png = root / TINY.date / f"{TINY.date}_drive_{TINY.drive}_sync/image_01/data/0000000003.png"
+    png.write_bytes(b"not a png")
+    seq = load_kitti_raw(root, TINY.date, TINY.drive)
+    seq.frames.right(2)
+    with pytest.raises(DataFormatError, match="unreadable image") as info:
+        seq.frames.right(3)
+    assert str(png) in str(info.value)
+
+
+def test_fingerprint_follows_content(tiny_cache: Path, tmp_path: Path) -> None:
+    root = _copy(tiny_cache, tmp_path)
+    a = load_kitti_raw(root, TINY.date, TINY.drive)
+    f = root / TINY.date / f"{TINY.date}_drive_{TINY.drive}_sync/oxts/data/0000000005.txt"
+    vals = f.read_text().split()
+    vals[12] = "0.5"
+    f.write_text(" ".join(vals) + "\n")
+    b = load_kitti_raw(root, TINY.date, TINY.drive)
+    assert a.fingerprint != b.fingerprint
+    c = load_kitti_raw(root, TINY.date, TINY.drive, last=TINY.n_frames - 2)
+    assert c.fingerprint != b.fingerprint
+
+
+def test_load_synthetic_failure_leaves_nothing(tmp_path: Path,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(out_dir: Path, params, rng) -> None:
+        (Path(out_dir) / "half").mkdir()
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(loaders, "generate_drive", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        load_synthetic(tmp_path, TINY, 1)
+    assert list((tmp_path / "synthetic").iterdir()) == []
+
+
+def test_load_synthetic_race(tiny_cache: Path, tmp_path: Path,
+                             monkeypatch: pytest.MonkeyPatch) -> None:
+    """Another process finishes first: ours is discarded and theirs is read."""
+    target = tmp_path / "synthetic" / synthetic_key(TINY, TINY_SEED)
+
+    def other_process_wins(out_dir: Path, params, rng) -> None:
+        shutil.copytree(_drive(tiny_cache), target)
+        (Path(out_dir) / "ours").mkdir()
+
+    monkeypatch.setattr(loaders, "generate_drive", other_process_wins)
+    seq = load_synthetic(tmp_path, TINY, TINY_SEED)
+    assert [p.name for p in (tmp_path / "synthetic").iterdir()] == [target.name]
+    assert not (target / "ours").exists() and len(seq) == TINY.n_frames
+
+
+def test_bad_selection(tiny_cache: Path) -> None:
+    from odofuse.errors import ConfigError
+
+    root = _drive(tiny_cache)
+    with pytest.raises(ConfigError, match="bad frame selection"):
+        load_kitti_raw(root, TINY.date, TINY.drive, first=5, last=2)
+    with pytest.raises(ConfigError, match="bad frame selection"):
+        load_kitti_raw(root, TINY.date, TINY.drive, step=0)
+    with pytest.raises(MissingDataError, match="frames 0..19"):
+        load_kitti_raw(root, TINY.date, TINY.drive, first=20)

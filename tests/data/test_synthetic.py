@@ -1,0 +1,197 @@
+"""The synthetic drive: determinism, motion/IMU consistency, exact image geometry."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.ndimage import map_coordinates
+
+from odofuse.core.geometry import inv_T, so3_log
+from odofuse.data.loaders import load_kitti_raw
+from odofuse.data.sequence import Sequence
+from odofuse.data.synthetic import (
+    GRAVITY_MPS2,
+    SyntheticParams,
+    generate_drive,
+    render_stereo,
+    simulate_motion,
+    synthetic_scene,
+    synthetic_T_cam0_imu,
+)
+from odofuse.io import kitti
+from tests.data.conftest import TINY, TINY_SEED
+
+NO_IMAGES = SyntheticParams(render_images=False)
+NOISE_FREE = dataclasses.replace(NO_IMAGES, accel_noise_mps2=0.0, accel_bias_mps2=0.0,
+                                 gyro_noise_radps=0.0, gyro_bias_radps=0.0)
+
+
+def _files(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file()}
+
+
+def test_same_seed_gives_identical_bytes(tmp_path: Path) -> None:
+    small = dataclasses.replace(TINY, n_frames=4)
+    for name, seed in (("a", 5), ("b", 5), ("c", 6)):
+        generate_drive(tmp_path / name, small, np.random.default_rng(seed))
+    a, b, c = (_files(tmp_path / n) for n in "abc")
+    assert a == b
+    assert len(a) == 2 * 4 + 4 + 2 + 2 + 3  # pngs, oxts data, timestamps x3, 2 oxts extras, calib
+    png = next(k for k in a if k.endswith("0000000002.png"))
+    assert a[png] != c[png]
+
+
+def test_reader_ground_truth_is_generator_trajectory(tiny_seq: Sequence) -> None:
+    scene = synthetic_scene(TINY, np.random.default_rng(TINY_SEED))
+    T = scene.T_level_cam0
+    np.testing.assert_allclose(tiny_seq.ground_truth.T_world_body, inv_T(T[0]) @ T, atol=1e-6)
+    np.testing.assert_allclose(tiny_seq.calib.T_cam0_imu, synthetic_T_cam0_imu(), atol=1e-12)
+    np.testing.assert_allclose(tiny_seq.calib.K, TINY.K)
+    np.testing.assert_array_equal(tiny_seq.imu.accel_mps2, scene.accel_mps2)
+    np.testing.assert_allclose(tiny_seq.gps.p_enu_m, scene.motion.T_level_imu[:, :3, 3],
+                               atol=1e-6)
+
+
+def _backproject(K: np.ndarray, uv: np.ndarray, z: np.ndarray) -> np.ndarray:
+    return np.column_stack([(uv[:, 0] - K[0, 2]) / K[0, 0] * z,
+                            (uv[:, 1] - K[1, 2]) / K[1, 1] * z, z])
+
+
+def _project(K: np.ndarray, X: np.ndarray) -> np.ndarray:
+    x = X @ K.T
+    return x[:, :2] / x[:, 2:3]
+
+
+def _photometric_error(img0: np.ndarray, img1: np.ndarray, uv0: np.ndarray,
+                       uv1: np.ndarray) -> float:
+    h, w = img1.shape
+    ok = (uv1[:, 0] > 1) & (uv1[:, 0] < w - 2) & (uv1[:, 1] > 1) & (uv1[:, 1] < h - 2)
+    a = img0[uv0[ok, 1].astype(int), uv0[ok, 0].astype(int)].astype(float)
+    b = map_coordinates(img1.astype(float), [uv1[ok, 1], uv1[ok, 0]], order=1)
+    assert ok.sum() > 200
+    return float(np.median(np.abs(a - b)))
+
+
+def test_images_show_world_points_where_ground_truth_projects_them(tiny_seq: Sequence) -> None:
+    """Depth of the rendered frame 0 -> 3-D points; the loaded ground truth and K must bring
+    them to the pixels of later frames (and of cam1) that show the same texture."""
+    scene = synthetic_scene(TINY, np.random.default_rng(TINY_SEED))
+    _, _, depth0 = render_stereo(scene, 0)
+    rng = np.random.default_rng(0)
+    h, w = depth0.shape
+    uv0 = np.column_stack([rng.integers(2, w - 2, 3000), rng.integers(2, h - 2, 3000)])
+    z = depth0[uv0[:, 1], uv0[:, 0]]
+    keep = np.isfinite(z) & (z < 80)
+    uv0, z = uv0[keep], z[keep]
+    K, gt = tiny_seq.calib.K, tiny_seq.ground_truth.T_world_body
+    X0 = _backproject(K, uv0.astype(float), z)
+    img0 = tiny_seq.frames.left(0)
+    moved = np.linalg.norm(gt[-1, :3, 3])
+    assert moved > 0.3
+    for j in (10, TINY.n_frames - 1):
+        T_j0 = inv_T(gt[j]) @ gt[0]
+        uvj = _project(K, X0 @ T_j0[:3, :3].T + T_j0[:3, 3])
+        err = _photometric_error(img0, tiny_seq.frames.left(j), uv0, uvj)
+        control = _photometric_error(img0, tiny_seq.frames.left(j), uv0, uvj + [2.5, 2.5])
+        assert err < 3.0 and control > 2 * err, (j, err, control)
+    X1 = X0 - [tiny_seq.calib.baseline_m, 0.0, 0.0]
+    uv1 = _project(K, X1)
+    np.testing.assert_allclose(uv1[:, 1], uv0[:, 1])
+    err = _photometric_error(img0, tiny_seq.frames.right(0), uv0, uv1)
+    control = _photometric_error(img0, tiny_seq.frames.right(0), uv0, uv1 + [2.5, 0.0])
+    assert err < 3.0 and control > 2 * err, (err, control)
+
+
+def test_motion_is_car_like() -> None:
+    m = simulate_motion(NO_IMAGES, np.random.default_rng(0))
+    speed = np.linalg.norm(m.v_level_mps, axis=1)
+    dt = 1.0 / NO_IMAGES.rate_hz
+    assert len(m.t_s) == 300 and speed.max() <= 15.0 and speed.max() > 8.0
+    rest = speed < 1e-6
+    assert rest[: int(2.9 / dt)].all()  # starts with ~3 s at rest
+    mid = rest[int(5 / dt):]
+    assert mid.sum() * dt >= 2.0 and not rest[-1]  # stands still some seconds, then leaves
+    assert np.abs(np.degrees(m.rpy_rad[:, :2])).max() < 3.0  # small pitch and roll
+    assert np.ptp(np.unwrap(m.rpy_rad[:, 2])) > 0.3  # it turns
+    lat_accel = np.abs(speed * m.omega_imu_radps[:, 2])
+    assert lat_accel.max() < 4.5
+    np.testing.assert_allclose(m.T_level_imu[0], np.diag([1.0, 1, 1, 1]) @ m.T_level_imu[0])
+    np.testing.assert_allclose(m.T_level_imu[:, :3, 3][0], 0.0)
+
+
+def test_noise_free_imu_is_consistent_with_the_trajectory() -> None:
+    scene = synthetic_scene(NOISE_FREE, np.random.default_rng(1))
+    T, dt = scene.motion.T_level_imu, 1.0 / NOISE_FREE.rate_hz
+    R, p = T[:, :3, :3], T[:, :3, 3]
+    # gyro: R_k^T R_k+1 = exp(mean rate * dt)
+    dphi = so3_log(np.swapaxes(R[:-1], 1, 2) @ R[1:])
+    w_mid = 0.5 * (scene.gyro_radps[:-1] + scene.gyro_radps[1:])
+    assert np.abs(dphi - w_mid * dt).max() < 2e-4
+    # accel: R f + g = second difference of position
+    g = np.array([0, 0, -GRAVITY_MPS2])
+    a_meas = np.einsum("nij,nj->ni", R, scene.accel_mps2) + g
+    a_fd = (p[2:] - 2 * p[1:-1] + p[:-2]) / dt**2
+    assert np.abs(a_meas[1:-1] - a_fd).max() < 0.05
+    np.testing.assert_allclose(scene.accel_mps2[0], R[0].T @ [0, 0, GRAVITY_MPS2], atol=1e-12)
+
+
+def test_imu_errors_have_the_configured_size() -> None:
+    a = synthetic_scene(NO_IMAGES, np.random.default_rng(2))
+    b = synthetic_scene(NOISE_FREE, np.random.default_rng(2))
+    da, dg = a.accel_mps2 - b.accel_mps2, a.gyro_radps - b.gyro_radps
+    assert np.std(da - da.mean(0)) == pytest.approx(NO_IMAGES.accel_noise_mps2, rel=0.15)
+    assert np.std(dg - dg.mean(0)) == pytest.approx(NO_IMAGES.gyro_noise_radps, rel=0.15)
+    assert np.abs(da.mean(0)).max() < 5 * NO_IMAGES.accel_bias_mps2
+    assert np.linalg.norm(a.accel_mps2[:20].mean(0)) == pytest.approx(9.81, abs=0.3)
+
+
+def test_oxts_only_drive(tmp_path: Path) -> None:
+    p = dataclasses.replace(NO_IMAGES, n_frames=40, rest_start_s=1.0)
+    generate_drive(tmp_path, p, np.random.default_rng(3))
+    seq = load_kitti_raw(tmp_path, p.date, p.drive)
+    scene = synthetic_scene(p, np.random.default_rng(3))
+    assert seq.frames is None and seq.ground_truth.world == "level"
+    np.testing.assert_allclose(seq.ground_truth.T_world_body, scene.motion.T_level_imu,
+                               atol=1e-6)
+    rec = kitti.read_oxts(tmp_path / p.date / f"{p.date}_drive_{p.drive}_sync" / "oxts")
+    np.testing.assert_allclose(rec[:, [7, 6, 10]], scene.motion.v_level_mps)
+    np.testing.assert_allclose(rec[0, :3], [p.origin_lat_deg, p.origin_lon_deg, p.origin_alt_m])
+
+
+def test_full_size_frames_suit_stereo_and_feature_matching() -> None:
+    """KITTI-size frames: SGBM disparity matches the true depth and ORB matches between
+    consecutive frames agree with the true motion (what stereo VO needs)."""
+    import cv2
+
+    p = SyntheticParams()
+    scene = synthetic_scene(p, np.random.default_rng(0))
+    k = 150  # driving at speed
+    assert np.linalg.norm(scene.motion.v_level_mps[k]) > 5.0
+    rng = np.random.default_rng(1)
+    l0, r0, depth0 = render_stereo(scene, k)
+    l1, _, _ = render_stereo(scene, k + 1)
+    L0, R0, L1 = (np.clip(np.rint(255 * x + rng.normal(0, 1, x.shape)), 0, 255)
+                  .astype(np.uint8) for x in (l0, r0, l1))
+    sgbm = cv2.StereoSGBM_create(0, 128, 5, P1=200, P2=800, uniquenessRatio=10)
+    disp = sgbm.compute(L0, R0).astype(np.float32) / 16
+    true_disp = p.fx_px * p.baseline_m / depth0
+    valid = (disp > 1) & (true_disp < 127)
+    assert valid.mean() > 0.6
+    assert np.median(np.abs(disp - true_disp)[valid]) < 0.4
+    orb = cv2.ORB_create(1500)
+    k0, d0 = orb.detectAndCompute(L0, None)
+    k1, d1 = orb.detectAndCompute(L1, None)
+    matches = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True).match(d0, d1)
+    uv0 = np.array([k0[m.queryIdx].pt for m in matches])
+    uv1 = np.array([k1[m.trainIdx].pt for m in matches])
+    z = depth0[np.rint(uv0[:, 1]).astype(int), np.rint(uv0[:, 0]).astype(int)]
+    T_10 = inv_T(scene.T_level_cam0[k + 1]) @ scene.T_level_cam0[k]
+    fin = np.isfinite(z)  # keypoints on the sky have no depth: counted as wrong
+    X = _backproject(p.K, uv0[fin], z[fin])
+    pred = _project(p.K, X @ T_10[:3, :3].T + T_10[:3, 3])
+    good = np.linalg.norm(pred - uv1[fin], axis=1) < 2.0
+    assert len(matches) > 500 and good.sum() > 0.7 * len(matches)

@@ -1,0 +1,214 @@
+"""Particle-filter core: resamplers vs filterpy, weights, estimates, class == functions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from filterpy import monte_carlo as fmc
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.stats import multivariate_normal
+
+from odofuse.errors import ConfigError
+from odofuse.fusion import pf
+
+OURS = {
+    "systematic": (pf.systematic_resample, fmc.systematic_resample),
+    "stratified": (pf.stratified_resample, fmc.stratified_resample),
+    "residual": (pf.residual_resample, fmc.residual_resample),
+    "multinomial": (pf.multinomial_resample, fmc.multinomial_resample),
+}
+
+
+def _weights(n: int, seed: int) -> np.ndarray:
+    w = np.random.default_rng(seed).gamma(0.5, size=n)
+    return w / w.sum()
+
+
+def _count_stats(fn, w, trials, draw):
+    counts = np.stack([np.bincount(draw(fn), minlength=len(w)) for _ in range(trials)])
+    return counts.mean(axis=0), counts.var(axis=0)
+
+
+@pytest.mark.parametrize("name", ["systematic", "stratified", "multinomial"])
+def test_resampler_statistics_match_filterpy(name: str) -> None:
+    ours, theirs = OURS[name]
+    w = _weights(20, seed=1)
+    rng = np.random.default_rng(0)
+    np.random.seed(0)  # noqa: NPY002 - filterpy draws from the global generator
+    m_o, v_o = _count_stats(ours, w, 3000, lambda f: f(w, rng))
+    m_t, v_t = _count_stats(theirs, w, 3000, lambda f: f(w))
+    n = len(w)
+    # unbiased: expected copies = N w for both
+    np.testing.assert_allclose(m_o, n * w, atol=0.12)
+    np.testing.assert_allclose(m_o, m_t, atol=0.15)
+    # the same variance of the copy counts (the scheme's signature)
+    np.testing.assert_allclose(v_o, v_t, atol=0.12 + 0.15 * v_t.max())
+
+
+def test_residual_statistics() -> None:
+    """Residual: floor(N w) copies plus a multinomial over the residuals N w - floor(N w).
+
+    filterpy 1.4.5's ``residual_resample`` computes the residual as ``w - floor(N w)`` (not
+    ``N w - floor(N w)``), so its counts are biased; compare with the textbook law instead,
+    and check filterpy's deterministic part is the same as ours.
+    """
+    w = _weights(20, seed=1)
+    n = len(w)
+    rng = np.random.default_rng(0)
+    m_o, v_o = _count_stats(pf.residual_resample, w, 4000, lambda f: f(w, rng))
+    floor = np.floor(n * w)
+    k = n - floor.sum()
+    r = (n * w - floor) / k
+    np.testing.assert_allclose(m_o, n * w, atol=0.1)
+    np.testing.assert_allclose(v_o, k * r * (1 - r), atol=0.03 + 0.1 * (k * r * (1 - r)).max())
+    np.random.seed(0)  # noqa: NPY002 - filterpy uses the global generator
+    theirs = np.bincount(fmc.residual_resample(w), minlength=n)
+    assert np.all(theirs >= floor)
+
+
+def test_variance_ordering() -> None:
+    """Systematic/stratified/residual have lower copy-count variance than multinomial."""
+    w = _weights(30, seed=3)
+    rng = np.random.default_rng(1)
+    var = {k: _count_stats(f, w, 1500, lambda g: g(w, rng))[1].sum() for k, (f, _) in
+           OURS.items()}
+    for k in ("systematic", "stratified", "residual"):
+        assert var[k] < var["multinomial"]
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(1, 200), seed=st.integers(0, 2**31 - 1))
+def test_systematic_copies_are_floor_or_ceil(n: int, seed: int) -> None:
+    w = _weights(n, seed)
+    idx = pf.systematic_resample(w, np.random.default_rng(seed))
+    copies = np.bincount(idx, minlength=n)
+    assert len(idx) == n and copies.sum() == n
+    assert np.all(copies >= np.floor(n * w) - 1e-9) and np.all(copies <= np.ceil(n * w) + 1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(1, 200), seed=st.integers(0, 2**31 - 1))
+def test_all_resamplers_valid_indexes(n: int, seed: int) -> None:
+    w = _weights(n, seed)
+    for name, (fn, _) in OURS.items():
+        idx = fn(w, np.random.default_rng(seed))
+        assert idx.shape == (n,) and idx.min() >= 0 and idx.max() < n, name
+        assert np.all(w[idx] > 0), name  # never picks a zero-weight particle
+    res = pf.residual_resample(w, np.random.default_rng(seed))
+    assert np.all(np.bincount(res, minlength=n) >= np.floor(n * w))
+
+
+def test_systematic_equals_searchsorted_definition() -> None:
+    w = _weights(500, 7)
+    u = np.random.default_rng(5).random()
+    expected = np.searchsorted(np.cumsum(w) / w.sum(), (u + np.arange(500)) / 500, side="right")
+    got = pf.systematic_resample(w, np.random.default_rng(5))
+    np.testing.assert_array_equal(got, expected)
+
+
+def test_zero_weights_never_chosen() -> None:
+    w = np.array([0.0, 0.5, 0.0, 0.5, 0.0])
+    for fn, _ in OURS.values():
+        idx = fn(w, np.random.default_rng(0))
+        assert set(idx.tolist()) <= {1, 3}
+
+
+def test_log_likelihood_matches_scipy() -> None:
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(50, 3))
+    z = np.array([0.1, -0.2, 0.3])
+    sig = np.array([0.5, 1.0, 2.0])
+    expected = multivariate_normal(mean=z, cov=np.diag(sig**2)).logpdf(x)
+    np.testing.assert_allclose(pf.log_likelihood_gaussian(x, z, sig), expected)
+
+
+def test_log_likelihood_ignores_nan_components() -> None:
+    x = np.random.default_rng(0).normal(size=(10, 2))
+    full = pf.log_likelihood_gaussian(x[:, :1], np.array([0.3]), 0.7)
+    part = pf.log_likelihood_gaussian(x, np.array([0.3, np.nan]), 0.7)
+    np.testing.assert_allclose(full, part)
+
+
+def test_normalise_and_ess() -> None:
+    w = pf.normalise_log_weights(np.array([-1000.0, -1000.0, -1000.0 + np.log(2.0)]))
+    np.testing.assert_allclose(w, [0.25, 0.25, 0.5])
+    assert pf.effective_sample_size(np.full(8, 1 / 8)) == pytest.approx(8.0)
+    assert pf.effective_sample_size(np.array([1.0, 0, 0])) == pytest.approx(1.0)
+    np.testing.assert_allclose(pf.normalise_log_weights(np.full(4, -np.inf)), 0.25)
+    np.testing.assert_allclose(pf.normalise_log_weights(np.array([np.nan, 0.0])), [0.0, 1.0])
+
+
+def test_resample_if_needed_threshold() -> None:
+    rng = np.random.default_rng(0)
+    x = np.arange(4.0)[:, None]
+    w = np.array([0.3, 0.3, 0.2, 0.2])  # ESS = 3.85
+    same, w2, done = pf.resample_if_needed(x, w, rng, "systematic", ess_threshold=0.5)
+    assert not done and same is x and w2 is w
+    _, w3, done = pf.resample_if_needed(x, w, rng, "systematic", ess_threshold=1.0)
+    assert done and np.allclose(w3, 0.25)
+    with pytest.raises(ConfigError, match="systematic"):
+        pf.resample_if_needed(x, w, rng, "bogus")
+
+
+def test_estimate_mean_uses_circular_mean() -> None:
+    a = np.array([[1.0, np.pi - 0.1], [3.0, -np.pi + 0.1]])
+    est = pf.estimate_mean(a, np.array([0.5, 0.5]), angular_dims=[1])
+    assert est[0] == pytest.approx(2.0)
+    assert abs(abs(est[1]) - np.pi) < 1e-9  # a plain mean would give 0
+
+
+def test_rotation_mean() -> None:
+    from odofuse.core.geometry import rot_z
+
+    R = rot_z(np.array([np.pi - 0.1, -np.pi + 0.1]))
+    mean = pf.estimate_rotation_mean(R, np.array([0.5, 0.5]))
+    np.testing.assert_allclose(mean, rot_z(np.array([np.pi]))[0], atol=1e-9)
+
+
+def _functional_run(x0, steps, seed):
+    rng = np.random.default_rng(seed)
+    x, w = x0.copy(), np.full(len(x0), 1.0 / len(x0))
+    out = []
+    for motion, z in steps:
+        x = pf.predict(x, motion, 0.1, rng)
+        w = pf.normalise_log_weights(np.log(w) + pf.log_likelihood_gaussian(x, z, 0.3))
+        x, w, _ = pf.resample_if_needed(x, w, rng, "stratified", 0.6)
+        out.append(pf.estimate_mean(x, w, angular_dims=[2]))
+    return np.array(out)
+
+
+def test_class_and_functions_agree_step_by_step() -> None:
+    rng = np.random.default_rng(11)
+    x0 = rng.normal(size=(300, 3))
+    steps = [(rng.normal(size=3) * 0.2, rng.normal(size=3)) for _ in range(25)]
+    expected = _functional_run(x0, steps, seed=4)
+    filt = pf.ParticleFilter(x0, np.random.default_rng(4), "stratified", 0.6, angular_dims=[2])
+    for (motion, z), exp in zip(steps, expected):
+        filt.predict(motion, 0.1)
+        filt.update(z, 0.3)
+        filt.resample()
+        np.testing.assert_array_equal(filt.estimate(), exp)
+
+
+def test_same_seed_same_output_and_other_seed_differs() -> None:
+    rng = np.random.default_rng(2)
+    x0 = rng.normal(size=(100, 3))
+    steps = [(rng.normal(size=3), rng.normal(size=3)) for _ in range(10)]
+    a, b = _functional_run(x0, steps, 9), _functional_run(x0, steps, 9)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, _functional_run(x0, steps, 10))
+
+
+def test_one_particle_zero_noise_is_dead_reckoning() -> None:
+    rng = np.random.default_rng(0)
+    increments = rng.normal(size=(50, 3))
+    filt = pf.ParticleFilter(np.zeros((1, 3)), np.random.default_rng(1))
+    track = [filt.estimate()]
+    for d in increments:
+        filt.predict(d, 0.0)
+        filt.update(rng.normal(size=3), 1.0)  # any measurement: one particle cannot move
+        filt.resample()
+        track.append(filt.estimate())
+    expected = np.vstack([np.zeros(3), np.cumsum(increments, axis=0)])
+    np.testing.assert_allclose(np.array(track), expected, atol=1e-12)

@@ -1,0 +1,180 @@
+"""End-to-end pipeline: presets, experiments, the cache contract, the run-folder contract."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from odofuse.__main__ import CONF_DIR
+from odofuse.io.trajectory_files import read_kitti_poses, read_tum
+from odofuse.pipeline.app import rebuild_report, run_and_write
+from tests.pipeline.conftest import TINY, compose_plain
+
+REPO = Path(__file__).resolve().parents[2]
+SENSOR_PRESETS = sorted(p.stem for p in (CONF_DIR / "sensors").glob("*.yaml"))
+EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("preset", SENSOR_PRESETS)
+def test_every_sensor_preset_runs(preset: str, shared_cache: Path, tmp_path: Path, counter) -> None:
+    calls, on_call = counter
+    plain = compose_plain(shared_cache, [f"sensors={preset}"])
+    run_and_write(plain, tmp_path, on_call=on_call)
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    use = plain["sensors"]["use"]
+    for sensor in use:
+        assert sensor in doc["models"], sensor
+        assert np.isfinite(doc["models"][sensor]["ate_rmse_m"])
+    if len(use) > 1:
+        assert preset in doc["models"]
+    if "vision" not in use:
+        assert calls["vo"] == 0, "a vision-free sensor set must not run vo"
+        steps = {r["step"] for r in json.loads((tmp_path / "steps.json").read_text())}
+        assert not steps & {"depth", "vo"}
+
+
+@pytest.mark.parametrize("experiment", [e for e in EXPERIMENTS])
+def test_every_experiment_composes_and_runs(experiment: str, shared_cache: Path,
+                                            tmp_path: Path) -> None:
+    plain = compose_plain(shared_cache, [f"experiment={experiment}"])
+    assert plain["experiment"]["name"] == experiment
+    run_and_write(plain, tmp_path)
+    assert (tmp_path / "metrics.json").is_file()
+
+
+def test_second_run_executes_nothing_and_changes_rerun_only_dependants(
+        tmp_path: Path, counter) -> None:
+    calls, on_call = counter
+    out = tmp_path / "out"
+    run_and_write(compose_plain(out), tmp_path / "r1", on_call=on_call)
+    assert {"vo", "gps", "imu", "calibration", "fusion", "metrics", "report"} <= set(calls)
+    calls.clear()
+    run_and_write(compose_plain(out), tmp_path / "r2", on_call=on_call)
+    assert sum(calls.values()) == 0
+    steps = json.loads((tmp_path / "r2" / "steps.json").read_text())
+    assert {r["cache"] for r in steps if r["step"] not in ("dataset", "depth")} == {"hit"}
+    calls.clear()
+    run_and_write(compose_plain(out, ["fusion.joint.gps_gate_prob=0.999"]), tmp_path / "r3",
+                  on_call=on_call)
+    assert set(calls) == {"fusion", "metrics", "report"}
+    calls.clear()
+    run_and_write(compose_plain(out, ["vo.ratio=0.7"]), tmp_path / "r4", on_call=on_call)
+    assert "vo" in calls and "imu" not in calls and "gps" not in calls
+    assert {"calibration", "fusion", "metrics", "report"} <= set(calls)
+
+
+def test_run_folder_contract(shared_cache: Path, tmp_path: Path) -> None:
+    plain = compose_plain(shared_cache)
+    run_and_write(plain, tmp_path)
+    for name in ("config.yaml", "steps.json", "metrics.json", "report.md", "report.html"):
+        assert (tmp_path / name).is_file(), name
+    steps = json.loads((tmp_path / "steps.json").read_text())
+    assert [r["step"] for r in steps][-1] == "report"
+    assert all({"step", "key", "cache", "seconds"} <= set(r) for r in steps)
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    assert set(doc["models"]) == {"vision", "imu", "gps", "vision_imu", "vision_imu_gps"}
+    assert all(k.endswith(("_m", "_pct", "_rad", "_deg", "_px", "_100m", "_scale"))
+               or k.startswith(("n_", "vo_", "gps_")) for m in doc["models"].values() for k in m)
+    gt = read_kitti_poses(tmp_path / "trajectories" / "ground_truth.kitti.txt")
+    for model in doc["models"]:
+        kitti = read_kitti_poses(tmp_path / "trajectories" / f"{model}.kitti.txt")
+        tum = read_tum(tmp_path / "trajectories" / f"{model}.tum.txt")
+        assert len(kitti) == len(tum) and len(kitti) <= len(gt)
+        np.testing.assert_allclose(tum.p_world_m, kitti[:, :3, 3], atol=1e-9)
+        assert tum.t_s[0] >= 0 and np.all(np.diff(tum.t_s) > 0)
+    # cam0 in the first cam0 frame: the ground truth starts at the identity
+    np.testing.assert_allclose(gt[0], np.eye(4), atol=1e-9)
+    vision = read_kitti_poses(tmp_path / "trajectories" / "vision.kitti.txt")
+    np.testing.assert_allclose(vision[0], np.eye(4), atol=1e-9)
+    assert not list(tmp_path.glob(".partial-*"))
+
+
+def test_report_mode_rebuilds_from_cache_only(shared_cache: Path, tmp_path: Path,
+                                              counter) -> None:
+    calls, on_call = counter
+    plain = compose_plain(shared_cache)
+    run_and_write(plain, tmp_path)
+    before = {p.name: p.read_bytes() for p in (tmp_path / "plots").iterdir()}
+    md = (tmp_path / "report.md").read_bytes()
+    (tmp_path / "report.md").unlink()
+    for p in (tmp_path / "plots").iterdir():
+        p.unlink()
+    import odofuse.pipeline.runner as runner
+
+    real = runner.run_dag
+
+    def counting(*a, **kw):
+        kw["on_call"] = on_call
+        return real(*a, **kw)
+
+    runner_patch = pytest.MonkeyPatch()
+    runner_patch.setattr("odofuse.pipeline.app.run_dag", counting)
+    try:
+        rebuild_report({**plain, "report": {**plain["report"], "run_dir": str(tmp_path)}})
+    finally:
+        runner_patch.undo()
+    assert sum(calls.values()) == 0
+    assert (tmp_path / "report.md").read_bytes() == md
+    assert {p.name: p.read_bytes() for p in (tmp_path / "plots").iterdir()} == before
+
+
+def _cli(args: list[str], cwd: Path, **kw) -> subprocess.CompletedProcess:
+    env = {**os.environ, "ODOFUSE_OUTPUT_DIR": str(cwd / "outputs"), "CI": "1"}
+    return subprocess.run([sys.executable, "-m", "odofuse", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=600, **kw)
+
+
+def test_misspelt_override_fails_clearly(tmp_path: Path) -> None:
+    res = _cli(["vo.detectr=orb"], tmp_path)
+    assert res.returncode != 0
+    assert "vo.detectr" in res.stderr
+    res = _cli(["gps.service=GALILEO", *TINY, "sensors=imu_gps"], tmp_path)
+    assert res.returncode != 0
+    assert "gps.service" in res.stderr and "SPS" in res.stderr
+    res = _cli(["dataset=kitti_raw", f"dataset.root={tmp_path / 'nowhere'}"], tmp_path)
+    assert res.returncode != 0 and "nowhere" in res.stderr
+
+
+def test_sigkill_mid_step_then_rerun_recomputes(tmp_path: Path) -> None:
+    """Kill a run while vo is computing; the next run recomputes vo and reads no partial entry."""
+    run_dir = tmp_path / "killed"
+    env = {**os.environ, "ODOFUSE_OUTPUT_DIR": str(tmp_path / "outputs"), "CI": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "odofuse", *TINY, "dataset.synthetic.n_frames=200",
+         f"hydra.run.dir={run_dir}"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True)
+    deadline = time.time() + 300
+    for line in proc.stdout:
+        if "running step vo" in line or time.time() > deadline:
+            break
+    time.sleep(1.0)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(30)
+    cache = tmp_path / "outputs" / "cache"
+    assert not list((cache / "vo").glob("*/*/manifest.json")) if (cache / "vo").exists() else True
+    assert not (run_dir / "metrics.json").exists()
+    res = _cli([*TINY, "dataset.synthetic.n_frames=200", f"hydra.run.dir={run_dir}"], tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    steps = {r["step"]: r["cache"] for r in json.loads((run_dir / "steps.json").read_text())}
+    assert steps["vo"] == "miss"
+    assert len(list((cache / "vo").glob("*/*/manifest.json"))) == 1
+
+
+def test_multirun_sweep_writes_summary(tmp_path: Path) -> None:
+    sweep = tmp_path / "sweep"
+    res = _cli(["-m", *TINY, "sensors=imu,gps,imu_gps", f"hydra.sweep.dir={sweep}"], tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    import pandas as pd
+
+    table = pd.read_csv(sweep / "summary.csv")
+    assert set(table["sensors"]) == {"imu", "gps", "imu_gps"}
+    assert (sweep / "summary.md").read_text().count("|") > 10
+    assert len(list(sweep.glob("*/metrics.json"))) == 3

@@ -1,0 +1,39 @@
+"""The declared DAG: order, pruning by sensor set, malformed declarations."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from odofuse.errors import ConfigError
+from odofuse.pipeline.dag import load_dag
+
+
+def test_declared_pipeline_order() -> None:
+    dag = load_dag()
+    order = dag.order()
+    for a, b in [("dataset", "depth"), ("depth", "vo"), ("gps", "imu"), ("vo", "calibration"),
+                 ("calibration", "fusion"), ("fusion", "metrics"), ("metrics", "report")]:
+        assert order.index(a) < order.index(b)
+
+
+@pytest.mark.parametrize(
+    ("sensors", "absent"),
+    [(["imu", "gps"], {"depth", "vo"}), (["vision"], {"imu"}), (["gps"], {"depth", "vo", "imu"}),
+     (["vision", "imu", "gps"], set())],
+)
+def test_sensor_set_prunes(sensors: list[str], absent: set[str]) -> None:
+    active = set(load_dag().active(sensors, ["report"]))
+    assert not (active & absent)
+    assert {"dataset", "gps", "calibration", "fusion", "metrics", "report"} <= active
+
+
+def test_malformed_declaration(tmp_path: Path) -> None:
+    bad = tmp_path / "p.yaml"
+    bad.write_text("steps:\n  a: {fn: x:y, version: 1, inputs: [b]}\n")
+    with pytest.raises(ConfigError, match="unknown input 'b'"):
+        load_dag(bad)
+    bad.write_text("steps:\n  a: {fn: x:y, version: 1, colour: red}\n")
+    with pytest.raises(ConfigError, match="colour"):
+        load_dag(bad)

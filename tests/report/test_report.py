@@ -1,0 +1,250 @@
+"""Run and sweep reports on a small fake run: files, embedding, determinism, evaluate."""
+
+from __future__ import annotations
+
+import base64
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from odofuse.core.geometry import make_T, so3_exp
+from odofuse.core.metrics import standard_metrics
+from odofuse.core.types import Trajectory
+from odofuse.errors import ConfigError, DataFormatError, OdofuseError
+from odofuse.io.trajectory_files import write_kitti_poses, write_tum
+from odofuse.report import (
+    THESIS_FIGURES,
+    evaluate_files,
+    render_run_report,
+    write_run_report,
+    write_sweep_report,
+)
+
+MODELS = {"imu": 3.0, "vision": 1.0, "vision_imu": 0.3, "gps": 0.1, "vision_imu_gps": 0.05}
+PLOTS = ("trajectories", "position_error", "heading_error", "error_histograms", "particle_spread")
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _fake_run(n: int = 150, seed: int = 0) -> dict:
+    rng = np.random.default_rng(seed)
+    yaw = np.cumsum(rng.normal(0, 0.03, n))
+    p = np.cumsum(np.column_stack([np.cos(yaw), np.sin(yaw), np.zeros(n)]), axis=0)
+    R = so3_exp(np.column_stack([np.zeros(n), np.zeros(n), yaw]))
+    gt = Trajectory(np.arange(n) * 0.1, make_T(R, p), "enu", "imu")
+    trajs = {}
+    for name, s in MODELS.items():
+        T = gt.T_world_body.copy()
+        T[:, :3, 3] += np.cumsum(rng.normal(0, 0.1 * s, (n, 3)), axis=0)
+        T[:, :3, :3] = T[:, :3, :3] @ so3_exp(rng.normal(0, 0.01 * s, (n, 3)))
+        trajs[name] = Trajectory(gt.t_s, T, "enu", "imu")
+    return {
+        "trajectories": trajs,
+        "ground_truth": gt,
+        "metrics": {k: standard_metrics(v, gt) for k, v in trajs.items()},
+        "spreads": {
+            "vision_imu": np.abs(rng.normal(0.5, 0.1, (n, 3))),
+            "vision_imu_gps": np.abs(rng.normal(0.1, 0.01, n)),
+        },
+        "sigmas": {
+            "vision": {"position_m": 0.04, "orientation_rad": 0.04},
+            "imu": {"position_m": 0.5, "orientation_rad": 0.012},
+            "gps": {"position_m": 0.04},
+        },
+        "title": "Fake run <test>",
+    }
+
+
+@pytest.fixture(scope="module")
+def run_report(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    out = tmp_path_factory.mktemp("run")
+    return write_run_report(out, **_fake_run())
+
+
+def test_every_plot_and_report_file_exists(run_report: dict[str, Path]) -> None:
+    for name in PLOTS:
+        path = run_report[f"plots/{name}.png"]
+        assert path.is_file() and path.read_bytes().startswith(PNG_MAGIC), name
+        assert path.stat().st_size > 5000, name  # a real plot, not an empty canvas
+    assert run_report["report.md"].is_file() and run_report["report.html"].is_file()
+
+
+def test_html_embeds_every_png_and_is_self_contained(run_report: dict[str, Path]) -> None:
+    page = run_report["report.html"].read_text()
+    uris = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
+    embedded = {base64.b64decode(u) for u in uris}
+    for name in PLOTS:
+        assert run_report[f"plots/{name}.png"].read_bytes() in embedded, name
+    assert not re.search(r'(src|href)="(https?:|//|file:)', page)
+    assert "<link" not in page and "<script" not in page
+    assert "Fake run &lt;test&gt;" in page  # the title is escaped
+
+
+def test_markdown_has_thesis_tables_and_links_plots(run_report: dict[str, Path]) -> None:
+    md = run_report["report.md"].read_text()
+    for label in ("| IMU |", "| Vision |", "| IMU & Vision |", "| GPS |", "| IMU, Vision & GPS |"):
+        assert label in md
+    for v in (*THESIS_FIGURES["table6_position_rms_m"].values(), 0.012435, 0.03867):
+        assert f"{v:g}" in md
+    for name in PLOTS:
+        assert f"(plots/{name}.png)" in md
+    assert "kitti_t_err_pct" in md and "ate_se3_rmse_m" in md
+
+
+def test_two_renders_are_byte_identical(tmp_path: Path) -> None:
+    a = write_run_report(tmp_path / "a", **_fake_run(80, seed=3))
+    b = write_run_report(tmp_path / "b", **_fake_run(80, seed=3))
+    assert a.keys() == b.keys()
+    for rel in a:
+        assert a[rel].read_bytes() == b[rel].read_bytes(), rel
+
+
+def test_render_is_pure_and_thesis_tables_optional() -> None:
+    run = _fake_run(60, seed=1)
+    files = render_run_report(**{**run, "thesis_tables": False})
+    assert "Tables 6-7" not in files["report.md"].decode()
+    assert "Standard metrics" in files["report.md"].decode()
+
+
+def test_report_without_ground_truth_or_spreads(tmp_path: Path) -> None:
+    run = _fake_run(40, seed=2)
+    out = write_run_report(tmp_path, run["trajectories"], None, {}, {}, None, "no gt")
+    assert set(out) == {"plots/trajectories.png", "report.md", "report.html"}
+
+
+# --------------------------------------------------------------------------- sweep
+def _sweep_table() -> pd.DataFrame:
+    metrics = _fake_run(60, seed=4)["metrics"]
+    rows = []
+    for j, factor in enumerate((1.0, 0.5, 2.0)):
+        for model, m in metrics.items():
+            rows.append(
+                {
+                    "job": str(j),
+                    "fusion.n_particles": str(100 * (j + 1)),
+                    "model": model,
+                    **{k: v * factor for k, v in m.items()},
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+def test_sweep_report_files_ranking_and_determinism(tmp_path: Path) -> None:
+    table = _sweep_table()
+    a = write_sweep_report(tmp_path / "a", table, "sweep")
+    b = write_sweep_report(tmp_path / "b", table, "sweep")
+    assert set(a) == {"summary.csv", "summary.md", "summary.html", "ablation.png"}
+    for rel in a:
+        assert a[rel].read_bytes() == b[rel].read_bytes(), rel
+    back = pd.read_csv(a["summary.csv"], dtype={"job": str})
+    assert back.shape == table.shape
+    md = a["summary.md"].read_text()
+    assert "ranked by `ate_rmse_m` of model `vision_imu_gps`" in md
+    first_rows = [ln for ln in md.splitlines() if ln.startswith("| ") and "job" not in ln]
+    assert first_rows[0].startswith("| 1 | 200 |")  # factor 0.5: best job first
+    assert first_rows[-1].startswith("| 2 | 300 |")
+    page = a["summary.html"].read_text()
+    assert base64.b64encode(a["ablation.png"].read_bytes()).decode() in page
+
+
+def test_sweep_wide_table_and_bad_rank_column(tmp_path: Path) -> None:
+    wide = pd.DataFrame({"job": ["a", "b"], "x": ["1", "2"], "ate_rmse_m": [2.0, 1.0]})
+    out = write_sweep_report(tmp_path, wide, "wide")
+    assert out["summary.md"].read_text().index("| b |") < out["summary.md"].read_text().index(
+        "| a |"
+    )
+    nulls = wide.assign(kitti_t_err_pct=[None, None])  # all-None metric: numeric, not text
+    md = write_sweep_report(tmp_path / "n", nulls, "nulls")["summary.md"].read_text()
+    assert "| b | 2 | 1 | - |" in md
+    with pytest.raises(OdofuseError, match="no column"):
+        write_sweep_report(tmp_path, wide, "wide", rank_by="nope_m")
+
+
+# --------------------------------------------------------------------------- evaluate
+def test_evaluate_files_kitti_and_tum(tmp_path: Path) -> None:
+    run = _fake_run(120, seed=5)
+    gt, est = run["ground_truth"], run["trajectories"]["vision"]
+    write_kitti_poses(tmp_path / "gt.txt", gt.T_world_body)
+    write_kitti_poses(tmp_path / "est.txt", est.T_world_body)
+    k = evaluate_files(tmp_path / "est.txt", tmp_path / "gt.txt", "kitti", align="sim3")
+    m = standard_metrics(est, gt, vertical_axis=2)
+    assert k["ate_se3_rmse_m"] == pytest.approx(m["ate_se3_rmse_m"], abs=1e-9)
+    assert "ate_sim3_scale" in k
+    write_tum(tmp_path / "gt.tum", gt)
+    shifted = Trajectory(est.t_s + 0.004, est.T_world_body, est.world, est.body)
+    write_tum(tmp_path / "est.tum", shifted.slice(slice(10, None)))
+    t = evaluate_files(tmp_path / "est.tum", tmp_path / "gt.tum", "tum")
+    assert t["n_poses"] == 110
+    ref = standard_metrics(est.slice(slice(10, None)), gt.slice(slice(10, None)))
+    assert t["rpe_trans_rmse_m"] == pytest.approx(ref["rpe_trans_rmse_m"], abs=1e-9)
+
+
+def test_evaluate_files_errors(tmp_path: Path) -> None:
+    run = _fake_run(30, seed=6)
+    write_kitti_poses(tmp_path / "gt.txt", run["ground_truth"].T_world_body)
+    write_kitti_poses(tmp_path / "est.txt", run["ground_truth"].T_world_body[:20])
+    with pytest.raises(DataFormatError, match="associated by index"):
+        evaluate_files(tmp_path / "est.txt", tmp_path / "gt.txt", "kitti")
+    with pytest.raises(ConfigError, match="format"):
+        evaluate_files(tmp_path / "est.txt", tmp_path / "gt.txt", "csv")  # type: ignore
+    with pytest.raises(ConfigError, match="align"):
+        evaluate_files(tmp_path / "est.txt", tmp_path / "gt.txt", "kitti", align="sim2")
+
+
+@pytest.mark.kitti
+def test_evaluate_files_on_kitti_reference(kitti_root: Path) -> None:
+    m = evaluate_files(
+        kitti_root / "reference/KITTI_00_ORB.txt",
+        kitti_root / "odometry/dataset/poses/00.txt",
+        "kitti",
+    )
+    assert m["kitti_t_err_pct"] == pytest.approx(0.69973371, rel=1e-6)
+    assert m["ate_se3_rmse_m"] == pytest.approx(1.3034497, rel=1e-6)
+
+
+# --------------------------------------------------------------------------- browser
+def _chromium() -> str | None:
+    for name in ("chromium", "chromium-browser", "google-chrome", "chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+@pytest.mark.slow
+def test_report_html_renders_in_headless_chromium(
+    run_report: dict[str, Path], tmp_path: Path
+) -> None:
+    exe = _chromium()
+    if exe is None:
+        pytest.skip("chromium not installed (Debian: apt-get install -y chromium)")
+    shot = tmp_path / "shot.png"
+    cmd = [
+        exe,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--hide-scrollbars",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        f"--screenshot={shot}",
+        "--window-size=1280,4000",
+        run_report["report.html"].resolve().as_uri(),
+    ]
+    subprocess.run(cmd, check=False, capture_output=True, timeout=120)
+    assert shot.is_file(), "chromium wrote no screenshot"
+    import matplotlib.image
+
+    img = (matplotlib.image.imread(shot)[..., :3] * 255).astype(np.uint8)
+    non_white = np.any(img < 245, axis=-1).mean()
+    colours = len(np.unique(img.reshape(-1, 3)[::7], axis=0))
+    assert non_white > 0.05, f"only {non_white:.1%} non-white pixels"
+    assert colours > 200, f"only {colours} distinct colours"

@@ -1,0 +1,95 @@
+"""Depth from disparity, dense/sparse disparity on a synthetic shifted texture."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from odofuse.errors import ConfigError, VisionError
+from odofuse.vision.depth import (
+    DepthParams,
+    depth_from_disparity,
+    disparity_px,
+    row_match_disparity_px,
+    row_search_disparity_px,
+    sample_disparity_px,
+)
+
+
+def test_depth_from_disparity_values_and_mask() -> None:
+    d = np.array([[10.0, 0.0], [np.nan, -3.0], [np.inf, 20.0]])
+    z = depth_from_disparity(d, fx_px=700.0, baseline_m=0.5)
+    assert z.shape == d.shape
+    assert z[0, 0] == pytest.approx(35.0)
+    assert z[2, 1] == pytest.approx(17.5)
+    assert np.isnan(z[0, 1]) and np.isnan(z[1, 0]) and np.isnan(z[1, 1]) and np.isnan(z[2, 0])
+
+
+def test_depth_from_disparity_rejects_bad_calib() -> None:
+    with pytest.raises(VisionError):
+        depth_from_disparity(np.ones(3), fx_px=0.0, baseline_m=0.5)
+
+
+def test_params_validation() -> None:
+    with pytest.raises(ConfigError):
+        DepthParams(num_disparities=100)
+    with pytest.raises(ConfigError):
+        DepthParams(method="magic")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError):
+        DepthParams(method="bm", block_size=3)
+    assert DepthParams.fast().method == "sparse"
+
+
+def _textured_pair(shift_px: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A random smooth texture and the same texture seen with a constant disparity."""
+    rng = np.random.default_rng(seed)
+    base = rng.integers(0, 256, size=(120, 400)).astype(float)
+    k = np.ones(3) / 3
+    base = np.apply_along_axis(lambda r: np.convolve(r, k, "same"), 1, base)
+    left = base[:, :-shift_px].astype(np.uint8)
+    right = base[:, shift_px:].astype(np.uint8)
+    return np.ascontiguousarray(left), np.ascontiguousarray(right)
+
+
+@pytest.mark.parametrize("method", ["sgbm", "bm"])
+def test_dense_disparity_recovers_constant_shift(method: str) -> None:
+    left, right = _textured_pair(12)
+    params = DepthParams(method=method, num_disparities=32,
+                         block_size=5 if method == "sgbm" else 9)
+    disp = disparity_px(left, right, params)
+    assert disp.dtype == np.float32 and disp.shape == left.shape
+    centre = disp[20:100, 60:340]
+    assert np.isfinite(centre).mean() > 0.9
+    assert np.nanmedian(centre) == pytest.approx(12.0, abs=0.1)
+
+
+def test_dense_rejects_sparse_method_and_bad_images() -> None:
+    left, right = _textured_pair(8)
+    with pytest.raises(ConfigError):
+        disparity_px(left, right, DepthParams.fast())
+    with pytest.raises(VisionError):
+        disparity_px(left, right[:, :-1], DepthParams())
+
+
+def test_row_search_and_sample_agree_on_shift() -> None:
+    left, right = _textured_pair(9, seed=1)
+    uv = np.array([[100.0, 50.0], [200.3, 60.0], [300.0, 80.0], [1.0, 1.0]])
+    d = row_search_disparity_px(left, right, uv, DepthParams(num_disparities=32))
+    np.testing.assert_allclose(d[:3], 9.0, atol=0.15)
+    assert np.isnan(d[3])  # too close to the border for a patch
+    dmap = np.full(left.shape, 9.0, dtype=np.float32)
+    dmap[0:5] = np.nan
+    s = sample_disparity_px(dmap, np.array([[100.0, 50.0], [100.0, 2.0]]), radius_px=1)
+    assert s[0] == pytest.approx(9.0) and np.isnan(s[1])
+
+
+def test_row_match_with_descriptors() -> None:
+    left, right = _textured_pair(7, seed=2)
+    rng = np.random.default_rng(3)
+    uv = np.column_stack([rng.uniform(40, 350, 30), rng.integers(10, 110, 30)]).astype(float)
+    desc = rng.integers(0, 256, size=(30, 32), dtype=np.uint8)
+    ur = uv - [7.0, 0.0]
+    d = row_match_disparity_px(left, right, uv, desc, ur, desc.copy(), DepthParams.fast())
+    ok = np.isfinite(d)
+    assert ok.mean() > 0.8
+    np.testing.assert_allclose(d[ok], 7.0, atol=0.15)

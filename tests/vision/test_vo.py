@@ -1,0 +1,131 @@
+"""Visual odometry: PnP stage on synthetic geometry, failure handling, real KITTI 06."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from odofuse.core.geometry import inv_T, make_T, so3_exp, so3_log, transform_points
+from odofuse.core.types import StereoCalib
+from odofuse.data.sequence import StereoFrames
+from odofuse.errors import ConfigError
+from odofuse.vision._stereo_ba import StereoObs, refine_stereo_ba
+from odofuse.vision.depth import DepthParams
+from odofuse.vision.vo import VoParams, VoResult, estimate_pose_pnp, run_vo
+
+K = np.array([[707.0, 0.0, 601.0], [0.0, 707.0, 183.0], [0.0, 0.0, 1.0]])
+BASELINE_M = 0.537
+
+
+def _scene(rng: np.random.Generator, n: int = 300) -> tuple[np.ndarray, np.ndarray]:
+    """Points in front of cam0 at t and a car-like motion T_prev_curr."""
+    p = np.column_stack([rng.uniform(-10, 10, n), rng.uniform(-2, 2, n), rng.uniform(4, 20, n)])
+    T_prev_curr = make_T(so3_exp(rng.normal(0, 0.02, 3)), [0.05, -0.02, 1.2])
+    return p, T_prev_curr
+
+
+def _project(p_cam: np.ndarray) -> np.ndarray:
+    uv = p_cam @ K.T
+    return uv[:, :2] / uv[:, 2:3]
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("refine", ["none", "lm"])
+def test_pnp_recovers_known_motion_with_outliers(seed: int, refine: str) -> None:
+    rng = np.random.default_rng(seed)
+    p_prev, T_prev_curr = _scene(rng)
+    uv = _project(transform_points(inv_T(T_prev_curr), p_prev)) + rng.normal(0, 0.3, (300, 2))
+    bad = rng.choice(300, 60, replace=False)
+    uv[bad] += rng.uniform(-80, 80, (60, 2))
+    vo = VoParams(refine=refine, seed=seed)  # type: ignore[arg-type]
+    T_curr_prev, inliers = estimate_pose_pnp(p_prev, uv, K, vo)
+    assert T_curr_prev is not None
+    T_est = inv_T(T_curr_prev)
+    assert np.linalg.norm(T_est[:3, 3] - T_prev_curr[:3, 3]) < 0.03
+    assert np.linalg.norm(so3_log(T_est[:3, :3].T @ T_prev_curr[:3, :3])) < 2e-3
+    assert len(np.intersect1d(inliers, bad)) <= 2
+    assert len(inliers) > 180  # of 240 true inliers; RANSAC keeps the best hypothesis
+
+
+def test_stereo_ba_refines_towards_truth() -> None:
+    rng = np.random.default_rng(5)
+    p_prev, T_prev_curr = _scene(rng, 200)
+    T_cp = inv_T(T_prev_curr)
+    p_curr = transform_points(T_cp, p_prev)
+    fb = K[0, 0] * BASELINE_M
+    obs_prev = StereoObs(_project(p_prev) + rng.normal(0, 0.2, (200, 2)),
+                         fb / p_prev[:, 2] + rng.normal(0, 0.2, 200))
+    obs_curr = StereoObs(_project(p_curr) + rng.normal(0, 0.2, (200, 2)),
+                         fb / p_curr[:, 2] + rng.normal(0, 0.2, 200))
+    T0 = T_cp @ make_T(so3_exp([0.003, -0.004, 0.002]), [0.05, 0.03, -0.08])
+    p0 = p_prev * (1 + rng.normal(0, 0.02, (200, 1)))
+    T_ref, res = refine_stereo_ba(T0, p0, obs_prev, obs_curr, K, BASELINE_M, max_nfev=50)
+    err0 = np.linalg.norm((inv_T(T0) - T_prev_curr)[:3, 3])
+    err1 = np.linalg.norm((inv_T(T_ref) - T_prev_curr)[:3, 3])
+    assert err0 > 0.08 and err1 < 0.04 and err1 < 0.4 * err0
+    assert np.median(res) < 0.4
+
+
+def test_vo_params_validation_and_presets() -> None:
+    with pytest.raises(ConfigError):
+        VoParams(pnp="P4P")
+    with pytest.raises(ConfigError):
+        VoParams(detector="surf")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError):
+        VoParams(min_inliers=3)
+    assert VoParams.fast().detector == "orb" and VoParams().detector == "sift"
+    assert VoParams().depth_limit_m(0.5) == pytest.approx(20.0)
+    assert VoParams(max_depth_m=30.0).depth_limit_m(0.5) == 30.0
+
+
+def _kitti_frames(kitti_root: Path, last: int) -> tuple[StereoFrames, StereoCalib, np.ndarray]:
+    from odofuse.data.loaders import load_kitti_odometry
+
+    seq = load_kitti_odometry(kitti_root / "odometry", "06", 0, last)
+    return seq.require_frames(), seq.require_calib(), seq.require_ground_truth().T_world_body
+
+
+def _black_then(frames: StereoFrames, black: set[int]) -> StereoFrames:
+    def reader(path: Path) -> np.ndarray:
+        img = frames.reader(path)
+        return np.zeros_like(img) if int(path.stem) in black else img
+
+    return StereoFrames(frames.left_paths, frames.right_paths, reader)
+
+
+@pytest.mark.kitti
+def test_black_frame_pair_is_marked_failed_not_a_crash(kitti_root: Path) -> None:
+    frames, calib, _ = _kitti_frames(kitti_root, 4)
+    calls: list[int] = []
+    res = run_vo(_black_then(frames, {2}), calib, VoParams.fast(), DepthParams.fast(),
+                 progress=calls.append)
+    assert isinstance(res, VoResult)
+    assert sum(calls) == len(frames) == 5
+    np.testing.assert_array_equal(res.failed, [False, True, True, False])
+    assert res.n_failed == 2
+    # constant velocity: failed pairs carry the previous relative motion
+    np.testing.assert_allclose(res.T_prev_curr[1], res.T_prev_curr[0])
+    np.testing.assert_allclose(res.T_prev_curr[2], res.T_prev_curr[0])
+    assert res.T_first_cam0().shape == (5, 4, 4)
+    assert res.n_inliers[1] == 0 and np.isnan(res.reproj_rms_px[1])
+
+
+def _rmse_drift(T_est: np.ndarray, T_gt: np.ndarray) -> tuple[float, float]:
+    e = np.linalg.norm(T_est[:, :3, 3] - T_gt[:, :3, 3], axis=1)
+    path_m = np.linalg.norm(np.diff(T_gt[:, :3, 3], axis=0), axis=1).sum()
+    return float(np.sqrt(np.mean(e**2))), float(e[-1] / path_m)
+
+
+@pytest.mark.kitti
+def test_default_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
+    import cv2
+
+    cv2.setNumThreads(2)
+    frames, calib, T_gt = _kitti_frames(kitti_root, 50)
+    res = run_vo(frames, calib, VoParams(), DepthParams())
+    rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
+    assert res.n_failed == 0
+    assert rmse_m <= 0.25, rmse_m
+    assert drift <= 0.006, drift
