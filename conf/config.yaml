@@ -15,7 +15,7 @@ defaults:
   - metrics: default
   - paths: default
   - experiment: null
-  - override hydra/launcher: joblib
+  - override hydra/launcher: local
   - _self_
 
 seed: 0
@@ -29,9 +29,6 @@ hydra:
   sweep:
     dir: ${paths.output_dir}/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
-  launcher:
-    n_jobs: 2
-    backend: loky
   callbacks:
     sweep_summary:
       _target_: odofuse.pipeline.callbacks.SweepSummary

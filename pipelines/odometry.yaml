@@ -57,7 +57,7 @@ steps:
     inputs: [dataset, vo, imu, gps, fusion, calibration]
     optional: [vo, imu]
     config: [sensors, metrics, faults]
-    version: 1
+    version: 2
   report:
     fn: odofuse.pipeline.steps:report_step
     inputs: [dataset, metrics, calibration]

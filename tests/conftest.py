@@ -36,3 +36,10 @@ def kitti_root() -> Path:
 @pytest.fixture(autouse=True)
 def _agg_backend(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("MPLBACKEND", "Agg")
+
+
+def skip_or_fail(reason: str) -> None:
+    """Skip a test whose tool is missing; under CI (``ODOFUSE_CI=1``) fail instead."""
+    if os.environ.get("ODOFUSE_CI") == "1":
+        pytest.fail(reason + " (ODOFUSE_CI=1: .ci/run must install it)")
+    pytest.skip(reason)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +40,7 @@ from odofuse.core.sigma import (
 )
 from odofuse.core.types import Trajectory
 from odofuse.data.sequence import Sequence
-from odofuse.errors import ConfigError, MissingDataError
+from odofuse.errors import ConfigError, DataFormatError, MissingDataError
 from odofuse.pipeline.artefacts import Calibration, GpsTrack, ImuTrack, VoTrack
 from odofuse.pipeline.fusion_params import FusionParams
 from odofuse.pipeline.runner import StepContext
@@ -65,6 +65,9 @@ log = logging.getLogger("odofuse")
 # Independent random streams per step, all derived from the config's ``seed``.
 _STREAM = {"gps": 11, "gps_faults": 12, "imu_faults": 21, "fusion": 31}
 
+# Codes of ``VoTrack.fault_frames`` (uint8 per frame).
+FRAME_OK, FRAME_FAULT, FRAME_SKIPPED = 0, 1, 2
+
 
 def _rng(seed: int, stream: str) -> np.random.Generator:
     return np.random.default_rng([int(seed), _STREAM[stream]])
@@ -85,7 +88,7 @@ def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
             ranged = load_kitti_raw(Path(seq.source), params.date, params.drive, ds["first"],
                                     ds["last"], ds["step"])
             seq = dataclasses.replace(ranged, name=seq.name, source=seq.source)
-        return seq
+        return _check_nonempty(seq)
     if not ds["root"]:
         raise ConfigError(f"dataset.root: dataset {name} needs the folder of the data")
     root = Path(ds["root"])
@@ -93,15 +96,23 @@ def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
         if not ds["sequence"]:
             raise ConfigError("dataset.sequence: required for kitti_odometry (e.g. '06')")
         raw = Path(ds["raw_root"]) if ds["raw_root"] else None
-        return load_kitti_odometry(root, str(ds["sequence"]), ds["first"], ds["last"],
-                                   ds["step"], raw_root=raw)
+        return _check_nonempty(load_kitti_odometry(
+            root, str(ds["sequence"]), ds["first"], ds["last"], ds["step"], raw_root=raw))
     if name == "kitti_raw":
         if not ds["date"] or not ds["drive"]:
             raise ConfigError("dataset.date and dataset.drive: required for kitti_raw")
-        return load_kitti_raw(root, str(ds["date"]), str(ds["drive"]), ds["first"], ds["last"],
-                              ds["step"])
+        return _check_nonempty(load_kitti_raw(root, str(ds["date"]), str(ds["drive"]),
+                                              ds["first"], ds["last"], ds["step"]))
     raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, kitti_odometry "
                       "or kitti_raw")
+
+
+def _check_nonempty(seq: Sequence) -> Sequence:
+    """The sequence, or :class:`MissingDataError` naming its source when it has < 2 frames."""
+    if len(seq) < 2:
+        raise MissingDataError(f"dataset {seq.name} ({seq.source}): {len(seq)} frame(s); "
+                               "odometry needs at least 2")
+    return seq
 
 
 # ------------------------------------------------------------------------------ vision
@@ -120,21 +131,41 @@ class StereoFeatureSource:
     depth: Any
     fault_frames: np.ndarray
     fault_mode: str
+    on_bad_frame: str = "error"
+    skipped: list[int] = field(default_factory=list, compare=False)
 
     def __len__(self) -> int:
         return len(self.frames)
 
+    def _read(self, i: int, both: bool) -> tuple[np.ndarray, np.ndarray] | None:
+        """Frame ``i``'s images; None for an unreadable frame under ``on_bad_frame=skip``."""
+        try:
+            if both:
+                return self.frames.pair(i)
+            left = self.frames.left(i)
+            return left, left
+        except DataFormatError as exc:
+            if self.on_bad_frame != "skip":
+                err = DataFormatError(f"frame {i}: {exc.args[0]} (set "
+                                      "faults.vision.on_bad_frame=skip to skip such frames)")
+                err.path, err.line = exc.path, exc.line
+                raise err from exc
+            log.warning("vo: skipping unreadable frame %d: %s", i, exc)
+            self.skipped.append(i)
+            return None
+
     def features(self, i: int, detector: Any = None) -> Any:
         from odofuse.vision.vo import empty_frame_features, frame_features
 
+        if self.fault_frames[i] and self.fault_mode == "drop":
+            return empty_frame_features(self.vo.detector)
+        images = self._read(i, both=not self.fault_frames[i])
+        if images is None:
+            return empty_frame_features(self.vo.detector)
+        left, right = images
         if self.fault_frames[i]:
-            if self.fault_mode == "drop":
-                return empty_frame_features(self.vo.detector)
-            left = self.frames.left(i)
             value = 0 if self.fault_mode == "black" else 255
-            img = np.full_like(left, value)
-            return frame_features(img, img, self.calib, self.vo, self.depth, detector)
-        left, right = self.frames.pair(i)
+            left = right = np.full_like(left, value)
         return frame_features(left, right, self.calib, self.vo, self.depth, detector)
 
 
@@ -153,7 +184,7 @@ def depth_step(dataset: Sequence, cfg: Mapping[str, Any], ctx: StepContext) -> A
     frames = dataset.require_frames()
     return StereoFeatureSource(
         frames, dataset.require_calib(), None, to_params(DepthParams, cfg["depth"]),
-        vision_fault_frames(dataset.t_s, faults), faults.mode)
+        vision_fault_frames(dataset.t_s, faults), faults.mode, faults.on_bad_frame)
 
 
 def vo_step(dataset: Sequence, depth: StereoFeatureSource, cfg: Mapping[str, Any],
@@ -173,7 +204,9 @@ def vo_step(dataset: Sequence, depth: StereoFeatureSource, cfg: Mapping[str, Any
     if result.n_failed:
         log.warning("vo: %d of %d frame pairs failed (constant-velocity carried)",
                     result.n_failed, len(result))
-    return VoTrack(result, traj, depth.fault_frames)
+    codes = np.where(depth.fault_frames, FRAME_FAULT, FRAME_OK).astype(np.uint8)
+    codes[np.asarray(source.skipped, dtype=int)] = FRAME_SKIPPED
+    return VoTrack(result, traj, codes)
 
 
 # --------------------------------------------------------------------------------- gps
@@ -327,14 +360,33 @@ def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gps
 
 # ----------------------------------------------------------------------------- metrics
 def _output_frame(dataset: Sequence) -> tuple[str, Any]:
-    """("cam0_first", T_cam0first_level) with cameras and IMU extrinsics, else ("level", None)."""
-    if dataset.has_cameras and dataset.calib.T_cam0_imu is not None:
-        truth = _level_truth(dataset)
-        if truth is not None:
-            return "cam0_first", T_cam0first_level(truth.T_world_body[0], dataset.calib.T_cam0_imu)
-    if dataset.has_cameras:
+    """("cam0_first", T_cam0first_level) with cameras and IMU extrinsics, else ("level", None).
+
+    ``T_cam0first_level`` registers the dataset's two ground truths with each other: the OXTS
+    track (level frame) is mapped into the camera ground-truth frame through the first OXTS
+    pose, then an SE(3) Umeyama fit of those positions onto the camera ground truth absorbs
+    the disagreement of the two (on KITTI 06 the first OXTS records are interpolated and sit
+    up to 1.4 m along-track from poses/06.txt). It is one fixed change of frame, computed
+    from ground truth only, and feeds no estimator.
+    """
+    if not dataset.has_cameras:
+        return "level", None
+    truth = _level_truth(dataset)
+    T_cam0_imu = dataset.calib.T_cam0_imu
+    if truth is None or T_cam0_imu is None:
         return "cam0_first", None
-    return "level", None
+    T0 = T_cam0first_level(truth.T_world_body[0], T_cam0_imu)
+    gt = dataset.ground_truth
+    if gt is None or len(gt) < 3:
+        return "cam0_first", T0
+    from odofuse.core._align import umeyama
+
+    truth_c0 = level_to_cam0_first(truth, T_cam0_imu, T0)
+    est, ref = associate_by_time(truth_c0, gt, max_diff_s=0.02)
+    if len(est) < 3:
+        return "cam0_first", T0
+    sim = umeyama(est.p_world_m, ref.p_world_m, with_scale=False)
+    return "cam0_first", sim.apply(T0[None])[0]
 
 
 def _to_output(traj: Trajectory, dataset: Sequence, frame: str, T_c0f_level: Any,
@@ -353,22 +405,50 @@ def _to_output(traj: Trajectory, dataset: Sequence, frame: str, T_c0f_level: Any
     return level_to_cam0_first(traj, dataset.calib.T_cam0_imu, T_c0f_level)
 
 
-def _window_errors(est: Trajectory, ref: Trajectory, faults: FaultParams) -> dict[str, float]:
-    """Position error RMS during each fault window and for 10 s after it."""
+def _window_errors(est: Trajectory, ref: Trajectory, faults: FaultParams,
+                   t0_s: float | None = None) -> dict[str, float]:
+    """Position error during each fault window and for 10 s after it.
+
+    Windows are seconds from ``t0_s`` (the first frame of the drive; default the first
+    reference time). Per window ``k`` of a sensor: ``fault_<sensor><k>_during_rmse_m``,
+    ``..._during_max_m``, ``..._after10s_rmse_m``, ``..._after10s_max_m``, the distance
+    driven inside the window ``..._distance_m`` and ``..._during_max_pct`` (the largest
+    error inside it in % of that distance). NaN when no pose falls inside.
+    """
     out: dict[str, float] = {}
     err = np.linalg.norm(est.p_world_m - ref.p_world_m, axis=1)
-    t = est.t_s - ref.t_s[0]
+    t = est.t_s - (ref.t_s[0] if t0_s is None else t0_s)
+    nan = float("nan")
     for sensor, windows in faults.windows().items():
         for k, (a, b) in enumerate(windows):
+            name = f"fault_{sensor}{k}"
             for label, (lo, hi) in (("during", (a, b)), ("after10s", (b, b + 10.0))):
-                mask = in_windows(t, ((lo, hi),))
-                key = f"fault_{sensor}{k}_{label}_rmse_m"
-                out[key] = float(np.sqrt(np.mean(err[mask] ** 2))) if mask.any() else float("nan")
+                e = err[in_windows(t, ((lo, hi),))]
+                out[f"{name}_{label}_rmse_m"] = float(np.sqrt(np.mean(e ** 2))) if e.size else nan
+                out[f"{name}_{label}_max_m"] = float(e.max()) if e.size else nan
             sel = in_windows(t, ((a, b),))
+            dist = nan
             if sel.sum() > 1:
-                out[f"fault_{sensor}{k}_distance_m"] = float(np.linalg.norm(
-                    np.diff(ref.p_world_m[sel], axis=0), axis=1).sum())
+                dist = float(np.linalg.norm(np.diff(ref.p_world_m[sel], axis=0), axis=1).sum())
+            out[f"{name}_distance_m"] = dist
+            out[f"{name}_during_max_pct"] = (100.0 * out[f"{name}_during_max_m"] / dist
+                                             if dist > 0 else nan)
     return out
+
+
+def _fault_info(faults: FaultParams, vo: VoTrack | None, gps: GpsTrack,
+                dataset: Sequence) -> dict[str, Any]:
+    """What was injected (``metrics.json`` ``info.faults``) and what it hit."""
+    doc = faults.record()
+    doc["gps_fixes"] = int(len(gps.fixes))
+    n_gps_in = len(dataset.gps) if dataset.gps is not None else 0
+    doc["gps_fixes_removed"] = int(n_gps_in - len(gps.fixes)) if n_gps_in else 0
+    doc["gps_jumps"] = int(np.sum(gps.jumped))
+    if vo is not None:
+        codes = np.asarray(vo.fault_frames)
+        doc["vision_fault_frames"] = int(np.sum(codes == FRAME_FAULT))
+        doc["vision_skipped_frames"] = [int(i) for i in np.flatnonzero(codes == FRAME_SKIPPED)]
+    return doc
 
 
 def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gps: GpsTrack,
@@ -399,9 +479,11 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gp
         if gt is not None:
             est, ref = associate_by_time(traj, gt, max_diff_s=0.02)
             figures.update(standard_metrics(est, ref))
-            figures.update(_window_errors(est, ref, faults))
+            figures.update(_window_errors(est, ref, faults, float(dataset.t_s[0])))
         if model == "vision":
             figures["vo_failed_pairs"] = float(vo.result.n_failed)
+            figures["vo_skipped_frames"] = float(np.sum(np.asarray(vo.fault_frames)
+                                                        == FRAME_SKIPPED))
             figures["vo_inliers_mean"] = float(np.mean(vo.result.n_inliers))
             figures["vo_reproj_rms_px"] = float(np.nanmean(vo.result.reproj_rms_px))
         if model in fusion:
@@ -409,6 +491,7 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gp
         models[model] = figures
     return {"frame": frame, "trajectories": tracks, "ground_truth": gt, "models": models,
             "spreads": spreads, "faults": faults.name,
+            "info": {"faults": _fault_info(faults, vo, gps, dataset)},
             "sigmas": {s: dataclasses.asdict(v) for s, v in calibration.sigmas.items()},
             "calibration": {"source": calibration.source, "sequences": calibration.sequences,
                             "leakage": calibration.leakage}}

@@ -12,6 +12,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.conftest import skip_or_fail
+
 from odofuse.core.geometry import make_T, so3_exp
 from odofuse.core.metrics import standard_metrics
 from odofuse.core.types import Trajectory
@@ -221,7 +223,7 @@ def test_report_html_renders_in_headless_chromium(
 ) -> None:
     exe = _chromium()
     if exe is None:
-        pytest.skip("chromium not installed (Debian: apt-get install -y chromium)")
+        skip_or_fail("chromium not installed (Debian: apt-get install -y chromium)")
     shot = tmp_path / "shot.png"
     cmd = [
         exe,

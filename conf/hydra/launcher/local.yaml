@@ -1,0 +1,7 @@
+# The default launcher of -m sweeps: joblib (loky processes), 2 jobs at a time on 2 cores.
+# Each job limits OpenCV/BLAS threads to runtime.threads. Use hydra/launcher=ray for a cluster.
+defaults:
+  - joblib
+
+n_jobs: 2
+backend: loky

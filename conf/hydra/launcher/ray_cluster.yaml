@@ -1,0 +1,13 @@
+# Sweeps on an existing Ray cluster (pip install -e ".[ray]"; `ray start --head` on one node,
+# `ray start --address=HEAD:PORT` on the others). The address comes from RAY_ADDRESS (or
+# hydra.launcher.ray.init.address=HOST:PORT). paths.cache_dir must be on a file system that
+# every node shares. Plain hydra/launcher=ray starts a private local Ray instance instead.
+defaults:
+  - ray
+
+ray:
+  init:
+    address: ${oc.env:RAY_ADDRESS,auto}
+    object_store_memory: null
+  remote:
+    num_cpus: 1
