@@ -40,7 +40,8 @@ def test_evaluate_mode_equals_evo(kitti_root: Path, tmp_path: Path, name: str) -
     figures = json.loads((run / "metrics.json").read_text())["models"]["estimate"]
     assert figures["ate_se3_rmse_m"] == pytest.approx(_evo_ate_se3(est, ref), abs=1e-6)
     assert "ate_se3_rmse_m" in res.stdout
-    assert np.isfinite(figures["kitti_t_err_pct"]) and np.isfinite(figures["kitti_r_err_deg_per_100m"])
+    assert np.isfinite(figures["kitti_t_err_pct"])
+    assert np.isfinite(figures["kitti_r_err_deg_per_100m"])
 
 
 def test_evaluate_mode_missing_file_fails(tmp_path: Path) -> None:

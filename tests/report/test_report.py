@@ -12,8 +12,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.conftest import skip_or_fail
-
 from odofuse.core.geometry import make_T, so3_exp
 from odofuse.core.metrics import standard_metrics
 from odofuse.core.types import Trajectory
@@ -26,6 +24,7 @@ from odofuse.report import (
     write_run_report,
     write_sweep_report,
 )
+from tests.conftest import skip_or_fail
 
 MODELS = {"imu": 3.0, "vision": 1.0, "vision_imu": 0.3, "gps": 0.1, "vision_imu_gps": 0.05}
 PLOTS = ("trajectories", "position_error", "heading_error", "error_histograms", "particle_spread")
