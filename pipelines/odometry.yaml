@@ -27,13 +27,13 @@ steps:
     fn: odofuse.pipeline.steps:vo_step
     inputs: [dataset, depth]
     config: [vo, depth, faults.vision]
-    version: 1
+    version: 2
     requires: [vision]
   gps:
     fn: odofuse.pipeline.steps:gps_step
     inputs: [dataset]
     config: [gps, faults.gps, seed]
-    version: 1
+    version: 2
   imu:
     fn: odofuse.pipeline.steps:imu_step
     inputs: [dataset, gps]
@@ -45,19 +45,19 @@ steps:
     inputs: [dataset, vo, imu, gps]
     optional: [vo, imu]
     config: [sigma, calibration, sensors]
-    version: 1
+    version: 2
   fusion:
     fn: odofuse.pipeline.steps:fusion_step
     inputs: [dataset, vo, imu, gps, calibration]
     optional: [vo, imu]
     config: [fusion, sensors, seed]
-    version: 1
+    version: 2
   metrics:
     fn: odofuse.pipeline.steps:metrics_step
     inputs: [dataset, vo, imu, gps, fusion, calibration]
     optional: [vo, imu]
-    config: [sensors, metrics, faults]
-    version: 2
+    config: [sensors, metrics, faults, gps.outages_s]
+    version: 3
   report:
     fn: odofuse.pipeline.steps:report_step
     inputs: [dataset, metrics, calibration]

@@ -7,7 +7,9 @@ Times are seconds from the first frame; windows are ``[start, end)``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -15,6 +17,7 @@ from odofuse.core.types import GpsFixes, ImuSamples
 from odofuse.errors import ConfigError
 
 __all__ = [
+    "BIAS_STEP_WINDOW_S",
     "GpsFaults",
     "VisionFaults",
     "ImuFaults",
@@ -26,6 +29,9 @@ __all__ = [
 ]
 
 Windows = tuple[tuple[float, float], ...]
+
+#: Length (s) of the report window that follows an IMU bias step.
+BIAS_STEP_WINDOW_S = 10.0
 
 
 def _check_windows(windows: Windows, key: str) -> Windows:
@@ -41,7 +47,8 @@ class GpsFaults:
     """GPS faults.
 
     outages_s : windows with no fixes at all (a tunnel).
-    jump_fraction : fraction of the remaining fixes replaced by multipath jumps.
+    jump_fraction : fraction of the remaining fixes replaced by multipath jumps (exactly
+        ``round(jump_fraction * M)`` of the ``M`` fixes left after outages, at random).
     jump_m : horizontal size of a jump (m), random direction.
     """
 
@@ -55,6 +62,8 @@ class GpsFaults:
         if not 0.0 <= self.jump_fraction <= 1.0:
             raise ConfigError(
                 f"faults.gps.jump_fraction: must be in [0, 1], got {self.jump_fraction}")
+        if not (np.isfinite(self.jump_m) and self.jump_m >= 0.0):
+            raise ConfigError(f"faults.gps.jump_m: must be finite and >= 0, got {self.jump_m}")
 
     @property
     def active(self) -> bool:
@@ -63,10 +72,17 @@ class GpsFaults:
 
 @dataclass(frozen=True)
 class VisionFaults:
-    """Vision blackouts: frames in ``blackout_s`` are ``mode``: dropped, black or saturated."""
+    """Vision blackouts: frames in ``blackout_s`` are ``mode``: dropped, black or saturated.
+
+    on_bad_frame : what an unreadable image file does mid-sequence: ``"error"`` (default:
+        the run stops with a :class:`~odofuse.errors.DataFormatError` naming the file and
+        the frame) or ``"skip"`` (the frame is treated as dropped and counted in the report
+        as ``vo_skipped_frames``).
+    """
 
     blackout_s: Windows = ()
     mode: str = "black"
+    on_bad_frame: str = "error"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "blackout_s",
@@ -74,6 +90,9 @@ class VisionFaults:
         if self.mode not in ("drop", "black", "saturated"):
             raise ConfigError(f"faults.vision.mode: {self.mode!r} is not one of drop, black, "
                               "saturated")
+        if self.on_bad_frame not in ("error", "skip"):
+            raise ConfigError(f"faults.vision.on_bad_frame: {self.on_bad_frame!r} is not one "
+                              "of error, skip")
 
     @property
     def active(self) -> bool:
@@ -95,8 +114,10 @@ class ImuFaults:
     def __post_init__(self) -> None:
         object.__setattr__(self, "noise_burst_s",
                            _check_windows(self.noise_burst_s, "faults.imu.noise_burst_s"))
-        if self.timestamp_jitter_s < 0:
-            raise ConfigError("faults.imu.timestamp_jitter_s: must be >= 0")
+        if not (np.isfinite(self.timestamp_jitter_s) and self.timestamp_jitter_s >= 0):
+            raise ConfigError("faults.imu.timestamp_jitter_s: must be finite and >= 0")
+        if self.bias_step_t_s is not None and not np.isfinite(self.bias_step_t_s):
+            raise ConfigError("faults.imu.bias_step_t_s: must be finite")
 
     @property
     def active(self) -> bool:
@@ -114,9 +135,32 @@ class FaultParams:
     imu: ImuFaults = field(default_factory=ImuFaults)
 
     def windows(self) -> dict[str, Windows]:
-        """Fault windows by sensor, for the per-window error report."""
-        return {"gps": self.gps.outages_s, "vision": self.vision.blackout_s,
-                "imu": self.imu.noise_burst_s}
+        """Fault windows by sensor, for the per-window error report.
+
+        A bias step has no end: its window ``imu_bias`` is the first ``BIAS_STEP_WINDOW_S``
+        seconds after the step (the report's "after" window is the 10 s following those).
+        """
+        out = {"gps": self.gps.outages_s, "vision": self.vision.blackout_s,
+               "imu": self.imu.noise_burst_s}
+        if self.imu.bias_step_t_s is not None:
+            t = float(self.imu.bias_step_t_s)
+            out["imu_bias"] = ((t, t + BIAS_STEP_WINDOW_S),)
+        return out
+
+    @property
+    def active(self) -> bool:
+        """True when any fault is injected."""
+        return self.gps.active or self.vision.active or self.imu.active
+
+    def record(self) -> dict[str, Any]:
+        """The faults as plain JSON-able data, for ``metrics.json`` (``info.faults``)."""
+        doc = dataclasses.asdict(self)
+        for block in ("gps", "vision", "imu"):
+            doc[block] = {k: [list(w) for w in v] if k.endswith("_s") and isinstance(v, tuple)
+                          else list(v) if isinstance(v, tuple) else v
+                          for k, v in doc[block].items()}
+        doc["active"] = self.active
+        return doc
 
 
 def in_windows(t_s: np.ndarray, windows: Windows) -> np.ndarray:
@@ -139,7 +183,11 @@ def apply_gps_faults(fixes: GpsFixes, faults: GpsFaults, t0_s: float,
     """
     keep = ~in_windows(fixes.t_s - t0_s, faults.outages_s)
     t, lla, enu = fixes.t_s[keep], fixes.lla_deg_deg_m[keep], fixes.p_enu_m[keep].copy()
-    jumped = rng.random(len(t)) < faults.jump_fraction
+    # exactly round(fraction * M) fixes, chosen at random (not a Bernoulli draw per fix, whose
+    # realised rate scatters: 5 of 300 fixes for 5 % with some seeds)
+    jumped = np.zeros(len(t), dtype=bool)
+    n_jumps = int(round(faults.jump_fraction * len(t)))
+    jumped[rng.choice(len(t), size=n_jumps, replace=False)] = True
     angle = rng.uniform(-np.pi, np.pi, size=len(t))
     enu[jumped, 0] += faults.jump_m * np.cos(angle[jumped])
     enu[jumped, 1] += faults.jump_m * np.sin(angle[jumped])

@@ -20,7 +20,8 @@ if TYPE_CHECKING:
     from odofuse.core.imu import InitialState
     from odofuse.core.sigma import SensorSigma
 
-__all__ = ["SigmaLike", "InitLike", "FusionInputs", "FusionResult", "align_gps"]
+__all__ = ["SigmaLike", "InitLike", "FusionInputs", "FusionResult", "align_gps",
+           "gapfilled_imu_samples"]
 
 
 @runtime_checkable
@@ -192,3 +193,45 @@ class FusionResult:
                               f"got {s.shape}")
         s.setflags(write=False)
         object.__setattr__(self, "spread_m", s)
+
+
+def gapfilled_imu_samples(imu: ImuSamples, min_run: int = 3, tol: float = 1e-9) -> np.ndarray:
+    """(N,) bool: IMU samples that are linear interpolations of their neighbours (gap fill).
+
+    A logger that fills a gap of its inertial records by linear interpolation (KITTI raw
+    OXTS, e.g. records 0-12 of 2011_09_30_drive_0020) leaves samples whose six channels
+    all lie exactly on a line through their neighbours, with a slope: no real sensor noise
+    does that, so such samples carry no measurement of the motion. Flagged: every sample
+    of a run of at least ``min_run`` consecutive interior collinear samples, and the two
+    end samples bounding that run. A run where every channel is constant (a noise-free
+    simulated IMU at constant speed) is not flagged.
+
+    Parameters
+    ----------
+    imu : samples (accel in m/s^2, gyro in rad/s, IMU frame). min_run : shortest run of
+        interior collinear samples flagged. tol : absolute tolerance on the second
+        (and, for flatness, first) differences, per sample, in the channels' units.
+    """
+    x = np.concatenate([np.asarray(imu.accel_mps2, float), np.asarray(imu.gyro_radps, float)],
+                       axis=1)
+    n = len(x)
+    out = np.zeros(n, bool)
+    if n < min_run + 2:
+        return out
+    scale = 1.0 + np.abs(x[1:-1])
+    d2 = np.abs(x[2:] - 2.0 * x[1:-1] + x[:-2]) <= tol * scale
+    sloped = np.any(np.abs(x[2:] - x[:-2]) > tol * scale, axis=1)
+    interior = np.zeros(n, bool)
+    interior[1:-1] = np.all(d2, axis=1) & sloped
+    k = 0
+    while k < n:
+        if not interior[k]:
+            k += 1
+            continue
+        j = k
+        while j < n and interior[j]:
+            j += 1
+        if j - k >= min_run:
+            out[k - 1:j + 1] = True
+        k = j
+    return out

@@ -32,9 +32,31 @@ dbg, dmount]`` with the attitude error in the level frame, ``R_true = exp(dtheta
   up as a climb rate that GPS altitude sees, which keeps the along-track drift small in
   GPS outages.
 
+- Gap-filled records: inertial samples that are exact linear interpolations of their
+  neighbours (:func:`odofuse.fusion.inputs.gapfilled_imu_samples`; KITTI OXTS records 0-12
+  of drive 0020 = frames 0-12 of sequence 06) measure nothing: intervals touching them
+  are propagated with the constant-velocity model (VO, when fused, then carries the
+  motion), and GPS fixes stamped on them are skipped (same OXTS record). On KITTI 06
+  frames 0-50 this alone takes vision+IMU from 0.92 to 0.24 m (VO alone 0.23 m): the
+  filled gyro turns 28 mrad that the car did not.
+- Smoothing: the output is a Rauch-Tung-Striebel smoother over the error state (the
+  filter's posteriors, before each pose cloning, and its predictions; the cloning is a
+  linear map folded into the transition); the forward track is kept in
+  ``info["T_level_imu_filtered"]``. Without GPS the forward filter's track depends on the
+  initial attitude, which the IMU corrects later (KITTI 06 vision+IMU, seeds 0-3 of the
+  GPS that makes the initial state: 0.22-0.33 m); smoothed it does not (0.27 m on every
+  seed, and 0.15 vs VO's 0.19 m over frames 13-50, the records that are not gap fills;
+  synthetic drive 0.145 vs 0.18 m). ``smooth_without_gps=False`` outputs the forward
+  filter when no GPS is fused.
+- Initial position prior: the GPS sigma, at least ``init_pos_floor_m`` (the initial
+  position is a fit over fixes, not one fix: with RTK-grade sigmas a tight prior gated
+  out every fix once that fit was off).
+
 Ablation on drive 0020, IMU + GPS 1.5 m/axis, seeds 0-5, mean 2-D RMSE (all frames /
-inside a [40, 60] s outage): default 0.45 / 1.60 m; lateral constraint only 0.47 / 1.95;
-vertical constraint without mounting pitch 0.68 / 4.14; no constraints 0.55 / 2.58.
+inside a [40, 60] s outage), forward filter: default 0.45 / 1.58 m; lateral constraint
+only 0.47 / 1.95; vertical constraint without mounting pitch 0.68 / 4.14; no constraints
+0.55 / 2.58 (measured before the gap-fill handling). With the smoother (default): 0.20 /
+0.41 m (seed 0: 0.26 / 0.31 m; the smoother uses the fixes after the outage).
 """
 
 from __future__ import annotations
@@ -48,7 +70,7 @@ from scipy.stats import chi2
 from odofuse.core.geometry import make_T, so3_exp, so3_log
 from odofuse.core.types import Trajectory
 from odofuse.errors import FusionError
-from odofuse.fusion.inputs import FusionInputs, FusionResult, align_gps
+from odofuse.fusion.inputs import FusionInputs, FusionResult, align_gps, gapfilled_imu_samples
 
 __all__ = ["JointParams", "run_joint"]
 
@@ -73,7 +95,12 @@ class JointParams:
         2011_09_30_drive_0020 (IMU+GPS, seeds 0-5): KITTI's OXTS outputs are already
         bias-compensated by the RT3003's own filter, and estimating biases from 1.5 m GPS
         made the GPS-outage drift worse. Give non-zero bias stds for a raw IMU.
-    init_pos_sigma_m : initial position std; None uses the GPS sigma (or 1 m).
+    vo_accel_bias_sigma_mps2, vo_gyro_bias_sigma_radps : initial bias stds (at least) when
+        VO is fused: its relative poses make the biases observable, and a raw IMU (the
+        synthetic drive: 0.05 m/s^2, 5e-4 rad/s) needs them (synthetic vision+IMU 0.48 ->
+        0.18 m; KITTI 06 vision+IMU 0.24 -> 0.22 m). Set 0 to keep the biases fixed.
+    init_pos_sigma_m : initial position std; None uses the GPS sigma, at least
+        ``init_pos_floor_m``.
     init_vel_sigma_mps, init_rollpitch_sigma_rad, init_yaw_sigma_rad : initial stds.
     no_gps_yaw_sigma_rad : cap on the initial yaw std when GPS is not used.
     nhc, nhc_lateral_sigma_mps, nhc_vertical_sigma_mps : non-holonomic constraint on the
@@ -93,7 +120,14 @@ class JointParams:
     gps_gate_prob : chi-square gate probability (3 dof); 1.0 disables gating.
     gps_max_rejects : consecutive rejections after which a fix is accepted anyway.
     gps_vertical_factor : vertical GPS sigma = factor * horizontal sigma.
-    cv_accel_sigma_mps2, cv_gyro_sigma_radps : process noise of the IMU-free model.
+    cv_accel_sigma_mps2, cv_gyro_sigma_radps : process noise of the IMU-free model (also
+        used over gap-filled IMU intervals).
+    init_pos_floor_m : lower bound of the initial position std when it derives from the
+        GPS sigma.
+    skip_gapfilled_imu, skip_gapfilled_gps : ignore gap-filled inertial records and the
+        GPS fixes stamped on them.
+    smoother, smooth_without_gps : output the RTS-smoothed track (with GPS; and without
+        GPS unless ``smooth_without_gps`` is False).
     """
 
     gravity_mps2: float = 9.81
@@ -102,12 +136,15 @@ class JointParams:
     accel_bias_rw_mps2: float = 0.0
     gyro_bias_rw_radps: float = 0.0
     init_pos_sigma_m: float | None = None
+    init_pos_floor_m: float = 1.0
     init_vel_sigma_mps: float = 1.0
     init_rollpitch_sigma_rad: float = 0.03
     init_yaw_sigma_rad: float = 0.1
     no_gps_yaw_sigma_rad: float = 1e-3
     init_accel_bias_sigma_mps2: float = 0.0
     init_gyro_bias_sigma_radps: float = 0.0
+    vo_accel_bias_sigma_mps2: float = 0.05
+    vo_gyro_bias_sigma_radps: float = 0.001
     nhc: bool = True
     nhc_lateral_sigma_mps: float = 0.2
     nhc_vertical_sigma_mps: float | None = 0.05
@@ -126,6 +163,10 @@ class JointParams:
     gps_vertical_factor: float = 1.5
     cv_accel_sigma_mps2: float = 2.0
     cv_gyro_sigma_radps: float = 0.2
+    skip_gapfilled_imu: bool = True
+    skip_gapfilled_gps: bool = True
+    smoother: bool = True
+    smooth_without_gps: bool = True
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -156,16 +197,24 @@ class _Eskf:
         self.n = _N_CLONE if use_vo else _N_BASE
         pos0 = params.init_pos_sigma_m
         if pos0 is None:
-            pos0 = gps_sigma_m if gps_sigma_m is not None else 1.0
+            # The initial position is a fit over the first fixes (or the origin): it is
+            # not one fix, and a prior as tight as a cm-level GPS would gate out every
+            # fix once the fit is off (KITTI 06: fixes of gap-filled records).
+            pos0 = max(gps_sigma_m if gps_sigma_m is not None else 0.0,
+                       params.init_pos_floor_m)
         rp, yaw = params.init_rollpitch_sigma_rad, params.init_yaw_sigma_rad
         if gps_sigma_m is None:
             # Without an absolute sensor the heading is unobservable: the initial heading
             # defines the output frame. A wide prior would only let linearisation errors of
             # the VO updates rotate it (the known EKF-VIO inconsistency).
             yaw = min(yaw, params.no_gps_yaw_sigma_rad)
+        ba0, bg0 = params.init_accel_bias_sigma_mps2, params.init_gyro_bias_sigma_radps
+        if use_vo:
+            # VO's relative poses make both biases observable within seconds (VIO).
+            ba0 = max(ba0, params.vo_accel_bias_sigma_mps2)
+            bg0 = max(bg0, params.vo_gyro_bias_sigma_radps)
         d = np.concatenate([np.full(3, pos0), np.full(3, params.init_vel_sigma_mps),
-                            [rp, rp, yaw], np.full(3, params.init_accel_bias_sigma_mps2),
-                            np.full(3, params.init_gyro_bias_sigma_radps),
+                            [rp, rp, yaw], np.full(3, ba0), np.full(3, bg0),
                             [params.init_mount_pitch_sigma_rad,
                              params.init_mount_yaw_sigma_rad]])
         self.q_mount = np.where(d[15:17] > 0, params.mount_rw_rad**2, 0.0)
@@ -205,6 +254,7 @@ class _Eskf:
         q[_BG] = prm.gyro_bias_rw_radps**2 * dt
         q[_MT] = self.q_mount * dt
         self.R = R1
+        self.F = F
         self.P = F @ self.P @ F.T + np.diag(q)
 
     def propagate_cv(self, dt: float) -> None:
@@ -217,6 +267,10 @@ class _Eskf:
         q[_P] = (prm.cv_accel_sigma_mps2 * dt * dt / 2) ** 2
         q[_V] = prm.cv_accel_sigma_mps2**2 * dt
         q[_TH] = prm.cv_gyro_sigma_radps**2 * dt
+        q[_BA] = prm.accel_bias_rw_mps2**2 * dt
+        q[_BG] = prm.gyro_bias_rw_radps**2 * dt
+        q[_MT] = self.q_mount * dt
+        self.F = F
         self.P = F @ self.P @ F.T + np.diag(q)
 
     # -- updates -----------------------------------------------------------------------
@@ -246,6 +300,11 @@ class _Eskf:
             self.clone_p = self.clone_p + dx[_CP]
             self.clone_R = so3_exp(dx[_CT]) @ self.clone_R
 
+    def nominal(self) -> tuple[np.ndarray, ...]:
+        """Copy of the nominal state ``(p, v, R, ba, bg, mount, clone_p, clone_R)``."""
+        return (self.p.copy(), self.v.copy(), self.R.copy(), self.ba.copy(), self.bg.copy(),
+                self.mount.copy(), self.clone_p.copy(), self.clone_R.copy())
+
     def _clone(self) -> None:
         """Copy the current pose (and its covariance) into the clone slots."""
         self.clone_p, self.clone_R = self.p.copy(), self.R.copy()
@@ -254,6 +313,7 @@ class _Eskf:
         J[_CT] = 0.0
         J[_CP, _P] = np.eye(3)
         J[_CT, _TH] = np.eye(3)
+        self.J = J
         self.P = J @ self.P @ J.T
 
     def update_position(self, z: np.ndarray, sigma_m: np.ndarray, gate: float | None
@@ -300,6 +360,65 @@ class _Eskf:
         H[3:, _CT] = -R1t
         noise = np.diag(np.r_[np.full(3, sigma_pos_m**2), np.full(3, sigma_rot_rad**2)])
         self.update(np.r_[r_t, r_R], H, noise)
+
+
+def _boxminus(a: tuple[np.ndarray, ...], b: tuple[np.ndarray, ...], n: int) -> np.ndarray:
+    """Error state ``dx`` with ``a = b (+) dx`` (attitude errors in the level frame)."""
+    dx = np.zeros(n)
+    dx[_P], dx[_V] = a[0] - b[0], a[1] - b[1]
+    dx[_TH] = so3_log(a[2] @ b[2].T)
+    dx[_BA], dx[_BG], dx[_MT] = a[3] - b[3], a[4] - b[4], a[5] - b[5]
+    if n == _N_CLONE:
+        dx[_CP], dx[_CT] = a[6] - b[6], so3_log(a[7] @ b[7].T)
+    return dx
+
+
+def _boxplus(x: tuple[np.ndarray, ...], dx: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Nominal state ``x (+) dx`` (the injection of :meth:`_Eskf._inject`)."""
+    out = [x[0] + dx[_P], x[1] + dx[_V], so3_exp(dx[_TH]) @ x[2], x[3] + dx[_BA],
+           x[4] + dx[_BG], x[5] + dx[_MT], x[6], x[7]]
+    if len(dx) == _N_CLONE:
+        out[6], out[7] = x[6] + dx[_CP], so3_exp(dx[_CT]) @ x[7]
+    return tuple(out)
+
+
+def _rts_smooth(x_f: list, P_f: list, x_p: list, P_p: list, F: list
+                ) -> tuple[list, list]:
+    """Rauch-Tung-Striebel smoothing of the error-state filter's output.
+
+    ``x_f[k], P_f[k]``: filtered nominal state and covariance at frame k (after all updates,
+    before the pose clone); ``x_p[k], P_p[k], F[k]`` (k >= 1): the prediction from frame k-1
+    (before frame k's updates) and its transition matrix, the propagation times the
+    cloning of frame k-1 (a linear map, ``clone := pose``). The smoothed error at k is
+    ``G_k (x_s[k+1] (-) x_p[k+1])`` with the gain ``G_k = P_f[k] F[k+1]^T P_p[k+1]^-1``
+    (pseudo-inverse on the states that carry variance: fixed biases have none).
+    """
+    n = len(x_f)
+    x_s, P_s = list(x_f), list(P_f)
+    dim = P_f[0].shape[0]
+    for k in range(n - 2, -1, -1):
+        Pp = P_p[k + 1]
+        act = np.diag(Pp) > 0.0
+        C = P_f[k] @ F[k + 1].T
+        G = np.zeros((dim, dim))
+        sub = Pp[np.ix_(act, act)]
+        G[:, act] = np.linalg.lstsq(sub, C[:, act].T, rcond=1e-14)[0].T
+        dx = G @ _boxminus(x_s[k + 1], x_p[k + 1], dim)
+        x_s[k] = _boxplus(x_f[k], dx)
+        P = P_f[k] + G @ (P_s[k + 1] - Pp) @ G.T
+        P_s[k] = 0.5 * (P + P.T)
+    return x_s, P_s
+
+
+def _stamped(t_s: np.ndarray, t_fix_s: np.ndarray, tol_s: float = 1e-3) -> np.ndarray:
+    """(N,) bool: frames ``t_s`` that carry a fix stamped within ``tol_s`` of the frame."""
+    t_fix_s = np.sort(np.asarray(t_fix_s, float))
+    if len(t_fix_s) == 0:
+        return np.zeros(len(t_s), bool)
+    i = np.clip(np.searchsorted(t_fix_s, t_s), 1, max(len(t_fix_s) - 1, 1))
+    near = np.minimum(np.abs(t_fix_s[i - 1] - t_s), np.abs(t_fix_s[np.minimum(i, len(t_fix_s) - 1)]
+                                                             - t_s))
+    return near <= tol_s
 
 
 def _stationary(f: np.ndarray, w: np.ndarray, speed_mps: float, params: JointParams) -> bool:
@@ -364,32 +483,59 @@ def run_joint(
     rejected, streak, n_zupt, d2_all = 0, 0, 0, []
     gps_sig = None if gps_sigma is None else gps_sigma * np.array(
         [1.0, 1.0, params.gps_vertical_factor])
+    gapfilled = (gapfilled_imu_samples(inputs.imu) if use_imu and params.skip_gapfilled_imu
+                 else np.zeros(n, bool))
+    # A GPS fix stamped with a gap-filled inertial record is part of the same filled
+    # record of an integrated GNSS/INS (KITTI OXTS): it measures nothing either.
+    gps_gapfilled = np.zeros(n, bool)
+    if use_gps and use_imu and params.skip_gapfilled_gps:
+        gps_gapfilled = gapfilled_imu_samples(inputs.imu) & _stamped(inputs.t_s, inputs.gps.t_s)
+    # Rauch-Tung-Striebel pass over the whole drive (see the module docstring).
+    smooth = params.smoother and (use_gps or params.smooth_without_gps)
+    x_f, P_f, x_p, P_p, F_p = [], [], [None], [None], [None]
+    J_prev = np.eye(kf.n)  # the pose cloning, a linear map applied after each frame
     for k in range(n):
         if k > 0:
             dt = float(inputs.t_s[k] - inputs.t_s[k - 1])
-            if use_imu:
+            if use_imu and not (gapfilled[k - 1] or gapfilled[k]):
                 kf.propagate_imu(f[k - 1], f[k], w[k - 1], w[k], dt)
             else:
                 kf.propagate_cv(dt)
+            if smooth:
+                x_p.append(kf.nominal())
+                P_p.append(kf.P.copy())
+                F_p.append(kf.F @ J_prev)
             if use_vo and not inputs.vo_failed[k - 1]:
                 kf.update_vo(vo_T[k - 1], vo_pos, vo_rot)
-        if use_imu and params.zupt and _stationary(f[k], w[k], float(np.linalg.norm(kf.v)), params):
+        if (use_imu and params.zupt and not gapfilled[k]
+                and _stationary(f[k], w[k], float(np.linalg.norm(kf.v)), params)):
             kf.update_zupt()
             n_zupt += 1
         elif params.nhc and (use_imu or use_vo):
             kf.update_nhc()
-        if use_gps and np.all(np.isfinite(z_gps[k])):
+        if use_gps and np.all(np.isfinite(z_gps[k])) and not gps_gapfilled[k]:
             ok, d2 = kf.update_position(z_gps[k], gps_sig,
                                         gate if streak < params.gps_max_rejects else None)
             d2_all.append(d2)
             rejected += int(not ok)
             streak = 0 if ok else streak + 1
+        if smooth:
+            x_f.append(kf.nominal())
+            P_f.append(kf.P.copy())
         if use_vo:
             kf._clone()
+            J_prev = kf.J
         T[k] = make_T(kf.R, kf.p)
         v_out[k], ba_out[k], bg_out[k] = kf.v, kf.ba, kf.bg
         mount_out[k] = kf.mount
         spread[k] = np.sqrt(np.trace(kf.P[_P, _P]))
+    filtered_T, filtered_spread = T.copy(), spread.copy()
+    if smooth:
+        x_s, P_s = _rts_smooth(x_f, P_f, x_p, P_p, F_p)
+        for k, (x, P) in enumerate(zip(x_s, P_s)):
+            T[k] = make_T(x[2], x[0])
+            v_out[k], ba_out[k], bg_out[k], mount_out[k] = x[1], x[3], x[4], x[5]
+            spread[k] = np.sqrt(max(float(np.trace(P[_P, _P])), 0.0))
     info = {
         "estimator": "joint",
         "sensors": sorted(sensors),
@@ -400,6 +546,11 @@ def run_joint(
         "gps_mahalanobis2": np.asarray(d2_all),
         "n_zupt": n_zupt,
         "motion_model": "imu" if use_imu else "constant_velocity",
+        "imu_gapfilled": gapfilled,
+        "gps_gapfilled": gps_gapfilled,
+        "smoothed": smooth,
+        "T_level_imu_filtered": filtered_T,
+        "spread_filtered_m": filtered_spread,
         "seconds": time.perf_counter() - t0,
     }
     traj = Trajectory(inputs.t_s, T, world="level", body="imu")

@@ -35,7 +35,10 @@ def _convert_type(tp: Any) -> Any:
     if origin in (tuple, list, typing.Sequence) or tp in (tuple, list):
         inner = [a for a in args if a is not Ellipsis]
         if len(set(inner)) == 1:
-            return List[_convert_type(inner[0])]  # noqa: UP006
+            item = _convert_type(inner[0])
+            # OmegaConf refuses ints in nested float lists ([[40, 60]]): leave those untyped,
+            # the library dataclass validates them (to_params)
+            return List[Any] if typing.get_origin(item) is list else List[item]  # noqa: UP006
         return List[Any]  # noqa: UP006
     if origin in (dict, typing.Mapping) or tp is dict:
         return Dict[str, Any]  # noqa: UP006

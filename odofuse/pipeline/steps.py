@@ -40,7 +40,7 @@ from odofuse.core.sigma import (
 )
 from odofuse.core.types import Trajectory
 from odofuse.data.sequence import Sequence
-from odofuse.errors import ConfigError, DataFormatError, MissingDataError
+from odofuse.errors import ConfigError, DataFormatError, MissingDataError, OdofuseError
 from odofuse.pipeline.artefacts import Calibration, GpsTrack, ImuTrack, VoTrack
 from odofuse.pipeline.fusion_params import FusionParams
 from odofuse.pipeline.runner import StepContext
@@ -96,15 +96,40 @@ def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
         if not ds["sequence"]:
             raise ConfigError("dataset.sequence: required for kitti_odometry (e.g. '06')")
         raw = Path(ds["raw_root"]) if ds["raw_root"] else None
-        return _check_nonempty(load_kitti_odometry(
-            root, str(ds["sequence"]), ds["first"], ds["last"], ds["step"], raw_root=raw))
+        seq_dir = root / "sequences" / str(ds["sequence"])
+        return _check_nonempty(_reading(seq_dir, lambda: load_kitti_odometry(
+            root, str(ds["sequence"]), ds["first"], ds["last"], ds["step"], raw_root=raw)))
     if name == "kitti_raw":
         if not ds["date"] or not ds["drive"]:
             raise ConfigError("dataset.date and dataset.drive: required for kitti_raw")
-        return _check_nonempty(load_kitti_raw(root, str(ds["date"]), str(ds["drive"]),
-                                              ds["first"], ds["last"], ds["step"]))
+        date = raw_date(ds["date"])
+        return _check_nonempty(_reading(root / date, lambda: load_kitti_raw(
+            root, date, str(ds["drive"]), ds["first"], ds["last"], ds["step"])))
     raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, kitti_odometry "
                       "or kitti_raw")
+
+
+def raw_date(value: Any) -> str:
+    """A KITTI raw date folder name ``YYYY_MM_DD``.
+
+    YAML 1.1 (and so Hydra's override parser) reads ``dataset.date=2011_09_30`` as the
+    integer 20110930; an 8-digit value is put back into ``YYYY_MM_DD``.
+    """
+    text = str(value)
+    if len(text) == 8 and text.isdigit():
+        return f"{text[:4]}_{text[4:6]}_{text[6:]}"
+    return text
+
+
+def _reading(where: Path, read: Any) -> Sequence:
+    """``read()``; a bare validation error of the data types (a calibration with a zero
+    baseline, say) becomes a :class:`DataFormatError` naming the folder being read."""
+    try:
+        return read()
+    except (DataFormatError, MissingDataError, ConfigError):
+        raise
+    except OdofuseError as exc:
+        raise DataFormatError(f"invalid data: {exc}", where) from exc
 
 
 def _check_nonempty(seq: Sequence) -> Sequence:
@@ -258,9 +283,17 @@ def _tracks_vs_truth(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
     if vo is not None:
         out["vision"] = (vo.trajectory, dataset.require_ground_truth(), "relative")
     if imu is not None and truth is not None:
-        out["imu"] = (imu.dead_reckoning.trajectory, truth, "relative")
+        # nearest truth pose: IMU timestamps may carry injected jitter (< half a sample)
+        tol_s = 0.5 * float(np.min(np.diff(truth.t_s))) if len(truth) > 1 else 1e-3
+        est, ref = match_times(imu.dead_reckoning.trajectory, truth, tol_s=tol_s)
+        out["imu"] = (est, ref, "relative")
     if gps is not None and truth is not None:
-        est, ref = match_times(gps.trajectory, truth)
+        # a sigma models the nominal noise: injected multipath jumps are left out (they are
+        # what the filters' innovation gates must catch, not something to calibrate on)
+        track, jumped = gps.trajectory, np.asarray(gps.jumped, dtype=bool)
+        if jumped.any() and len(jumped) == len(track) and (~jumped).sum() >= 2:
+            track = track.slice(~jumped)
+        est, ref = match_times(track, truth)
         out["gps"] = (est, ref, "absolute")
     return out
 
@@ -473,13 +506,17 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gp
                                    "gps" in model.split("_"))
         spreads[model] = np.asarray(res.spread_m)
     faults = to_params(FaultParams, cfg["faults"])
+    # gps.outages_s (a planned outage of the GPS model) is reported like an injected outage
+    outages = tuple((float(a), float(b)) for a, b in cfg["gps.outages_s"])
+    windows = dataclasses.replace(faults, gps=dataclasses.replace(
+        faults.gps, outages_s=faults.gps.outages_s + outages))
     models: dict[str, dict[str, float]] = {}
     for model, traj in tracks.items():
         figures: dict[str, float] = {}
         if gt is not None:
             est, ref = associate_by_time(traj, gt, max_diff_s=0.02)
             figures.update(standard_metrics(est, ref))
-            figures.update(_window_errors(est, ref, faults, float(dataset.t_s[0])))
+            figures.update(_window_errors(est, ref, windows, float(dataset.t_s[0])))
         if model == "vision":
             figures["vo_failed_pairs"] = float(vo.result.n_failed)
             figures["vo_skipped_frames"] = float(np.sum(np.asarray(vo.fault_frames)

@@ -6,10 +6,12 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from odofuse.errors import ConfigError
 
-__all__ = ["Features", "make_detector", "detect", "match", "empty_features"]
+__all__ = ["Features", "make_detector", "detect", "match", "match_guided", "empty_features",
+           "descriptor_distance", "ratio_test"]
 
 
 @dataclass(frozen=True)
@@ -99,3 +101,116 @@ def match(desc_a: np.ndarray, desc_b: np.ndarray, binary: bool, ratio: float,
         best_a = np.array([m.trainIdx for m in back], dtype=int)
         ab = ab[best_a == ab[:, 0]]
     return ab
+
+
+def descriptor_distance(desc_a: np.ndarray, ia: np.ndarray, desc_b: np.ndarray,
+                        ib: np.ndarray) -> np.ndarray:
+    """Distances of the descriptor pairs ``(desc_a[ia[k]], desc_b[ib[k]])``.
+
+    Parameters
+    ----------
+    desc_a, desc_b : (Na, D), (Nb, D) descriptors; uint8 (binary, ORB) gives the Hamming
+        distance (bits), anything else the L2 distance.
+    ia, ib : (P,) row indices into ``desc_a`` and ``desc_b``.
+
+    Returns
+    -------
+    (P,) float64 distances.
+    """
+    if desc_a.dtype == np.uint8:
+        if desc_a.shape[1] % 8 == 0:  # popcount on 64-bit words
+            desc_a = np.ascontiguousarray(desc_a).view(np.uint64)
+            desc_b = np.ascontiguousarray(desc_b).view(np.uint64)
+        x = np.bitwise_count(np.bitwise_xor(np.take(desc_a, ia, axis=0),
+                                            np.take(desc_b, ib, axis=0)))
+        out = x[:, 0].astype(float)
+        for col in range(1, x.shape[1]):  # column adds: faster than sum(axis=1) on few words
+            out += x[:, col]
+        return out
+    diff = np.take(desc_a, ia, axis=0).astype(np.float32) - \
+        np.take(desc_b, ib, axis=0).astype(np.float32)
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff)).astype(float)
+
+
+def ratio_test(q: np.ndarray, t: np.ndarray, dist: np.ndarray,
+               ratio: float) -> tuple[np.ndarray, np.ndarray]:
+    """Best candidate of each query that beats its second best by ``ratio`` (Lowe).
+
+    Parameters
+    ----------
+    q, t : (P,) query and train indices of candidate pairs. dist : (P,) their distances.
+    ratio : the best must be below ``ratio`` times the second best (a query with one
+        candidate passes; tied bests fail).
+
+    Returns
+    -------
+    ``(q_best, t_best)``: one pair per accepted query, by increasing query index.
+    """
+    if len(q) == 0:
+        return q[:0], t[:0]
+    if np.any(q[1:] < q[:-1]):
+        # a stable sort of small non-negative ints is a radix sort in NumPy (int16)
+        small = q.min() >= 0 and q.max() < np.iinfo(np.int16).max
+        order = np.argsort(q.astype(np.int16) if small else q, kind="stable")
+        q, t, dist = q[order], t[order], dist[order]
+    starts = np.flatnonzero(np.r_[True, q[1:] != q[:-1]])
+    seg = np.cumsum(np.r_[True, q[1:] != q[:-1]]) - 1
+    best = np.minimum.reduceat(dist, starts)
+    is_best = dist == best[seg]
+    n_best = np.add.reduceat(is_best.astype(np.int64), starts)
+    second = np.minimum.reduceat(np.where(is_best, np.inf, dist), starts)
+    second = np.where(n_best > 1, best, second)
+    ok_seg = best < ratio * second
+    pick = np.flatnonzero(is_best & ok_seg[seg] & (n_best[seg] == 1))
+    return q[pick], t[pick]
+
+
+def _one_to_one(ab: np.ndarray, dist: np.ndarray) -> np.ndarray:
+    """Keep, for each train index, only its closest query (ties: the first)."""
+    order = np.lexsort((ab[:, 0], dist))
+    _, first = np.unique(ab[order, 1], return_index=True)
+    return ab[np.sort(order[first])]
+
+
+def match_guided(uv_pred_px: np.ndarray, desc_a: np.ndarray, uv_b_px: np.ndarray,
+                 desc_b: np.ndarray, radius_px: float, ratio: float,
+                 max_distance: float = np.inf) -> np.ndarray:
+    """Match descriptors a -> b among the b keypoints near each a's predicted position.
+
+    The candidates of query ``i`` are the b keypoints within ``radius_px`` (Chebyshev
+    distance, a square window) of ``uv_pred_px[i]`` (ORB-SLAM's search by projection);
+    the pairs are found by a k-d tree (``scipy.spatial.cKDTree.sparse_distance_matrix``),
+    their descriptor distances in one vectorised pass.
+
+    Parameters
+    ----------
+    uv_pred_px : (Na, 2) predicted positions of the a keypoints in image b (px); NaN rows
+        have no candidate.
+    desc_a, desc_b : (Na, D), (Nb, D) descriptors (uint8: Hamming, else L2).
+    uv_b_px : (Nb, 2) keypoints of image b (px).
+    radius_px : half side of the search window (px).
+    ratio : Lowe's ratio among a query's candidates.
+    max_distance : descriptor distance above which a best match is rejected.
+
+    Returns
+    -------
+    (M, 2) int array of index pairs ``(i_a, i_b)``, one-to-one.
+    """
+    empty = np.zeros((0, 2), dtype=int)
+    finite = np.flatnonzero(np.all(np.isfinite(uv_pred_px), axis=1))
+    if len(finite) == 0 or len(uv_b_px) == 0:
+        return empty
+    pairs = cKDTree(uv_pred_px[finite]).sparse_distance_matrix(
+        cKDTree(uv_b_px), radius_px, p=np.inf, output_type="ndarray")
+    if len(pairs) == 0:
+        return empty
+    q = finite[pairs["i"].astype(np.int64)]
+    t = pairs["j"].astype(np.int64)
+    dist = descriptor_distance(desc_a, q, desc_b, t)
+    bq, bt = ratio_test(q, t, dist, ratio)
+    ab = np.column_stack([bq, bt]).astype(int)
+    if len(ab) == 0:
+        return empty
+    d_best = descriptor_distance(desc_a, ab[:, 0], desc_b, ab[:, 1])
+    keep = d_best <= max_distance
+    return _one_to_one(ab[keep], d_best[keep])

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from odofuse.errors import ConfigError, VisionError
+from odofuse.vision._features import descriptor_distance, ratio_test
 
 __all__ = [
     "DepthParams",
@@ -298,8 +299,8 @@ def row_match_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarra
     q, t = _row_band_pairs(uv, ur, params)
     if len(q) == 0:
         return out
-    dist = _descriptor_distance(desc[q], right_desc[t])
-    best_q, best_t = _ratio_test(q, t, dist, params.row_ratio)
+    dist = descriptor_distance(desc, q, right_desc, t)
+    best_q, best_t = ratio_test(q, t, dist, params.row_ratio)
     if len(best_q) == 0:
         return out
     d0 = uv[best_q, 0] - ur[best_t, 0]
@@ -309,42 +310,37 @@ def row_match_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarra
 
 def _row_band_pairs(uv: np.ndarray, ur: np.ndarray,
                     params: DepthParams) -> tuple[np.ndarray, np.ndarray]:
-    """Candidate (left, right) index pairs on the same row band within the disparity range."""
-    order = np.argsort(ur[:, 1], kind="stable")
-    v_sorted = ur[order, 1]
-    lo = np.searchsorted(v_sorted, uv[:, 1] - params.row_band_px, side="left")
-    hi = np.searchsorted(v_sorted, uv[:, 1] + params.row_band_px, side="right")
-    counts = hi - lo
-    q = np.repeat(np.arange(len(uv)), counts)
+    """Candidate (left, right) index pairs on the same row band within the disparity range.
+
+    The right keypoints are sorted by (integer row, column); for each left keypoint and each
+    integer row of its band, one binary search finds the right keypoints whose column lies in
+    the disparity range, so only near candidates are ever formed (no Python loop).
+
+    Returns
+    -------
+    ``(q, t)`` index arrays, ``q`` (left) non-decreasing.
+    """
+    band = params.row_band_px
+    d_lo = params.min_disparity
+    d_hi = d_lo + params.num_disparities - 1
+    stride = float(np.ceil(max(ur[:, 0].max(), uv[:, 0].max())) + d_hi + 4)
+    key = np.floor(ur[:, 1]) * stride + ur[:, 0]
+    order = np.argsort(key, kind="stable")
+    key = key[order]
+    n_rows = int(np.floor(2 * band)) + 2
+    row0 = np.floor(uv[:, 1] - band)
+    rows = row0[:, None] + np.arange(n_rows)[None, :]  # (N, n_rows)
+    base = rows * stride
+    eps = 1e-6
+    lo = np.searchsorted(key, (base + (uv[:, 0] - d_hi)[:, None] - eps).ravel(), side="left")
+    hi = np.searchsorted(key, (base + (uv[:, 0] - d_lo)[:, None] + eps).ravel(), side="right")
+    counts = np.maximum(hi - lo, 0)
+    q = np.repeat(np.repeat(np.arange(len(uv)), n_rows), counts)
     starts = np.repeat(lo - np.r_[0, np.cumsum(counts)[:-1]], counts)
     t = order[np.arange(len(q)) + starts]
     du = uv[q, 0] - ur[t, 0]
-    d_lo = params.min_disparity
-    keep = (du >= d_lo) & (du <= d_lo + params.num_disparities - 1)
+    keep = (du >= d_lo) & (du <= d_hi) & (np.abs(ur[t, 1] - uv[q, 1]) <= band)
     return q[keep], t[keep]
-
-
-_POPCOUNT = np.array([bin(i).count("1") for i in range(256)], dtype=np.int32)
-
-
-def _descriptor_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise distance of paired descriptors: Hamming for uint8, L2 otherwise."""
-    if a.dtype == np.uint8:
-        return _POPCOUNT[np.bitwise_xor(a, b)].sum(axis=1).astype(float)
-    return np.linalg.norm(a.astype(np.float32) - b.astype(np.float32), axis=1).astype(float)
-
-
-def _ratio_test(q: np.ndarray, t: np.ndarray, dist: np.ndarray,
-                ratio: float) -> tuple[np.ndarray, np.ndarray]:
-    """Best candidate of each query that beats its second best by ``ratio``."""
-    order = np.lexsort((dist, q))
-    q, t, dist = q[order], t[order], dist[order]
-    first = np.r_[True, q[1:] != q[:-1]]
-    idx = np.flatnonzero(first)
-    has_second = np.r_[idx[1:], len(q)] - idx > 1
-    second = np.where(has_second, dist[np.minimum(idx + 1, len(q) - 1)], np.inf)
-    ok = dist[idx] < ratio * second
-    return q[idx[ok]], t[idx[ok]]
 
 
 def _refine_ncc(left: np.ndarray, right: np.ndarray, uv: np.ndarray, d0: np.ndarray,
@@ -365,9 +361,8 @@ def _refine_ncc(left: np.ndarray, right: np.ndarray, uv: np.ndarray, d0: np.ndar
     win_l = sliding_window_view(left, (2 * r + 1, 2 * r + 1))
     win_r = sliding_window_view(right, (2 * r + 1, 2 * r + 1))
     u, v, c_right, d_int = u[ok], v[ok], c_right[ok], d_int[ok]
-    pl = _zero_mean_unit(win_l[v - r, u - r].reshape(len(u), 1, -1))
-    pr = _zero_mean_unit(win_r[v[:, None] - r, c_right - r].reshape(len(u), len(offs), -1))
-    score = np.einsum("kin,kjn->kj", pl, pr)  # (K, 2k+3)
+    score = _ncc(win_l[v - r, u - r].reshape(len(u), -1),
+                 win_r[v[:, None] - r, c_right - r].reshape(len(u), len(offs), -1))
     inner = score[:, 1:-1]
     j = np.argmax(inner, axis=1) + 1
     rows = np.arange(len(u))
@@ -379,10 +374,25 @@ def _refine_ncc(left: np.ndarray, right: np.ndarray, uv: np.ndarray, d0: np.ndar
     return out
 
 
-def _zero_mean_unit(p: np.ndarray) -> np.ndarray:
-    p = p.astype(np.float32)
-    p = p - p.mean(axis=-1, keepdims=True)
-    return p / (np.linalg.norm(p, axis=-1, keepdims=True) + 1e-6)
+def _ncc(pl: np.ndarray, pr: np.ndarray) -> np.ndarray:
+    """Zero-mean NCC of (K, n) left patches with (K, J, n) right patches -> (K, J).
+
+    From sums (one pass each over the right patches, no zero-mean copies); a flat patch
+    scores 0. The sums of 8-bit products are exact in float32 while they stay below 2**24
+    (patches up to 15 x 15), which halves the work; larger patches use float64.
+    """
+    n = pl.shape[-1]
+    dtype = np.float32 if n * 255 * 255 < 2**24 else np.float64
+    a = pl.astype(dtype)
+    b = pr.astype(dtype)
+    sa = a.sum(axis=-1, dtype=np.float64)
+    sb = b.sum(axis=-1, dtype=np.float64)
+    var_a = np.einsum("kn,kn->k", a, a).astype(np.float64) - sa * sa / n
+    var_b = np.einsum("kjn,kjn->kj", b, b).astype(np.float64) - sb * sb / n
+    cov = np.einsum("kjn,kn->kj", b, a).astype(np.float64) - sb * sa[:, None] / n
+    den = np.sqrt(np.maximum(var_a[:, None] * var_b, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den > 1e-9, cov / den, 0.0)
 
 
 def row_search_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray,

@@ -5,7 +5,11 @@ default, ORB for the fast preset) and given a disparity (dense SGBM map by defau
 row matching for the fast preset), hence a 3-D point in cam0 at ``t``. For each pair
 ``(t, t+1)``:
 
-1. match descriptors ``t -> t+1`` (Lowe's ratio test, optionally mutual best);
+1. match the descriptors of the keypoints at ``t`` that have a usable 3-D point to those at
+   ``t+1`` (Lowe's ratio test, optionally mutual best): against all keypoints, or (fast
+   preset, ``guided_radius_px > 0``) only against those within a window around the point's
+   projection by the previous relative motion (constant velocity, as ORB-SLAM's tracking),
+   falling back to all keypoints when that fails;
 2. 3-D points at ``t`` with a valid depth in ``[min_depth_m, max_depth_m]`` and their matched
    2-D keypoints at ``t+1`` go to ``cv2.solvePnPRansac`` with P3P hypotheses (4 points per
    hypothesis) and inliers by reprojection error: this gives ``T_curr_prev``;
@@ -35,7 +39,14 @@ from odofuse.core.geometry import chain_relative, inv_T, make_T
 from odofuse.core.types import StereoCalib
 from odofuse.data.sequence import StereoFrames
 from odofuse.errors import ConfigError, VisionError
-from odofuse.vision._features import Features, detect, empty_features, make_detector, match
+from odofuse.vision._features import (
+    Features,
+    detect,
+    empty_features,
+    make_detector,
+    match,
+    match_guided,
+)
 from odofuse.vision._stereo_ba import StereoObs, refine_stereo_ba, triangulate_rectified
 from odofuse.vision.depth import DepthParams, keypoint_disparity_px
 
@@ -84,6 +95,15 @@ class VoParams:
         21.5 m, a disparity of 17.7 px). Far keypoints still serve as 2-D matches.
     max_step_m : a relative translation longer than this (m per frame) fails the pair.
     seed : seed of OpenCV's RNG before each pair's RANSAC.
+    guided_radius_px : > 0 matches ``t -> t+1`` by projection (ORB-SLAM's constant-velocity
+        search): each 3-D point at ``t`` is projected into ``t+1`` with the previous relative
+        motion and matched only among the keypoints within this many pixels (a square
+        window); 0 (default) matches against all keypoints. The first pair, a pair after a
+        failure, and a guided pair that fails or keeps fewer than ``guided_min_inliers``
+        inliers are matched against all keypoints.
+    guided_min_inliers : see ``guided_radius_px``.
+    max_descriptor_distance : guided matching rejects a best match farther than this
+        (Hamming bits for ORB, L2 for SIFT); ``None`` (default): no limit.
     """
 
     detector: Literal["sift", "orb"] = "sift"
@@ -106,6 +126,9 @@ class VoParams:
     max_depth_baselines: float = 40.0
     max_step_m: float = 5.0
     seed: int = 0
+    guided_radius_px: float = 0.0
+    guided_min_inliers: int = 30
+    max_descriptor_distance: float | None = None
 
     def __post_init__(self) -> None:
         if self.detector not in ("sift", "orb"):
@@ -124,6 +147,12 @@ class VoParams:
             raise ConfigError("vo.reprojection_error_px and vo.iterations must be > 0")
         if self.min_inliers < 4 or self.min_matches < 4:
             raise ConfigError("vo.min_inliers and vo.min_matches must be >= 4 (P3P + 1)")
+        if self.guided_radius_px < 0 or self.guided_min_inliers < 0:
+            raise ConfigError(f"vo.guided_radius_px and vo.guided_min_inliers must be >= 0, "
+                              f"got {self.guided_radius_px}, {self.guided_min_inliers}")
+        if self.max_descriptor_distance is not None and not self.max_descriptor_distance > 0:
+            raise ConfigError(f"vo.max_descriptor_distance: must be > 0 or None, got "
+                              f"{self.max_descriptor_distance}")
         hi = np.inf if self.max_depth_m is None else self.max_depth_m
         if not 0.0 <= self.min_depth_m < hi or self.max_depth_baselines <= 0:
             raise ConfigError(f"vo: need 0 <= min_depth_m < max_depth_m and "
@@ -145,9 +174,10 @@ class VoParams:
     @classmethod
     def fast(cls) -> VoParams:
         """The fast preset (pair with :meth:`DepthParams.fast`): ORB 3000, no mutual check,
-        depth limit 60 baselines (sparse depth gives fewer 3-D points), LM refinement."""
+        depth limit 60 baselines (sparse depth gives fewer 3-D points), matching guided by
+        the constant-velocity projection within 20 px, LM refinement."""
         return cls(detector="orb", n_features=3000, ratio=0.8, mutual=False,
-                   max_depth_baselines=60.0)
+                   max_depth_baselines=60.0, guided_radius_px=20.0)
 
     def with_(self, **changes: object) -> VoParams:
         """A copy with some fields changed (validated)."""
@@ -289,16 +319,58 @@ def _reproj_rms(T_curr_prev: np.ndarray, p_prev_m: np.ndarray, uv_px: np.ndarray
     return float(np.sqrt(np.mean(np.sum((uv - uv_px) ** 2, axis=1))))
 
 
+def _match_pair(prev: FrameFeatures, curr: FrameFeatures, usable: np.ndarray,
+                vo: VoParams, K: np.ndarray, T_prev_curr_guess: np.ndarray | None) -> np.ndarray:
+    """(M, 2) matches ``(i_prev, i_curr)`` whose prev keypoint has a usable 3-D point.
+
+    Guided by projection when ``T_prev_curr_guess`` is given, otherwise against all current
+    keypoints (without the mutual check only the usable queries are matched: the ratio test
+    of a query does not depend on the other queries, so this gives the same matches).
+    """
+    idx = np.flatnonzero(usable)
+    binary = vo.detector == "orb"
+    if T_prev_curr_guess is not None:
+        T_cp = inv_T(T_prev_curr_guess)
+        p = prev.p_cam0_m[idx] @ T_cp[:3, :3].T + T_cp[:3, 3]
+        uvw = p @ np.asarray(K, dtype=float).T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv_pred = np.where(p[:, 2:3] > 0.1, uvw[:, :2] / uvw[:, 2:3], np.nan)
+        max_d = np.inf if vo.max_descriptor_distance is None else vo.max_descriptor_distance
+        ab = match_guided(uv_pred, prev.feats.desc[idx], curr.feats.uv_px, curr.feats.desc,
+                          vo.guided_radius_px, vo.ratio, max_d)
+        return np.column_stack([idx[ab[:, 0]], ab[:, 1]]) if len(ab) else ab
+    if vo.mutual:
+        ab = match(prev.feats.desc, curr.feats.desc, binary, vo.ratio, True)
+        return ab[usable[ab[:, 0]]] if len(ab) else ab
+    ab = match(prev.feats.desc[idx], curr.feats.desc, binary, vo.ratio, False)
+    return np.column_stack([idx[ab[:, 0]], ab[:, 1]]) if len(ab) else ab
+
+
 def estimate_pair(prev: FrameFeatures, curr: FrameFeatures, calib: StereoCalib,
-                  vo: VoParams) -> _PairEstimate:
-    """Relative pose of one frame pair; ``T_prev_curr`` None when the pair fails."""
+                  vo: VoParams, T_prev_curr_guess: np.ndarray | None = None) -> _PairEstimate:
+    """Relative pose of one frame pair; ``T_prev_curr`` None when the pair fails.
+
+    ``T_prev_curr_guess`` (the previous pair's motion) enables guided matching when
+    ``vo.guided_radius_px > 0``; a guided attempt that fails or keeps fewer than
+    ``vo.guided_min_inliers`` inliers is redone against all keypoints.
+    """
+    if vo.guided_radius_px > 0 and T_prev_curr_guess is not None:
+        est = _estimate_pair(prev, curr, calib, vo, T_prev_curr_guess)
+        if est.T_prev_curr is not None and est.n_inliers >= vo.guided_min_inliers:
+            return est
+    return _estimate_pair(prev, curr, calib, vo, None)
+
+
+def _estimate_pair(prev: FrameFeatures, curr: FrameFeatures, calib: StereoCalib,
+                   vo: VoParams, T_prev_curr_guess: np.ndarray | None) -> _PairEstimate:
     fail = _PairEstimate(None, 0, 0, np.nan)
     if len(prev.feats) < vo.min_matches or len(curr.feats) < vo.min_matches:
         return fail
     z = prev.p_cam0_m[:, 2]
-    usable = np.isfinite(z) & (z >= vo.min_depth_m) & (z <= vo.depth_limit_m(calib.baseline_m))
-    ab = match(prev.feats.desc, curr.feats.desc, vo.detector == "orb", vo.ratio, vo.mutual)
-    ab = ab[usable[ab[:, 0]]] if len(ab) else ab
+    with np.errstate(invalid="ignore"):
+        usable = np.isfinite(z) & (z >= vo.min_depth_m) & \
+            (z <= vo.depth_limit_m(calib.baseline_m))
+    ab = _match_pair(prev, curr, usable, vo, calib.K, T_prev_curr_guess)
     n_matches = len(ab)
     if n_matches < vo.min_matches:
         return _PairEstimate(None, n_matches, 0, np.nan)
@@ -369,18 +441,20 @@ def run_vo_on_features(n: int, features: Callable[..., FrameFeatures], calib: St
     rms = np.full(n - 1, np.nan)
     failed = np.zeros(n - 1, dtype=bool)
     last_motion = np.eye(4)
+    guess: np.ndarray | None = None  # the previous pair's motion, None after a failure
     prev = None
     for i in range(n):
         curr = features(i, det)
         if prev is not None:
-            est = estimate_pair(prev, curr, calib, vo)
+            est = estimate_pair(prev, curr, calib, vo, guess)
             k = i - 1
             n_matches[k], n_inliers[k], rms[k] = est.n_matches, est.n_inliers, est.reproj_rms_px
             if est.T_prev_curr is None:
                 failed[k] = True
                 T_rel[k] = last_motion
+                guess = None
             else:
-                T_rel[k] = last_motion = est.T_prev_curr
+                T_rel[k] = last_motion = guess = est.T_prev_curr
         prev = curr
         if progress is not None:
             progress(1)

@@ -43,7 +43,9 @@ def test_gps_fusion_beats_gps(drive) -> None:
     err = rmse_2d_m(res.trajectory.p_world_m[50:], drive.truth.p_world_m[50:])
     assert err < 0.35 * gps_err
     assert res.n_gps_rejected == 0
-    assert np.all(res.spread_m[1:] <= res.spread_m[0])
+    filtered = res.info["spread_filtered_m"]
+    assert np.all(filtered[1:] <= filtered[0])
+    assert res.info["smoothed"] and np.all(res.spread_m <= filtered + 1e-9)
 
 
 def test_gps_outliers_are_gated(drive) -> None:

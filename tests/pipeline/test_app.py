@@ -178,3 +178,36 @@ def test_multirun_sweep_writes_summary(tmp_path: Path) -> None:
     assert set(table["sensors"]) == {"imu", "gps", "imu_gps"}
     assert (sweep / "summary.md").read_text().count("|") > 10
     assert len(list(sweep.glob("*/metrics.json"))) == 3
+
+
+def test_calibration_on_other_drives_records_no_leakage(shared_cache: Path,
+                                                        tmp_path: Path) -> None:
+    plain = compose_plain(shared_cache, ["calibration=other_sequences",
+                                         "calibration.sequences=[1]"])
+    run_and_write(plain, tmp_path)
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    assert doc["calibration"] == {"source": "ground_truth", "sequences": ["synthetic/seed1"],
+                                  "leakage": False}
+    same = tmp_path / "same"
+    run_and_write(compose_plain(shared_cache), same)
+    other = json.loads((same / "metrics.json").read_text())
+    assert other["calibration"]["leakage"] is True
+    assert doc["sigmas"]["vision"]["position_m"] != other["sigmas"]["vision"]["position_m"]
+    # calibrating on the evaluated drive itself is refused as leakage
+    with pytest.raises(Exception, match="leak"):
+        run_and_write(compose_plain(shared_cache, ["calibration=other_sequences",
+                                                   "calibration.sequences=[0]"]), tmp_path / "x")
+
+
+def test_sweep_report_mode_recomputes_nothing(tmp_path: Path) -> None:
+    sweep = tmp_path / "sweep"
+    res = _cli(["-m", *TINY, "sensors=imu,imu_gps", f"hydra.sweep.dir={sweep}"], tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    (sweep / "summary.csv").unlink()
+    res = _cli(["mode=report", f"report.run_dir={sweep}", f"hydra.run.dir={tmp_path / 'rep'}"],
+               tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert (sweep / "summary.csv").is_file()
+    for job in sweep.glob("*/steps.json"):
+        caches = {r["cache"] for r in json.loads(job.read_text())}
+        assert caches <= {"hit", "uncached"}

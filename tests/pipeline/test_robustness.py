@@ -40,6 +40,7 @@ def _drive_dir(root: Path) -> Path:
 
 
 def _raw(root: Path, *extra: str) -> list[str]:
+    # unquoted, as a user types it: YAML reads 2030_01_01 as an integer (see raw_date)
     return ["dataset=kitti_raw", f"dataset.root={root}", f"dataset.date={DATE}",
             f"dataset.drive={DRIVE}", *extra]
 
@@ -79,16 +80,17 @@ def _fails(plain: dict, run_dir: Path, exc_type: type[OdofuseError], *needles: s
 def test_combined_faults_are_recorded_and_reported_per_window(shared_cache: Path,
                                                               tmp_path: Path) -> None:
     plain = compose_plain(shared_cache, [
-        "faults=gps_outage", "faults.gps.outages_s=[[2.0,4.0]]",
-        "faults.vision.blackout_s=[[3.0,3.5]]", "faults.imu.timestamp_jitter_s=0.001"])
+        "dataset.last=39", "faults=gps_outage", "faults.gps.outages_s=[[1.5,3.0]]",
+        "faults.vision.blackout_s=[[2.0,2.5]]", "faults.vision.mode=drop",
+        "faults.imu.timestamp_jitter_s=0.001"])
     run_and_write(plain, tmp_path)
     doc = json.loads((tmp_path / "metrics.json").read_text())
     faults = doc["info"]["faults"]
     assert faults["name"] == "gps_outage" and faults["active"]
-    assert faults["gps"]["outages_s"] == [[2.0, 4.0]]
-    assert faults["vision"]["blackout_s"] == [[3.0, 3.5]]
+    assert faults["gps"]["outages_s"] == [[1.5, 3.0]]
+    assert faults["vision"]["blackout_s"] == [[2.0, 2.5]]
     assert faults["imu"]["timestamp_jitter_s"] == 0.001
-    assert faults["gps_fixes_removed"] == 20 and faults["vision_fault_frames"] == 5
+    assert faults["gps_fixes_removed"] == 15 and faults["vision_fault_frames"] == 5
     for model in ("vision_imu_gps", "vision_imu", "vision", "imu", "gps"):
         figs = doc["models"][model]
         for key in ("fault_gps0_during_rmse_m", "fault_gps0_after10s_rmse_m",
@@ -123,23 +125,23 @@ def test_gps_jumps_are_gated_by_the_default_filter(shared_cache: Path, tmp_path:
 def test_unreadable_image_mid_sequence_names_file_and_frame(tiny_drive: Path,
                                                             tmp_path: Path) -> None:
     root = _copy(tiny_drive, tmp_path)
-    bad = _drive_dir(root) / "image_01" / "data" / "0000000030.png"
+    bad = _drive_dir(root) / "image_01" / "data" / "0000000004.png"
     bad.write_bytes(b"\x89PNG garbage")
     plain = compose_plain(tmp_path / "out", _raw(root, "sensors=vision_imu"))
-    msg = _fails(plain, tmp_path / "run", DataFormatError, str(bad), "frame 30")
+    msg = _fails(plain, tmp_path / "run", DataFormatError, str(bad), "frame 4")
     assert "on_bad_frame=skip" in msg
 
 
 def test_unreadable_image_is_skipped_and_counted_when_allowed(tiny_drive: Path,
                                                               tmp_path: Path) -> None:
     root = _copy(tiny_drive, tmp_path)
-    (_drive_dir(root) / "image_00" / "data" / "0000000030.png").write_bytes(b"")
-    plain = compose_plain(tmp_path / "out", _raw(root, "sensors=vision_imu",
+    (_drive_dir(root) / "image_00" / "data" / "0000000015.png").write_bytes(b"")
+    plain = compose_plain(tmp_path / "out", _raw(root, "sensors=vision_imu", "dataset.last=29",
                                                  "faults.vision.on_bad_frame=skip"))
     run_and_write(plain, tmp_path / "run")
     doc = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert doc["models"]["vision"]["vo_skipped_frames"] == 1
-    assert doc["info"]["faults"]["vision_skipped_frames"] == [30]
+    assert doc["info"]["faults"]["vision_skipped_frames"] == [15]
     assert doc["models"]["vision"]["vo_failed_pairs"] >= 1
     assert np.isfinite(doc["models"]["vision_imu"]["ate_rmse_m"])
 
@@ -190,7 +192,7 @@ def test_zero_baseline_calibration_is_an_error(tiny_drive: Path, tmp_path: Path)
         lines.append(line)
     calib.write_text("\n".join(lines) + "\n")
     plain = compose_plain(tmp_path / "out", _raw(root, "sensors=vision_imu"))
-    _fails(plain, tmp_path / "run", OdofuseError, "baseline")
+    _fails(plain, tmp_path / "run", DataFormatError, "baseline", str(root / DATE))
 
 
 def test_empty_sequence_is_an_error(tiny_drive: Path, tmp_path: Path) -> None:
@@ -220,43 +222,49 @@ def test_cli_bad_input_exits_non_zero_naming_the_file(tiny_drive: Path, tmp_path
 
 
 # ------------------------------------------------------------------------ cache integrity
-@pytest.mark.parametrize("damage", ["alter", "truncate", "manifest"])
-def test_tampered_cache_entry_is_recomputed_never_read(damage: str, tmp_path: Path,
-                                                       counter) -> None:
+def test_tampered_cache_entries_are_recomputed_never_read(tiny_drive: Path, tmp_path: Path,
+                                                         counter) -> None:
     calls, on_call = counter
     out = tmp_path / "out"
-    plain = compose_plain(out, ["sensors=imu_gps"])
-    run_and_write(plain, tmp_path / "r1")
-    first = json.loads((tmp_path / "r1" / "metrics.json").read_text())
-    cache_root = Path(plain["paths"]["cache_dir"])
-    (entry,) = [m.parent for m in cache_root.glob("imu/*/*/manifest.json")]
-    files = [p for p in entry.iterdir() if p.name != "manifest.json" and p.stat().st_size > 8]
-    victim = max(files, key=lambda p: p.stat().st_size)
-    data = bytearray(victim.read_bytes())
-    if damage == "alter":  # same size, one byte flipped: only a checksum can tell
-        data[len(data) // 2] ^= 0xFF
-        victim.write_bytes(bytes(data))
-    elif damage == "truncate":
-        victim.write_bytes(bytes(data[: len(data) // 2]))
-    else:
-        (entry / "manifest.json").write_text("{ not json")
-    run_and_write(compose_plain(out, ["sensors=imu_gps"]), tmp_path / "r2", on_call=on_call)
-    assert calls["imu"] == 1, "the damaged entry must be recomputed"
-    assert calls["gps"] == 0, "undamaged entries stay hits"
-    steps = {r["step"]: r["cache"] for r in
-             json.loads((tmp_path / "r2" / "steps.json").read_text())}
-    assert steps["imu"] == "miss" and steps["gps"] == "hit"
-    second = json.loads((tmp_path / "r2" / "metrics.json").read_text())
-    assert second["models"] == first["models"]
-    _assert_cache_verifies(cache_root)
+    over = _raw(tiny_drive, "sensors=imu_gps")
+    run_and_write(compose_plain(out, over), tmp_path / "r0")
+    first = json.loads((tmp_path / "r0" / "metrics.json").read_text())
+    cache_root = out / "cache"
+    for k, damage in enumerate(("alter", "truncate", "manifest", "delete")):
+        (entry,) = [m.parent for m in cache_root.glob("imu/*/*/manifest.json")]
+        files = [p for p in entry.iterdir() if p.name != "manifest.json"]
+        victim = max(files, key=lambda p: p.stat().st_size)
+        data = bytearray(victim.read_bytes())
+        if damage == "alter":  # same size, one byte flipped: only a checksum can tell
+            data[len(data) // 2] ^= 0xFF
+            victim.write_bytes(bytes(data))
+        elif damage == "truncate":
+            victim.write_bytes(bytes(data[: len(data) // 2]))
+        elif damage == "manifest":
+            (entry / "manifest.json").write_text("{ not json")
+        else:
+            victim.unlink()
+        calls.clear()
+        run_dir = tmp_path / f"r{k + 1}"
+        run_and_write(compose_plain(out, over), run_dir, on_call=on_call)
+        assert calls["imu"] == 1, f"{damage}: the damaged entry must be recomputed"
+        assert calls["gps"] == 0, f"{damage}: undamaged entries stay hits"
+        steps = {r["step"]: r["cache"] for r in json.loads((run_dir / "steps.json").read_text())}
+        assert steps["imu"] == "miss" and steps["gps"] == "hit", damage
+        second = json.loads((run_dir / "metrics.json").read_text())
+        assert second["models"] == first["models"], damage
+        _assert_cache_verifies(cache_root)
+        assert not list(cache_root.glob("imu/*/.trash-*"))
 
 
-def test_two_identical_concurrent_sweeps_are_consistent(tmp_path: Path) -> None:
+def test_two_identical_concurrent_sweeps_are_consistent(tiny_drive: Path,
+                                                         tmp_path: Path) -> None:
     out = tmp_path / "out"
     env = {**os.environ, "ODOFUSE_OUTPUT_DIR": str(out), "CI": "1"}
     procs = []
     for k in range(2):
-        cmd = [sys.executable, "-m", "odofuse", "-m", *TINY, "sensors=imu_gps,gps",
+        cmd = [sys.executable, "-m", "odofuse", "-m", *TINY, *_raw(tiny_drive),
+               "sensors=imu_gps,gps", "hydra.launcher.n_jobs=1",
                f"hydra.sweep.dir={tmp_path / f'sweep{k}'}"]
         procs.append(subprocess.Popen(cmd, cwd=REPO, env=env, stdout=subprocess.PIPE,
                                       stderr=subprocess.PIPE, text=True))
@@ -265,7 +273,6 @@ def test_two_identical_concurrent_sweeps_are_consistent(tmp_path: Path) -> None:
         assert p.returncode == 0, err[-3000:]
     cache_root = out / "cache"
     assert not list(cache_root.glob("*/*/.tmp-*"))
-    assert not list((cache_root / "synthetic").glob(".*"))
     assert len(_entries(cache_root)) >= 6
     _assert_cache_verifies(cache_root)
     for job in ("0", "1"):

@@ -11,9 +11,17 @@ from odofuse.core.geometry import inv_T, make_T, so3_exp, so3_log, transform_poi
 from odofuse.core.types import StereoCalib
 from odofuse.data.sequence import StereoFrames
 from odofuse.errors import ConfigError
+from odofuse.vision._features import Features
 from odofuse.vision._stereo_ba import StereoObs, refine_stereo_ba
 from odofuse.vision.depth import DepthParams
-from odofuse.vision.vo import VoParams, VoResult, estimate_pose_pnp, run_vo
+from odofuse.vision.vo import (
+    FrameFeatures,
+    VoParams,
+    VoResult,
+    estimate_pair,
+    estimate_pose_pnp,
+    run_vo,
+)
 
 K = np.array([[707.0, 0.0, 601.0], [0.0, 707.0, 183.0], [0.0, 0.0, 1.0]])
 BASELINE_M = 0.537
@@ -129,3 +137,54 @@ def test_default_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
     assert res.n_failed == 0
     assert rmse_m <= 0.25, rmse_m
     assert drift <= 0.006, drift
+
+
+def _frame(p_cam0_m: np.ndarray, desc: np.ndarray) -> FrameFeatures:
+    fb = K[0, 0] * BASELINE_M
+    return FrameFeatures(Features(_project(p_cam0_m), desc), fb / p_cam0_m[:, 2], p_cam0_m)
+
+
+@pytest.mark.parametrize("guess", ["true", "off", "none"])
+def test_guided_pair_recovers_motion_and_falls_back(guess: str) -> None:
+    """Guided by the true motion, or by a guess 3 m off (its window misses, the pair falls
+    back to matching all keypoints), or with no guess: the same motion comes out."""
+    rng = np.random.default_rng(11)
+    p_prev, T_prev_curr = _scene(rng, 400)
+    p_curr = transform_points(inv_T(T_prev_curr), p_prev)
+    desc = rng.integers(0, 256, (400, 32), dtype=np.uint8)
+    perm = rng.permutation(400)
+    prev = _frame(p_prev, desc)
+    curr = _frame(p_curr[perm], desc[perm])
+    calib_like = type("C", (), {"K": K, "baseline_m": BASELINE_M})()
+    vo = VoParams.fast()
+    T_guess = {"true": T_prev_curr, "off": make_T(np.eye(3), [3.0, 0.0, 0.0]), "none": None}
+    est = estimate_pair(prev, curr, calib_like, vo, T_guess[guess])  # type: ignore[arg-type]
+    assert est.T_prev_curr is not None
+    np.testing.assert_allclose(est.T_prev_curr, T_prev_curr, atol=1e-6)
+    assert est.n_inliers >= 300
+    if guess == "off":  # the guided attempt alone fails: the result came from the fallback
+        from odofuse.vision.vo import _estimate_pair
+
+        alone = _estimate_pair(prev, curr, calib_like, vo, T_guess[guess])  # type: ignore[arg-type]
+        assert alone.T_prev_curr is None or alone.n_inliers < vo.guided_min_inliers
+
+
+def test_new_vo_params_validation() -> None:
+    with pytest.raises(ConfigError):
+        VoParams(guided_radius_px=-1.0)
+    with pytest.raises(ConfigError):
+        VoParams(max_descriptor_distance=0.0)
+    assert VoParams().guided_radius_px == 0.0 and VoParams.fast().guided_radius_px > 0
+
+
+@pytest.mark.kitti
+def test_fast_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
+    import cv2
+
+    cv2.setNumThreads(2)
+    frames, calib, T_gt = _kitti_frames(kitti_root, 50)
+    res = run_vo(frames, calib, VoParams.fast(), DepthParams.fast())
+    rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
+    assert res.n_failed == 0
+    assert rmse_m <= 0.3, rmse_m
+    assert drift <= 0.01, drift
