@@ -38,14 +38,16 @@ def odofuse(args: list[str], out: Path) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a 60-frame half-size drive")
+    ap.add_argument("--sweep-only", action="store_true", help="only the n_jobs=1 vs 2 sweep")
     args = ap.parse_args()
     size = QUICK if args.quick else []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
-        cold = odofuse(["sensors=vision_imu_gps", *size], out)
-        warm = odofuse(["sensors=vision_imu_gps", *size], out)
-        print(f"default run   cold {cold:8.2f} s   warm {warm:6.2f} s   "
-              f"warm/cold {100 * warm / cold:5.2f} %  (target < 5 %)")
+        if not args.sweep_only:
+            cold = odofuse(["sensors=vision_imu_gps", *size], out)
+            warm = odofuse(["sensors=vision_imu_gps", *size], out)
+            print(f"default run   cold {cold:8.2f} s   warm {warm:6.2f} s   "
+                  f"warm/cold {100 * warm / cold:5.2f} %  (target < 5 %)")
         times = {}
         for n_jobs in (1, 2):
             sweep_out = Path(tmp) / f"sweep{n_jobs}"

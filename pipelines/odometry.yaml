@@ -13,7 +13,7 @@ steps:
   dataset:
     fn: odofuse.pipeline.steps:load_dataset
     inputs: []
-    config: [dataset, paths.cache_dir]
+    config: [dataset]
     version: 1
     cache: false
   depth:

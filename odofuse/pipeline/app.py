@@ -49,6 +49,9 @@ def task(cfg: DictConfig) -> float | None:
 
     try:
         plain = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
+        launch_dir = Path(HydraConfig.get().runtime.cwd)
+        for key in ("output_dir", "cache_dir"):
+            plain["paths"][key] = str(launch_dir / plain["paths"][key])  # no-op if absolute
         set_threads(plain["runtime"]["threads"])
         mode = plain["mode"]
         if mode == "run":
@@ -78,7 +81,8 @@ def execute(
     dag = load_dag()
     cache = Cache(Path(plain["paths"]["cache_dir"]))
     sensors = plain["sensors"]["use"]
-    ctx = StepContext(progress=make_progress(bool(plain["runtime"]["progress"])))
+    ctx = StepContext(progress=make_progress(bool(plain["runtime"]["progress"])),
+                      cache_dir=cache.root)
 
     def run_variants(names: tuple[str, ...]) -> dict[str, dict[str, Any]]:
         """The sensor tracks of other drives (``calibration.sequences``), through the cache."""

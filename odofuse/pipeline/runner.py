@@ -10,6 +10,7 @@ import logging
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 from odofuse.errors import CacheError
@@ -42,6 +43,7 @@ class StepContext:
     progress: Callable[[str, int], Any] = field(default=lambda desc, total: _NullBar())
     log: logging.Logger = field(default=log)
     run_variants: Callable[[tuple[str, ...]], dict[str, dict[str, Any]]] | None = None
+    cache_dir: Path | None = None  # where generated datasets live (not part of any key)
 
 
 class _NullBar:

@@ -74,6 +74,12 @@ def _rng(seed: int, stream: str) -> np.random.Generator:
 
 
 # ---------------------------------------------------------------------------- dataset
+def _cache_dir(ctx: StepContext) -> Path:
+    if ctx.cache_dir is None:
+        raise ConfigError("paths.cache_dir: the runner gave no cache folder for generated data")
+    return Path(ctx.cache_dir)
+
+
 def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
     """``dataset``: read (or, for ``synthetic``, generate once and read) the drive."""
     from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
@@ -83,7 +89,7 @@ def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
     name = ds["name"]
     if name == "synthetic":
         params = to_params(SyntheticParams, ds["synthetic"])
-        seq = load_synthetic(Path(cfg["paths.cache_dir"]), params, seed=int(ds["seed"]))
+        seq = load_synthetic(_cache_dir(ctx), params, seed=int(ds["seed"]))
         if ds["first"] or ds["last"] is not None or ds["step"] != 1:
             ranged = load_kitti_raw(Path(seq.source), params.date, params.drive, ds["first"],
                                     ds["last"], ds["step"])
