@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +37,8 @@ from odofuse.pipeline.config import register_configs
 from odofuse.pipeline.schema import to_params
 from odofuse.pipeline.steps import _window_errors
 
-RAW = Path("/work/shared/data/kitti/raw")
+RAW = Path(os.environ.get("ODOFUSE_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared"
+                        / "data")) / "kitti" / "raw"
 
 DRIVES: dict[str, dict[str, Any]] = {
     "synthetic": {
