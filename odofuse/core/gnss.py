@@ -217,12 +217,10 @@ class GpsParams:
 
 def outage_mask(t_s: np.ndarray, outages_s: tuple[tuple[float, float], ...]) -> np.ndarray:
     """(N,) bool, True where ``t_s - t_s[0]`` falls inside one of the ``(start, end)`` windows."""
+    from odofuse.core.faults import in_windows
+
     t = np.asarray(t_s, dtype=float)
-    rel = t - t[0] if len(t) else t
-    out = np.zeros(len(t), dtype=bool)
-    for a, b in outages_s:
-        out |= (rel >= a) & (rel < b)
-    return out
+    return in_windows(t - t[0] if len(t) else t, outages_s)
 
 
 def _enu_offset_to_dlla(lla_deg_deg_m: np.ndarray, d_enu_m: np.ndarray) -> np.ndarray:
