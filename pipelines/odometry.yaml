@@ -14,7 +14,7 @@ steps:
     fn: odofuse.pipeline.steps:load_dataset
     inputs: []
     config: [dataset]
-    version: 1
+    version: 2
     cache: false
   depth:
     fn: odofuse.pipeline.steps:depth_step
@@ -33,33 +33,33 @@ steps:
     fn: odofuse.pipeline.steps:gps_step
     inputs: [dataset]
     config: [gps, faults.gps, seed]
-    version: 2
+    version: 3
   imu:
     fn: odofuse.pipeline.steps:imu_step
     inputs: [dataset, gps]
     config: [imu, faults.imu, seed]
-    version: 1
+    version: 2
     requires: [imu]
   calibration:
     fn: odofuse.pipeline.steps:calibration_step
     inputs: [dataset, vo, imu, gps]
     optional: [vo, imu]
     config: [sigma, calibration, sensors]
-    version: 2
+    version: 3
   fusion:
     fn: odofuse.pipeline.steps:fusion_step
     inputs: [dataset, vo, imu, gps, calibration]
     optional: [vo, imu]
     config: [fusion, sensors, seed]
-    version: 2
+    version: 3
   metrics:
     fn: odofuse.pipeline.steps:metrics_step
     inputs: [dataset, vo, imu, gps, fusion, calibration]
     optional: [vo, imu]
     config: [sensors, metrics, faults, gps.outages_s]
-    version: 3
+    version: 4
   report:
     fn: odofuse.pipeline.steps:report_step
     inputs: [dataset, metrics, calibration]
     config: [report, sensors, experiment]
-    version: 1
+    version: 2

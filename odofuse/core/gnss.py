@@ -41,6 +41,7 @@ __all__ = [
     "local_to_enu",
     "GpsParams",
     "outage_mask",
+    "drop_fixes_at",
     "simulate_gps",
     "course_over_ground",
     "gps_trajectory",
@@ -213,6 +214,12 @@ class GpsParams:
         """(3,) per-axis sigma (m) of east, north, up."""
         s = self.sigma_horizontal_m
         return np.array([s, s, s * self.vertical_factor])
+
+
+def drop_fixes_at(fixes: GpsFixes, t_drop_s: np.ndarray) -> GpsFixes:
+    """``fixes`` without those stamped at one of the times ``t_drop_s`` (s, exact match)."""
+    keep = ~np.isin(np.asarray(fixes.t_s, float), np.asarray(t_drop_s, float))
+    return GpsFixes(fixes.t_s[keep], fixes.lla_deg_deg_m[keep], fixes.p_enu_m[keep])
 
 
 def outage_mask(t_s: np.ndarray, outages_s: tuple[tuple[float, float], ...]) -> np.ndarray:

@@ -67,6 +67,7 @@ __all__ = [
     "ImuParams",
     "InitialState",
     "DeadReckoning",
+    "hold_filled_samples",
     "detect_rest_interval",
     "rest_interval_from_seconds",
     "gps_speed_over",
@@ -281,6 +282,39 @@ def gps_speed_over(gps: GpsFixes, t0_s: float, t1_s: float) -> float:
     return float(np.hypot(coef[1, 0], coef[1, 1]))
 
 
+def hold_filled_samples(imu: ImuSamples, filled: np.ndarray) -> ImuSamples:
+    """Samples with every filled-in record replaced by the nearest real one.
+
+    A logger that lost packets and filled the records in (KITTI OXTS modes ``-1``) leaves
+    readings that measure nothing; dead reckoning over them would integrate made-up turns
+    and accelerations (records 0-11 of KITTI 2011_09_30_drive_0020: 28 mrad of yaw). Each
+    filled sample takes the readings of the last real sample before it, or of the first
+    one after it at the start of the drive: constant motion across the gap.
+
+    Parameters
+    ----------
+    imu : (N,) samples (IMU frame, m/s^2 and rad/s). filled : (N,) bool.
+
+    Raises
+    ------
+    ValueError : ``filled`` has the wrong shape, or every sample is filled.
+    """
+    filled = np.asarray(filled, dtype=bool)
+    if filled.shape != (len(imu),):
+        raise ValueError(f"hold_filled_samples: filled has shape {filled.shape}, expected "
+                         f"({len(imu)},)")
+    if not filled.any():
+        return imu
+    if filled.all():
+        raise ValueError("hold_filled_samples: every IMU record is filled in (no real sample)")
+    idx = np.where(filled, -1, np.arange(len(imu)))
+    prev = np.maximum.accumulate(idx)
+    first_real = int(np.argmax(~filled))
+    src = np.where(prev < 0, first_real, prev)
+    return ImuSamples(t_s=imu.t_s, accel_mps2=imu.accel_mps2[src].copy(),
+                      gyro_radps=imu.gyro_radps[src].copy())
+
+
 def rest_interval_from_seconds(imu: ImuSamples, rest_s: float) -> tuple[int, int]:
     """``(0, i1)`` covering the samples with ``t - t0 <= rest_s`` (at least two samples)."""
     i1 = int(np.searchsorted(imu.t_s - imu.t_s[0], rest_s, side="right"))
@@ -427,9 +461,13 @@ def _gps_heading(
     yaw, v = course_over_ground(gps.t_s, gps.p_enu_m, params.course_window_s, 0.0)
     speed = np.hypot(v[:, 0], v[:, 1])
     half = params.course_window_s / 2.0
-    full = (gps.t_s - gps.t_s[0] >= half) & (gps.t_s[-1] - gps.t_s >= half)
+    margin = np.minimum(gps.t_s - gps.t_s[0], gps.t_s[-1] - gps.t_s)
     inside = (gps.t_s >= imu.t_s[0]) & (gps.t_s <= imu.t_s[-1])
-    ok = np.flatnonzero(full & inside & np.isfinite(speed) & (speed >= params.min_speed_mps))
+    fast = inside & np.isfinite(speed) & (speed >= params.min_speed_mps)
+    ok = np.flatnonzero(fast & (margin >= half))
+    if len(ok) == 0 and fast.any():
+        # fixes spanning less than the window: the fix whose window is the most complete
+        ok = np.array([int(np.argmax(np.where(fast, margin, -np.inf)))])
     if len(ok) == 0:
         return 0.0, "heading 0 (GPS never faster than min_speed_mps)"
     k = int(ok[0])
@@ -460,9 +498,15 @@ def _motion_compensated(
 def _gps_position_velocity(
     imu: ImuSamples, gps: GpsFixes, d_imu_m: np.ndarray, at_rest: bool, window_s: float
 ) -> tuple[np.ndarray, np.ndarray, str]:
-    """LS fit of ``p_gps - d_imu = p0 + v0 (t - t0)`` over the first ``window_s`` of fixes."""
+    """LS fit of ``p_gps - d_imu = p0 + v0 (t - t0)`` over the first ``window_s`` of fixes.
+
+    The window starts at the first fix of the drive, which may come after its first frame
+    (fixes of records the logger filled in are dropped): the fit then extrapolates back.
+    """
     t0 = imu.t_s[0]
-    sel = (gps.t_s >= t0 - 1e-9) & (gps.t_s <= t0 + window_s + 1e-9)
+    after = gps.t_s[gps.t_s >= t0 - 1e-9]
+    t_first = float(after[0]) if len(after) else float(t0)
+    sel = (gps.t_s >= t0 - 1e-9) & (gps.t_s <= t_first + window_s + 1e-9)
     if sel.sum() < (1 if at_rest else 2):
         raise MissingDataError(
             f"imu.init_source=gps: {int(sel.sum())} GPS fixes in the first {window_s} s "

@@ -12,6 +12,7 @@ Definitions follow evo 1.38 (ATE = evo's APE on the translation part, RPE with
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal
 
@@ -31,6 +32,7 @@ __all__ = [
     "align_trajectory",
     "associate_by_time",
     "ate",
+    "common_frame_rms",
     "drift_pct",
     "error_stats",
     "heading_error_rad",
@@ -439,6 +441,39 @@ def drift_pct(est: Trajectory, ref: Trajectory) -> float:
 def _pooled_std(d: np.ndarray) -> float:
     """sqrt of the mean over axes of the per-axis variance of (N, k) errors."""
     return float(np.sqrt(np.mean(np.var(d, axis=0)))) if len(d) else float("nan")
+
+
+def common_frame_rms(
+    pairs: Mapping[str, tuple[Trajectory, Trajectory]],
+) -> tuple[dict[str, float], int]:
+    """Position RMS of every model over the reference poses that all of them have.
+
+    Models cover different frames (GPS alone has no pose where the receiver had no fix;
+    a fused model has one everywhere), and an RMS over fewer, easier frames is not
+    comparable with one over all of them. This takes the reference timestamps present in
+    every associated pair and the RMS of ``||p_est - p_ref||`` over those alone.
+
+    Parameters
+    ----------
+    pairs : ``{model: (est, ref)}``, each pair already associated (equal lengths), the
+        ``ref`` poses drawn from one reference trajectory (their timestamps compared exactly).
+
+    Returns
+    -------
+    ``({model: rms_m}, n_common)``; every RMS NaN when no timestamp is common.
+    """
+    if not pairs:
+        return {}, 0
+    common = None
+    for est, ref in pairs.values():
+        _check_pair(est, ref)
+        common = ref.t_s if common is None else np.intersect1d(common, ref.t_s)
+    out = {}
+    for model, (est, ref) in pairs.items():
+        sel = np.isin(ref.t_s, common)
+        d = est.p_world_m[sel] - ref.p_world_m[sel]
+        out[model] = float(np.sqrt(np.mean(np.sum(d**2, axis=1)))) if sel.any() else float("nan")
+    return out, int(len(common))
 
 
 def thesis_metrics(

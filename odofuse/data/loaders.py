@@ -131,7 +131,10 @@ def _oxts_sensors(rec: np.ndarray, t_s: np.ndarray) -> tuple[ImuSamples, GpsFixe
     imu = ImuSamples(t_s=t_s, accel_mps2=rec[:, 11:14], gyro_radps=rec[:, 17:20])
     lla = rec[:, 0:3]
     gps = GpsFixes(t_s=t_s, lla_deg_deg_m=lla, p_enu_m=lla_to_level_m(lla, lla[0]))
-    extra = OxtsExtra(rpy_rad=rec[:, 3:6].copy(), v_enu_mps=rec[:, [7, 6, 10]].copy())
+    # posmode, velmode, orimode = -1: the logger filled the record in (no packet arrived)
+    filled = np.any(rec[:, 27:30] < 0, axis=1)
+    extra = OxtsExtra(rpy_rad=rec[:, 3:6].copy(), v_enu_mps=rec[:, [7, 6, 10]].copy(),
+                      filled=filled)
     return imu, gps, extra
 
 

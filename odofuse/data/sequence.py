@@ -67,10 +67,20 @@ class OxtsExtra:
     ----------
     rpy_rad : (N, 3) roll, pitch, yaw of the IMU in the local level (ENU) frame.
     v_enu_mps : (N, 3) velocity east, north, up (m/s).
+    filled : (N,) bool, records the KITTI logger filled in: no OXTS packet arrived, so the
+        position, velocity and inertial modes are ``-1`` and every other value is made up
+        (e.g. records 0-11 of 2011_09_30_drive_0020). None: not known (all real).
     """
 
     rpy_rad: np.ndarray
     v_enu_mps: np.ndarray
+    filled: np.ndarray | None = None
+
+    def filled_mask(self) -> np.ndarray:
+        """(N,) bool: :attr:`filled`, or all False when unknown."""
+        if self.filled is None:
+            return np.zeros(len(self.rpy_rad), bool)
+        return np.asarray(self.filled, bool)
 
 
 @dataclass(frozen=True)

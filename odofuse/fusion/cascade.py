@@ -12,8 +12,9 @@ Choices the thesis leaves open, made here and configurable:
 - Likelihood: Gaussian with the calibrated per-axis sigma of the updating sensor
   (``sigmas[sensor].position_m`` / ``.orientation_rad``), unless ``Stage.update_sigma``.
 - Process noise: the predicting sensor's sigma per step, unless ``Stage.predict_sigma``;
-  for ``predict="fused"`` the sigma of the stage that made the fused track, combined as
-  two independent estimates: ``(1/s_pred^2 + 1/s_upd^2)^-1/2``.
+  for ``predict="fused"`` the process noise of the stage that made the fused track
+  (``CascadeParams.fused_sigma="combined"``: its predict and update sigmas combined as two
+  independent estimates, ``(1/s_pred^2 + 1/s_upd^2)^-1/2``).
 - Initial cloud: all particles at the initial state plus ``N(0, init_spread)`` (default
   the stage's predict sigma).
 - A failed VO pair is replaced by the previous good relative motion (constant velocity) in
@@ -109,6 +110,11 @@ class CascadeParams:
     position_stages, orientation_stages : the stages in order (Stage or mappings).
     resampling : ``"systematic"``, ``"stratified"``, ``"residual"`` or ``"multinomial"``.
     ess_threshold : resample when ESS < threshold * N; 1.0 resamples every update (thesis).
+    fused_sigma : process noise of a ``predict="fused"`` stage: ``"predictor"`` (default)
+        the previous stage's own process noise; ``"combined"`` that stage's predict and
+        update sigmas combined as two independent estimates (the fused track's increments
+        then count as better than either sensor's; on KITTI 06 frames 0-50 with RTK GPS the
+        GPS stage lags 0.15-0.2 m behind the fixes for 2 s: 0.13 m RMSE against 0.09 m).
     """
 
     position_stages: tuple[Stage, ...] = (Stage("imu", "vision", 1000),
@@ -116,6 +122,7 @@ class CascadeParams:
     orientation_stages: tuple[Stage, ...] = (Stage("vision", "imu", 1000),)
     resampling: str = "systematic"
     ess_threshold: float = 1.0
+    fused_sigma: str = "predictor"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position_stages", _stages(self.position_stages,
@@ -127,6 +134,9 @@ class CascadeParams:
                 raise ConfigError("cascade.orientation_stages: GPS has no orientation to "
                                   "update with")
         pf.get_resampler(self.resampling)
+        if self.fused_sigma not in ("predictor", "combined"):
+            raise ConfigError(f"cascade.fused_sigma: {self.fused_sigma!r}; choose 'predictor' "
+                              "or 'combined'")
         if not (np.isfinite(self.ess_threshold) and 0.0 <= self.ess_threshold):
             raise ConfigError(f"cascade.ess_threshold: must be >= 0, got {self.ess_threshold}")
 
@@ -246,7 +256,7 @@ def _run_stages(
     info: dict,
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """Run the kept stages in order; returns the last output track and its spread."""
-    current, current_sigma, spread = None, None, None
+    current, current_sigma, current_pred_sigma, spread = None, None, None, None
     kind = "orientation" if angular else "position"
     x0 = np.asarray(inputs.init.R_level_imu if angular else inputs.init.p_level_m, float)
     for stage in stages:
@@ -264,7 +274,8 @@ def _run_stages(
                     info["dropped_stages"].append(f"{kind}:{stage.label} (nothing to predict)")
                     continue
                 current, current_sigma = tracks[fallback], _sigma(inputs, fallback, angular)
-            z_pred, s_pred = current, current_sigma
+            z_pred, s_pred = current, current_sigma if params.fused_sigma == "combined" else (
+                current_pred_sigma if current_pred_sigma is not None else current_sigma)
         else:
             z_pred, s_pred = tracks[stage.predict], _sigma(inputs, stage.predict, angular)
         s_pred = s_pred if stage.predict_sigma is None else stage.predict_sigma
@@ -274,7 +285,7 @@ def _run_stages(
         run = _orientation_stage if angular else _position_stage
         current, spread, n_res = run(z_pred, tracks[stage.update], s_pred, s_upd, spread0,
                                      stage, x0, params, rng)
-        current_sigma = _combined(s_pred, s_upd)
+        current_sigma, current_pred_sigma = _combined(s_pred, s_upd), s_pred
         info[f"{kind}_stage_outputs"].append(
             {"stage": stage.label, "particles": int(stage.particles), "track": current,
              "spread": spread, "n_resampled": n_res, "predict_sigma": s_pred,

@@ -69,6 +69,8 @@ class FusionInputs:
     gps : noisy fixes (``p_enu_m`` in the level frame), possibly with gaps, or None.
     sigmas : ``{"vision" | "imu" | "gps": SensorSigma}``.
     init : initial state (from the first GPS fixes / accelerometer, never ground truth).
+    imu_filled : (N,) bool, IMU samples of records the logger filled in (no measurement), or
+        None (then only :func:`gapfilled_imu_samples` finds such samples).
     """
 
     t_s: np.ndarray
@@ -80,6 +82,7 @@ class FusionInputs:
     vo_failed: np.ndarray | None = None
     T_cam0_imu: np.ndarray | None = None
     gps: GpsFixes | None = None
+    imu_filled: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = _arr(self.t_s, (None,), "t_s")
@@ -89,6 +92,12 @@ class FusionInputs:
         n = len(t)
         if self.imu is not None and len(self.imu) != n:
             raise FusionError(f"FusionInputs.imu: {len(self.imu)} samples for {n} frames")
+        if self.imu_filled is not None:
+            filled = np.array(self.imu_filled, dtype=bool)
+            if filled.shape != (n,):
+                raise FusionError(f"FusionInputs.imu_filled: expected ({n},), got {filled.shape}")
+            filled.setflags(write=False)
+            object.__setattr__(self, "imu_filled", filled)
         if self.imu_track is not None and len(self.imu_track) != n:
             raise FusionError(f"FusionInputs.imu_track: {len(self.imu_track)} poses for {n} frames")
         if self.vo_T_prev_curr is not None:

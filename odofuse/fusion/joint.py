@@ -32,9 +32,11 @@ dbg, dmount]`` with the attitude error in the level frame, ``R_true = exp(dtheta
   up as a climb rate that GPS altitude sees, which keeps the along-track drift small in
   GPS outages.
 
-- Gap-filled records: inertial samples that are exact linear interpolations of their
-  neighbours (:func:`odofuse.fusion.inputs.gapfilled_imu_samples`; KITTI OXTS records 0-12
-  of drive 0020 = frames 0-12 of sequence 06) measure nothing: intervals touching them
+- Gap-filled records: inertial samples the logger flagged as filled in
+  (``inputs.imu_filled``, from the OXTS modes ``-1``), or that are exact linear
+  interpolations of their neighbours (:func:`odofuse.fusion.inputs.gapfilled_imu_samples`;
+  KITTI OXTS records 0-12 of drive 0020 = frames 0-12 of sequence 06; the figures below
+  were measured before the flags were read) measure nothing: intervals touching them
   are propagated with the constant-velocity model (VO, when fused, then carries the
   motion), and GPS fixes stamped on them are skipped (same OXTS record). On KITTI 06
   frames 0-50 this alone takes vision+IMU from 0.92 to 0.24 m (VO alone 0.23 m): the
@@ -483,13 +485,17 @@ def run_joint(
     rejected, streak, n_zupt, d2_all = 0, 0, 0, []
     gps_sig = None if gps_sigma is None else gps_sigma * np.array(
         [1.0, 1.0, params.gps_vertical_factor])
-    gapfilled = (gapfilled_imu_samples(inputs.imu) if use_imu and params.skip_gapfilled_imu
-                 else np.zeros(n, bool))
+    detected = np.zeros(n, bool)
+    if use_imu:
+        detected = gapfilled_imu_samples(inputs.imu)
+        if inputs.imu_filled is not None:
+            detected = detected | inputs.imu_filled
+    gapfilled = detected if params.skip_gapfilled_imu else np.zeros(n, bool)
     # A GPS fix stamped with a gap-filled inertial record is part of the same filled
     # record of an integrated GNSS/INS (KITTI OXTS): it measures nothing either.
     gps_gapfilled = np.zeros(n, bool)
     if use_gps and use_imu and params.skip_gapfilled_gps:
-        gps_gapfilled = gapfilled_imu_samples(inputs.imu) & _stamped(inputs.t_s, inputs.gps.t_s)
+        gps_gapfilled = detected & _stamped(inputs.t_s, inputs.gps.t_s)
     # Rauch-Tung-Striebel pass over the whole drive (see the module docstring).
     smooth = params.smoother and (use_gps or params.smooth_without_gps)
     x_f, P_f, x_p, P_p, F_p = [], [], [None], [None], [None]

@@ -36,10 +36,15 @@ class GpsTrack:
 
 @dataclass(frozen=True)
 class ImuTrack:
-    """The ``imu`` step: the IMU samples used (faults applied) and the dead reckoning."""
+    """The ``imu`` step: the IMU samples used (faults applied) and the dead reckoning.
+
+    ``filled``: (N,) bool, samples of records the logger filled in (held at the nearest
+    real reading in ``samples``; estimators treat them as no measurement), or None.
+    """
 
     samples: ImuSamples
     dead_reckoning: DeadReckoning
+    filled: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -28,9 +28,9 @@ from odofuse.core.faults import (
     vision_fault_frames,
 )
 from odofuse.core.frames import T_cam0first_level, level_to_cam0_first, level_truth
-from odofuse.core.gnss import GpsParams, gps_trajectory, simulate_gps
-from odofuse.core.imu import ImuParams, run_dead_reckoning
-from odofuse.core.metrics import associate_by_time, standard_metrics
+from odofuse.core.gnss import GpsParams, drop_fixes_at, gps_trajectory, simulate_gps
+from odofuse.core.imu import ImuParams, hold_filled_samples, run_dead_reckoning
+from odofuse.core.metrics import associate_by_time, common_frame_rms, standard_metrics
 from odofuse.core.sigma import (
     SensorSigma,
     calibrate,
@@ -246,18 +246,30 @@ def gps_step(dataset: Sequence, cfg: Mapping[str, Any], ctx: StepContext) -> Gps
     truth = dataset.require_gps()
     params = to_params(GpsParams, cfg["gps"])
     noisy = simulate_gps(truth, params, _rng(cfg["seed"], "gps"))
+    filled = _filled(dataset)
+    if filled.any():
+        # a record the logger filled in is not a fix: the receiver had none to report
+        noisy = drop_fixes_at(noisy, truth.t_s[filled])
     faults = to_params(GpsFaults, cfg["faults.gps"])
     noisy, jumped = apply_gps_faults(noisy, faults, float(dataset.t_s[0]),
                                      _rng(cfg["seed"], "gps_faults"))
     if len(noisy) < 2:
         raise MissingDataError("gps: fewer than 2 fixes left after outages")
     detail = (f"{params.service} quoted in {params.accuracy_unit}: per-axis sigma "
-              f"{params.sigma_horizontal_m:.3f} m; {len(truth) - len(noisy)} fixes removed; "
+              f"{params.sigma_horizontal_m:.3f} m; {len(truth) - len(noisy)} fixes removed "
+              f"({int(filled.sum())} of records the logger filled in); "
               f"{int(jumped.sum())} jumps")
     return GpsTrack(noisy, gps_trajectory(noisy), params.sigma_enu_m, jumped, detail)
 
 
 # --------------------------------------------------------------------------------- imu
+def _filled(dataset: Sequence) -> np.ndarray:
+    """(N,) bool: OXTS records the logger filled in (all False when unknown or no OXTS)."""
+    if dataset.oxts is None:
+        return np.zeros(len(dataset.t_s), bool)
+    return dataset.oxts.filled_mask()
+
+
 def _level_truth(dataset: Sequence) -> Trajectory | None:
     if dataset.gps is None or dataset.oxts is None:
         return None
@@ -268,7 +280,11 @@ def imu_step(dataset: Sequence, gps: GpsTrack, cfg: Mapping[str, Any],
              ctx: StepContext) -> ImuTrack:
     """``imu``: rest bias, initial state from the stated source, dead reckoning."""
     params = to_params(ImuParams, cfg["imu"])
-    samples = apply_imu_faults(dataset.require_imu(), to_params(ImuFaults, cfg["faults.imu"]),
+    filled = _filled(dataset)
+    samples = dataset.require_imu()
+    if filled.any():
+        samples = hold_filled_samples(samples, filled)
+    samples = apply_imu_faults(samples, to_params(ImuFaults, cfg["faults.imu"]),
                                _rng(cfg["seed"], "imu_faults"))
     gt = v_enu = None
     if params.init_source == "ground_truth":
@@ -277,7 +293,7 @@ def imu_step(dataset: Sequence, gps: GpsTrack, cfg: Mapping[str, Any],
             raise MissingDataError("imu.init_source=ground_truth: the dataset has no OXTS truth")
         v_enu = dataset.oxts.v_enu_mps
     dr = run_dead_reckoning(samples, params, gps=gps.fixes, ground_truth=gt, v_enu_mps=v_enu)
-    return ImuTrack(samples, dr)
+    return ImuTrack(samples, dr, filled if filled.any() else None)
 
 
 # ------------------------------------------------------------------------- calibration
@@ -291,7 +307,8 @@ def _tracks_vs_truth(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
     if imu is not None and truth is not None:
         # nearest truth pose: IMU timestamps may carry injected jitter (< half a sample)
         tol_s = 0.5 * float(np.min(np.diff(truth.t_s))) if len(truth) > 1 else 1e-3
-        est, ref = match_times(imu.dead_reckoning.trajectory, truth, tol_s=tol_s)
+        real = ~_filled(dataset)  # the truth of filled-in records is made up too
+        est, ref = match_times(imu.dead_reckoning.trajectory, truth.slice(real), tol_s=tol_s)
         out["imu"] = (est, ref, "relative")
     if gps is not None and truth is not None:
         # a sigma models the nominal noise: injected multipath jumps are left out (they are
@@ -378,7 +395,8 @@ def _fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, 
         imu_track=imu.dead_reckoning.trajectory if imu is not None else None,
         vo_T_prev_curr=vo.result.T_prev_curr if vo is not None else None,
         vo_failed=vo.result.failed if vo is not None else None,
-        T_cam0_imu=T_cam0_imu, gps=gps.fixes)
+        T_cam0_imu=T_cam0_imu, gps=gps.fixes,
+        imu_filled=imu.filled if imu is not None else None)
 
 
 def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gps: GpsTrack,
@@ -404,9 +422,9 @@ def _output_frame(dataset: Sequence) -> tuple[str, Any]:
     ``T_cam0first_level`` registers the dataset's two ground truths with each other: the OXTS
     track (level frame) is mapped into the camera ground-truth frame through the first OXTS
     pose, then an SE(3) Umeyama fit of those positions onto the camera ground truth absorbs
-    the disagreement of the two (on KITTI 06 the first OXTS records are interpolated and sit
-    up to 1.4 m along-track from poses/06.txt). It is one fixed change of frame, computed
-    from ground truth only, and feeds no estimator.
+    the disagreement of the two. Records the logger filled in are left out of the fit (on
+    KITTI 06 the first twelve sit up to 1.2 m along-track from poses/06.txt). It is one
+    fixed change of frame, computed from ground truth only, and feeds no estimator.
     """
     if not dataset.has_cameras:
         return "level", None
@@ -421,6 +439,9 @@ def _output_frame(dataset: Sequence) -> tuple[str, Any]:
     from odofuse.core._align import umeyama
 
     truth_c0 = level_to_cam0_first(truth, T_cam0_imu, T0)
+    real = ~_filled(dataset)
+    if real.sum() >= 3:
+        truth_c0 = truth_c0.slice(real)  # filled-in records sit off the camera truth
     est, ref = associate_by_time(truth_c0, gt, max_diff_s=0.02)
     if len(est) < 3:
         return "cam0_first", T0
@@ -497,6 +518,9 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gp
     sensors = set(cfg["sensors"]["use"])
     frame, T_c0f_level = _output_frame(dataset)
     gt = dataset.ground_truth
+    filled = _filled(dataset)
+    if gt is not None and frame == "level" and filled.any() and len(gt) == len(filled):
+        gt = gt.slice(~filled)  # OXTS truth of records the logger filled in is made up
     singles: dict[str, Trajectory] = {}
     if "vision" in sensors and vo is not None:
         singles["vision"] = vo.trajectory
@@ -517,10 +541,12 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gp
     windows = dataclasses.replace(faults, gps=dataclasses.replace(
         faults.gps, outages_s=faults.gps.outages_s + outages))
     models: dict[str, dict[str, float]] = {}
+    pairs = {}
     for model, traj in tracks.items():
         figures: dict[str, float] = {}
         if gt is not None:
             est, ref = associate_by_time(traj, gt, max_diff_s=0.02)
+            pairs[model] = (est, ref)
             figures.update(standard_metrics(est, ref))
             figures.update(_window_errors(est, ref, windows, float(dataset.t_s[0])))
         if model == "vision":
@@ -532,6 +558,11 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gp
         if model in fusion:
             figures["gps_rejected"] = float(fusion[model].n_gps_rejected)
         models[model] = figures
+    # the thesis table compares models: over the frames that every model has a pose for
+    common, n_common = common_frame_rms(pairs)
+    for model, rms in common.items():
+        models[model]["position_rms_common_m"] = rms
+        models[model]["n_common_frames"] = float(n_common)
     return {"frame": frame, "trajectories": tracks, "ground_truth": gt, "models": models,
             "spreads": spreads, "faults": faults.name,
             "info": {"faults": _fault_info(faults, vo, gps, dataset)},

@@ -99,22 +99,29 @@ def rms_table(metrics: Mapping[str, Mapping[str, float]]) -> Table:
     """Thesis Tables 6 and 7: RMS position and orientation error per sensor model."""
     pos, ori = THESIS_FIGURES["table6_position_rms_m"], THESIS_FIGURES["table7_orientation_rms_rad"]
     rows = []
+    n_common = None
     for key, label in MODEL_LABELS.items():
         m = metrics.get(key, {})
+        n_common = m.get("n_common_frames", n_common)
         rows.append(
             [
                 label,
                 fmt_num(m.get("position_rms_m")),
+                fmt_num(m.get("position_rms_common_m")),
                 _thesis(pos[key]),
                 fmt_num(m.get("orientation_rms_rad")),
                 _thesis(ori[key]),
             ]
         )
+    common = ("" if n_common is None else
+              f" 'common frames': over the {int(n_common)} frames that every model has a pose "
+              "for (GPS alone has none where the receiver had no fix).")
     return Table(
         "Tables 6-7: RMS error per sensor model",
-        ["model", "position RMS (m)", "thesis T6", "orientation RMS (rad)", "thesis T7"],
+        ["model", "position RMS (m)", "position RMS, common frames (m)", "thesis T6",
+         "orientation RMS (rad)", "thesis T7"],
         rows,
-        note="'-': model not run here, or not reported by the thesis.",
+        note="'-': model not run here, or not reported by the thesis." + common,
     )
 
 

@@ -219,3 +219,14 @@ def test_gps_trajectory_yaw_on_drive_0020(kitti_root) -> None:
     yaw_gt = rpy_from_rot(d.ground_truth.R_world_body)[:, 2]
     err = np.degrees(wrap_angle(rpy_from_rot(traj.R_world_body)[:, 2] - yaw_gt))
     assert np.median(np.abs(err)) < 3.0
+
+
+def test_drop_fixes_at() -> None:
+    from odofuse.core.gnss import drop_fixes_at
+
+    t = np.arange(6) * 0.1
+    fixes = GpsFixes(t, np.tile([49.0, 8.4, 100.0], (6, 1)), np.arange(18.0).reshape(6, 3))
+    out = drop_fixes_at(fixes, t[[0, 1, 4]])
+    np.testing.assert_array_equal(out.t_s, t[[2, 3, 5]])
+    np.testing.assert_array_equal(out.p_enu_m, fixes.p_enu_m[[2, 3, 5]])
+    assert len(drop_fixes_at(fixes, np.array([9.9]))) == 6

@@ -24,6 +24,7 @@ from odofuse.core.imu import (
     dead_reckon,
     detect_rest_interval,
     estimate_bias,
+    hold_filled_samples,
     initial_state,
     integrate_imu,
     level_attitude,
@@ -292,6 +293,37 @@ def test_initial_state_from_gps_in_motion() -> None:
     init_n = initial_state(imu, ImuParams(), gps=noisy)
     assert np.linalg.norm(init_n.v_level_mps - v) < 2.0
     assert abs(wrap_angle(rpy_from_rot(init_n.R_level_imu)[0, 2] - 0.7)) < np.radians(5)
+
+
+def test_initial_state_when_fixes_start_late_and_span_less_than_the_window() -> None:
+    # KITTI 06 frames 0-50: fixes only from 1.2 s (filled records dropped), 3.9 s of them,
+    # under the 4 s course window; the heading must still come from GPS, not default to 0
+    imu, gps, _, v, R = _straight_drive(n=52)
+    late = GpsFixes(gps.t_s[12:], gps.lla_deg_deg_m[12:], gps.p_enu_m[12:])
+    init = initial_state(imu, ImuParams(course_window_s=4.0), gps=late)
+    assert "heading from GPS course" in init.detail
+    assert np.abs(init.R_level_imu - R).max() < 1e-6
+    # the position at the first frame is extrapolated back from the first fixes
+    np.testing.assert_allclose(init.p_level_m, 0.0, atol=1e-6)
+    np.testing.assert_allclose(init.v_level_mps, v, atol=1e-6)
+
+
+def test_hold_filled_samples() -> None:
+    rng = np.random.default_rng(3)
+    t = np.arange(8) * 0.1
+    acc, gyr = rng.standard_normal((8, 3)), rng.standard_normal((8, 3))
+    imu = ImuSamples(t, acc, gyr)
+    filled = np.array([1, 1, 0, 0, 1, 1, 0, 1], bool)
+    out = hold_filled_samples(imu, filled)
+    src = [2, 2, 2, 3, 3, 3, 6, 6]  # start: first real after; else the last real before
+    np.testing.assert_array_equal(out.accel_mps2, acc[src])
+    np.testing.assert_array_equal(out.gyro_radps, gyr[src])
+    np.testing.assert_array_equal(out.t_s, t)
+    assert hold_filled_samples(imu, np.zeros(8, bool)) is imu
+    with pytest.raises(ValueError, match="every IMU record is filled"):
+        hold_filled_samples(imu, np.ones(8, bool))
+    with pytest.raises(ValueError, match="shape"):
+        hold_filled_samples(imu, np.zeros(7, bool))
 
 
 def test_initial_state_sources_and_missing_data() -> None:

@@ -374,3 +374,24 @@ def test_errors_on_bad_input() -> None:
         M.ate(ref, ref, "sim2")  # type: ignore[arg-type]
     with pytest.raises(OdofuseError, match="delta_unit"):
         M.rpe(ref, ref, 1, "deg")  # type: ignore[arg-type]
+
+
+def test_common_frame_rms_uses_only_frames_every_model_has() -> None:
+    from odofuse.core.metrics import common_frame_rms
+
+    n = 10
+    t = np.arange(n) * 0.1
+    ref = Trajectory(t, np.tile(np.eye(4), (n, 1, 1)))
+    big = np.tile(np.eye(4), (n, 1, 1))
+    big[:4, 0, 3] = 5.0  # a model wrong only on frames 0-3
+    full = Trajectory(t, big)
+    small = np.tile(np.eye(4), (n - 4, 1, 1))
+    small[:, 0, 3] = 0.1  # a model without frames 0-3
+    late = Trajectory(t[4:], small)
+    out, n_common = common_frame_rms({"full": (full, ref), "late": (late, ref.slice(np.s_[4:]))})
+    assert n_common == n - 4
+    assert out["full"] == pytest.approx(0.0)
+    assert out["late"] == pytest.approx(0.1)
+    with pytest.raises(OdofuseError):
+        common_frame_rms({"bad": (full, ref.slice(np.s_[1:]))})
+    assert common_frame_rms({}) == ({}, 0)

@@ -78,6 +78,9 @@ def test_odometry_06_with_raw(kitti_root: Path) -> None:
     assert gps_len == pytest.approx(seq.ground_truth.path_length_m(), rel=0.04)
     plain = load_kitti_odometry(kitti_root / "odometry", "06")
     assert seq.fingerprint != plain.fingerprint
+    # records 0-11 of drive 0020 were filled in by the logger (modes -1), the rest are real
+    np.testing.assert_array_equal(seq.oxts.filled, np.arange(51) < 12)
+    np.testing.assert_array_equal(seq.oxts.filled, np.any(rec[:51, 27:30] < 0, axis=1))
 
 
 @pytest.mark.kitti
@@ -185,6 +188,19 @@ def test_synthetic_loads_as_raw(tiny_seq: Sequence, tiny_cache: Path) -> None:
     assert again.fingerprint == tiny_seq.fingerprint
     np.testing.assert_allclose(tiny_seq.t_s, np.arange(TINY.n_frames) / TINY.rate_hz,
                                atol=1e-9)
+
+
+def test_filled_oxts_records_are_flagged(tiny_cache: Path, tmp_path: Path) -> None:
+    root = _copy(tiny_cache, tmp_path)
+    assert not load_kitti_raw(root, TINY.date, TINY.drive).oxts.filled.any()
+    f = root / TINY.date / f"{TINY.date}_drive_{TINY.drive}_sync" / "oxts" / "data" / (
+        f"{3:010d}.txt")
+    values = f.read_text().split()
+    values[27:30] = ["-1"] * 3  # posmode, velmode, orimode of a record the logger filled in
+    f.write_text(" ".join(values) + "\n")
+    seq = load_kitti_raw(root, TINY.date, TINY.drive)
+    np.testing.assert_array_equal(np.flatnonzero(seq.oxts.filled), [3])
+    np.testing.assert_array_equal(seq.oxts.filled_mask(), seq.oxts.filled)
 
 
 def test_frame_count_mismatch(tiny_cache: Path, tmp_path: Path) -> None:

@@ -50,6 +50,20 @@ def test_full_cascade_returns_intermediate_stage(inputs, drive) -> None:
     assert rmse_2d_m(vis_imu, drive.truth.p_world_m) < err_imu
 
 
+def test_fused_stage_process_noise_is_the_predictors_by_default(inputs) -> None:
+    sensors = frozenset({"imu", "vision", "gps"})
+    outs = {}
+    for mode in ("predictor", "combined"):
+        params = _small(fused_sigma=mode)
+        res = run_cascade(inputs, params, sensors, np.random.default_rng(0))
+        outs[mode] = res.info["position_stage_outputs"]
+    s_imu = inputs.sigma("imu").position_m
+    s_vis = inputs.sigma("vision").position_m
+    assert outs["predictor"][1]["predict_sigma"] == pytest.approx(s_imu)
+    assert outs["combined"][1]["predict_sigma"] == pytest.approx(
+        1.0 / np.sqrt(1.0 / s_imu**2 + 1.0 / s_vis**2))
+
+
 def test_imu_gps_predicts_gps_stage_with_imu(inputs, drive) -> None:
     res = run_cascade(inputs, _small(), frozenset({"imu", "gps"}), np.random.default_rng(0))
     assert [s["stage"] for s in res.info["position_stage_outputs"]] == ["fused->gps"]
@@ -111,6 +125,8 @@ def test_config_errors(inputs) -> None:
         CascadeParams(orientation_stages=(Stage("vision", "gps"),))
     with pytest.raises(ConfigError, match="resampling"):
         CascadeParams(resampling="bogus")
+    with pytest.raises(ConfigError, match="fused_sigma"):
+        CascadeParams(fused_sigma="bogus")
     with pytest.raises(FusionError, match="Generator"):
         run_cascade(inputs, _small(), None, None)
     params = run_fusion(inputs, "cascade", {"position_stages": [

@@ -64,6 +64,30 @@ def test_gapfilled_imu_is_not_trusted(drive) -> None:
     assert e_skip < 0.5 * e_trust
 
 
+def test_flagged_filled_samples_are_not_trusted(drive) -> None:
+    # held wrong readings (constant: the detector cannot see them) flagged by the logger
+    rng = np.random.default_rng(1)
+    inp = synth.inputs(drive, rng, vo_sigma_m=0.01, vo_sigma_rad=0.001)
+    noisy = _noisy(drive.imu, rng)
+    a, w = noisy.accel_mps2.copy(), noisy.gyro_radps.copy()
+    a[:13], w[:13] = [0.0, 3.0, 9.81], [0.0, 0.0, 0.5]
+    held = ImuSamples(noisy.t_s, a, w)
+    assert not gapfilled_imu_samples(held)[:12].any()
+    flags = np.arange(len(held)) < 13
+    kw = dict(imu=held, vo_T_prev_curr=inp.vo_T_prev_curr, vo_failed=inp.vo_failed,
+              T_cam0_imu=inp.T_cam0_imu, gps=inp.gps)
+    vi = frozenset({"imu", "vision"})
+    flagged = run_joint(FusionInputs(inp.t_s, inp.init, inp.sigmas, imu_filled=flags, **kw),
+                        JointParams(), vi)
+    unflagged = run_joint(FusionInputs(inp.t_s, inp.init, inp.sigmas, **kw), JointParams(), vi)
+    np.testing.assert_array_equal(flagged.info["imu_gapfilled"], flags)
+    truth = drive.truth.p_world_m
+    assert rmse_2d_m(flagged.trajectory.p_world_m, truth) < 0.5 * rmse_2d_m(
+        unflagged.trajectory.p_world_m, truth)
+    with pytest.raises(Exception, match="imu_filled"):
+        FusionInputs(inp.t_s, inp.init, inp.sigmas, imu_filled=flags[:-1], **kw)
+
+
 def test_smoother_beats_filter_with_gps(drive) -> None:
     inp = synth.inputs(drive, np.random.default_rng(2), vo=False, gps_sigma_m=1.5)
     smooth = run_joint(inp, JointParams(), IMU_GPS)

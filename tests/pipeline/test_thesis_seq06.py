@@ -1,0 +1,45 @@
+"""The thesis's claim on real data: on KITTI 06 frames 0-50, vision + IMU + GPS beats each
+sensor alone (method.md section 8, claim 1), with the thesis cascade and odofuse's filter.
+
+The thesis's GPS is RTK-grade (its Table 6 GPS RMS is 0.0703 m), so ``experiment=thesis``
+uses ``gps=rtk``. The models are compared over the frames that all of them have a pose for
+(GPS alone has none on the twelve OXTS records the logger filled in).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from odofuse.pipeline.app import execute
+from tests.pipeline.conftest import compose_plain
+
+SINGLE = ("vision", "imu", "gps")
+
+
+@pytest.fixture(scope="module")
+def seq06_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("seq06")
+
+
+@pytest.mark.kitti
+@pytest.mark.parametrize("estimator", ["cascade", "joint"])
+def test_fused_beats_every_single_sensor_on_seq06(kitti_root: Path, seq06_cache: Path,
+                                                  estimator: str) -> None:
+    plain = compose_plain(seq06_cache, [
+        "experiment=thesis", f"fusion={estimator}", "dataset=kitti_odometry",
+        f"dataset.root={kitti_root / 'odometry'}", "dataset.sequence=06",
+        f"dataset.raw_root={kitti_root / 'raw'}", "dataset.last=50"])
+    arts, _ = execute(plain, ("metrics",))
+    models = arts["metrics"]["models"]
+    assert models["gps"]["n_common_frames"] == 39  # 51 frames less 12 filled-in records
+    fused = models["vision_imu_gps"]["position_rms_common_m"]
+    singles = {s: models[s]["position_rms_common_m"] for s in SINGLE}
+    assert all(fused < v for v in singles.values()), (fused, singles)
+    # the filled-in records gave no fix, and the registration of the two truths left them out
+    assert "12 of records the logger filled in" in arts["gps"].detail
+    imu = arts["imu"]
+    assert imu.filled.sum() == 12 and imu.filled[:12].all()
+    assert (imu.samples.gyro_radps[:12] == imu.samples.gyro_radps[12]).all()  # held
+    assert models["gps"]["position_rms_m"] < 0.1  # RTK fixes against poses/06: 0.058 m
