@@ -181,8 +181,8 @@ def apply_gps_faults(fixes: GpsFixes, faults: GpsFaults, t0_s: float,
     ``(faulty fixes, jumped (M,) bool)`` where ``jumped`` flags the fixes moved by a jump.
     ``lla`` is kept for the jumped fixes (only the ENU position, which the filters use, moves).
     """
-    keep = ~in_windows(fixes.t_s - t0_s, faults.outages_s)
-    t, lla, enu = fixes.t_s[keep], fixes.lla_deg_deg_m[keep], fixes.p_enu_m[keep].copy()
+    kept = fixes.slice(~in_windows(fixes.t_s - t0_s, faults.outages_s))
+    t, lla, enu = kept.t_s, kept.lla_deg_deg_m, kept.p_enu_m.copy()
     # exactly round(fraction * M) fixes, chosen at random (not a Bernoulli draw per fix, whose
     # realised rate scatters: 5 of 300 fixes for 5 % with some seeds)
     jumped = np.zeros(len(t), dtype=bool)

@@ -218,8 +218,7 @@ class GpsParams:
 
 def drop_fixes_at(fixes: GpsFixes, t_drop_s: np.ndarray) -> GpsFixes:
     """``fixes`` without those stamped at one of the times ``t_drop_s`` (s, exact match)."""
-    keep = ~np.isin(np.asarray(fixes.t_s, float), np.asarray(t_drop_s, float))
-    return GpsFixes(fixes.t_s[keep], fixes.lla_deg_deg_m[keep], fixes.p_enu_m[keep])
+    return fixes.slice(~np.isin(np.asarray(fixes.t_s, float), np.asarray(t_drop_s, float)))
 
 
 def outage_mask(t_s: np.ndarray, outages_s: tuple[tuple[float, float], ...]) -> np.ndarray:
@@ -271,7 +270,7 @@ def simulate_gps(truth: GpsFixes, params: GpsParams, rng: np.random.Generator) -
     noise = rng.standard_normal((len(truth), 3)) * params.sigma_enu_m
     keep = ~outage_mask(truth.t_s, params.outages_s)
     lla = truth.lla_deg_deg_m + _enu_offset_to_dlla(truth.lla_deg_deg_m, noise)
-    return GpsFixes(truth.t_s[keep], lla[keep], (truth.p_enu_m + noise)[keep])
+    return GpsFixes(truth.t_s, lla, truth.p_enu_m + noise).slice(keep)
 
 
 def _local_slopes(t_s: np.ndarray, y: np.ndarray, half_window_s: float) -> np.ndarray:

@@ -143,6 +143,10 @@ class GpsFixes:
     def __len__(self) -> int:
         return len(self.t_s)
 
+    def slice(self, idx: slice | np.ndarray) -> GpsFixes:
+        """New fixes with those selected by ``idx`` (a slice, indices or a bool mask)."""
+        return GpsFixes(self.t_s[idx], self.lla_deg_deg_m[idx], self.p_enu_m[idx])
+
 
 @dataclass(frozen=True)
 class StereoCalib:

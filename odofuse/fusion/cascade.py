@@ -256,7 +256,8 @@ def _run_stages(
     info: dict,
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """Run the kept stages in order; returns the last output track and its spread."""
-    current, current_sigma, current_pred_sigma, spread = None, None, None, None
+    # current_sigma: the process noise a later "fused" stage predicts with
+    current, current_sigma, spread = None, None, None
     kind = "orientation" if angular else "position"
     x0 = np.asarray(inputs.init.R_level_imu if angular else inputs.init.p_level_m, float)
     for stage in stages:
@@ -274,8 +275,7 @@ def _run_stages(
                     info["dropped_stages"].append(f"{kind}:{stage.label} (nothing to predict)")
                     continue
                 current, current_sigma = tracks[fallback], _sigma(inputs, fallback, angular)
-            z_pred, s_pred = current, current_sigma if params.fused_sigma == "combined" else (
-                current_pred_sigma if current_pred_sigma is not None else current_sigma)
+            z_pred, s_pred = current, current_sigma
         else:
             z_pred, s_pred = tracks[stage.predict], _sigma(inputs, stage.predict, angular)
         s_pred = s_pred if stage.predict_sigma is None else stage.predict_sigma
@@ -285,7 +285,7 @@ def _run_stages(
         run = _orientation_stage if angular else _position_stage
         current, spread, n_res = run(z_pred, tracks[stage.update], s_pred, s_upd, spread0,
                                      stage, x0, params, rng)
-        current_sigma, current_pred_sigma = _combined(s_pred, s_upd), s_pred
+        current_sigma = _combined(s_pred, s_upd) if params.fused_sigma == "combined" else s_pred
         info[f"{kind}_stage_outputs"].append(
             {"stage": stage.label, "particles": int(stage.particles), "track": current,
              "spread": spread, "n_resampled": n_res, "predict_sigma": s_pred,
