@@ -1,14 +1,19 @@
-"""VO speed and accuracy on the KITTI 06 excerpt (frames 0-50), single-threaded.
+"""VO speed and accuracy of every preset on three drives, single-threaded.
 
-Usage: ``taskset -c 1 python benchmarks/bench_vo.py [--data ../shared/data/kitti] [--last 50]
-[--repeat 3] [--stages]``.
-Prints seconds per frame (image reading included; wall clock and process CPU time, the best
-of ``--repeat`` runs: on a shared machine the CPU time is the better estimate of the time on
-an idle core), translational RMSE against ``poses/06.txt`` (no alignment, both start at the
-first pose) and end-point drift (|p_est[-1] - p_gt[-1]| / ground-truth path length) for the
-default preset (SIFT + SGBM), the fast preset (ORB + sparse row matching, guided temporal
-matching) and the thesis recipe. ``--stages`` adds a per-stage CPU breakdown of the fast
-preset (image reading, ORB left/right, stereo row matching, temporal matching, PnP).
+Usage: ``taskset -c 1 python benchmarks/bench_vo.py [--data ../shared/data/kitti]
+[--drives synthetic 06 0039] [--presets ...] [--repeat 1] [--no-stages]
+[--synthetic-cache DIR]``.
+
+Drives: the synthetic default drive (300 frames, generated once into ``--synthetic-cache``),
+KITTI odometry 06 frames 0-50 and KITTI raw ``2011_09_26_drive_0039_sync`` (160 frames).
+For every preset on every drive it prints seconds per frame (image reading included; wall
+clock and process CPU time, the best of ``--repeat`` runs: on a shared machine the CPU time
+is the better estimate of the time on an idle core), the position RMSE against ground truth
+(no alignment, both start at the first pose), end-point drift (% of the path), the KITTI
+devkit's t_err (% over 100-800 m segments, NaN on drives shorter than 100 m), and the ATE
+after an SE(3) alignment; then the ratio of each preset's CPU time to the thesis recipe's in
+the same run, and a per-stage CPU breakdown of the default preset (``--stages-preset``) on
+KITTI 06.
 """
 
 from __future__ import annotations
@@ -22,55 +27,88 @@ from typing import Any
 import cv2
 import numpy as np
 
+from odofuse.core.metrics import ate, drift_pct, kitti_segment_errors
 from odofuse.core.types import StereoCalib
-from odofuse.data.loaders import load_kitti_odometry
-from odofuse.data.sequence import StereoFrames
+from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
+from odofuse.data.sequence import Sequence, StereoFrames
+from odofuse.data.synthetic import SyntheticParams
 from odofuse.vision import vo as vo_mod
-from odofuse.vision._features import detect, make_detector
-from odofuse.vision._stereo_ba import triangulate_rectified
-from odofuse.vision.depth import DepthParams, keypoint_disparity_px
+from odofuse.vision.depth import DepthParams
 from odofuse.vision.vo import VoParams, run_vo
 
-PRESETS = {
-    "default (SIFT+SGBM)": (VoParams(), DepthParams()),
+PRESETS: dict[str, tuple[VoParams, DepthParams]] = {
+    "klt (KLT+LK)": (VoParams.klt(), DepthParams.lk()),
+    "sift (SIFT+SGBM)": (VoParams(), DepthParams()),
     "fast (ORB+sparse)": (VoParams.fast(), DepthParams.fast()),
     "thesis recipe": (VoParams.thesis(), DepthParams()),
 }
+YARDSTICK = "thesis recipe"
+DEFAULT = "sift (SIFT+SGBM)"
+"""The pipeline's default (``vo=sift depth=sgbm`` in ``conf/config.yaml``)."""
+
+
+def load_drive(name: str, data: Path, synthetic_cache: Path) -> Sequence:
+    """One of the benchmark drives by name (``synthetic``, ``06``, ``0039``)."""
+    if name == "synthetic":
+        return load_synthetic(synthetic_cache, SyntheticParams(), seed=0)
+    if name == "06":
+        return load_kitti_odometry(data / "odometry", "06", 0, 50)
+    if name == "0039":
+        return load_kitti_raw(data / "raw", "2011_09_26", "0039")
+    raise SystemExit(f"unknown drive {name!r} (synthetic, 06, 0039)")
+
+
+def accuracy(est_T: np.ndarray, seq: Sequence) -> dict[str, float]:
+    """RMSE (m, no alignment), drift (%), KITTI t_err (%) and SE(3) ATE (m)."""
+    gt = seq.require_ground_truth()
+    est = type(gt)(gt.t_s, est_T, gt.world, gt.body)
+    err = np.linalg.norm(est_T[:, :3, 3] - gt.p_world_m, axis=1)
+    seg = kitti_segment_errors(est, gt)
+    t_err = 100 * float(np.mean(seg.t_err_per_m)) if len(seg.t_err_per_m) else float("nan")
+    return {"rmse": float(np.sqrt(np.mean(err**2))), "drift": drift_pct(est, gt),
+            "t_err": t_err, "ate": ate(est, gt, "se3")["ate_se3_rmse_m"]}
 
 
 def stage_times_s(frames: StereoFrames, calib: StereoCalib, vo: VoParams,
                   depth: DepthParams) -> dict[str, float]:
-    """CPU seconds per frame of each stage of the VO loop (same work as ``run_vo``)."""
+    """CPU seconds per frame of each stage of ``run_vo`` (the functions it calls, wrapped)."""
     clock = time.process_time
     acc: dict[str, float] = {}
+    active: list[str] = []
 
-    def timed(name: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
-        t0 = clock()
-        out = fn(*args, **kwargs)
-        acc[name] = acc.get(name, 0.0) + clock() - t0
-        return out
+    def wrap(name: str, fn: Callable[..., Any]) -> Callable[..., Any]:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            if active:  # nested call: counted in the outer stage
+                return fn(*args, **kwargs)
+            active.append(name)
+            t0 = clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                acc[name] = acc.get(name, 0.0) + clock() - t0
+                active.pop()
+        return timed
 
-    pnp, match_pair = vo_mod.estimate_pose_pnp, vo_mod._match_pair
-    vo_mod.estimate_pose_pnp = lambda *a, **k: timed("PnP RANSAC + LM", pnp, *a, **k)
-    vo_mod._match_pair = lambda *a, **k: timed("temporal matching", match_pair, *a, **k)
+    targets = [
+        (frames, "pair", "image read"),
+        (vo_mod, "detect", "detect / track"),
+        (vo_mod, "keypoint_disparity_px", "stereo matching"),
+        (vo_mod, "_match_pair", "temporal matching"),
+        (vo_mod, "estimate_pose_pnp", "PnP RANSAC"),
+        (vo_mod, "refine_stereo_ba", "stereo BA"),
+    ]
+    saved = [(obj, attr, getattr(obj, attr)) for obj, attr, _ in targets]
     try:
-        det = make_detector(vo.detector, vo.n_features)
-        prev, guess = None, None
-        for i in range(len(frames)):
-            left, right = timed("image read", frames.pair, i)
-            fl = timed("detect left", detect, left, det, vo.detector)
-            fr = timed("detect right", detect, right, det, vo.detector)
-            disp = timed("stereo row matching", keypoint_disparity_px, left, right, fl.uv_px,
-                         depth, fl.desc, fr.uv_px, fr.desc)
-            curr = vo_mod.FrameFeatures(fl, disp, triangulate_rectified(
-                fl.uv_px, disp, calib.K, calib.baseline_m))
-            if prev is not None:
-                t0 = clock()
-                guess = vo_mod.estimate_pair(prev, curr, calib, vo, guess).T_prev_curr
-                acc["pair (match+PnP)"] = acc.get("pair (match+PnP)", 0.0) + clock() - t0
-            prev = curr
+        for obj, attr, name in targets:
+            object.__setattr__(obj, attr, wrap(name, getattr(obj, attr)))
+        t0 = clock()
+        run_vo(frames, calib, vo, depth)
+        total = clock() - t0
     finally:
-        vo_mod.estimate_pose_pnp, vo_mod._match_pair = pnp, match_pair
+        for obj, attr, fn in saved:
+            object.__setattr__(obj, attr, fn)
+    acc["other"] = total - sum(acc.values())
+    acc["total"] = total
     return {k: v / len(frames) for k, v in acc.items()}
 
 
@@ -78,36 +116,48 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     repo = Path(__file__).resolve().parents[1]
     ap.add_argument("--data", type=Path, default=repo.parent / "shared" / "data" / "kitti")
-    ap.add_argument("--last", type=int, default=50)
+    ap.add_argument("--drives", nargs="*", default=["synthetic", "06", "0039"])
+    ap.add_argument("--synthetic-cache", type=Path, default=repo / "outputs" / "cache")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--presets", nargs="*", default=list(PRESETS))
-    ap.add_argument("--stages", action="store_true")
+    ap.add_argument("--no-stages", action="store_true")
+    ap.add_argument("--stages-preset", default=DEFAULT, choices=list(PRESETS),
+                    help="preset of the per-stage breakdown (default: the pipeline default)")
     args = ap.parse_args()
     cv2.setNumThreads(1)
-    seq = load_kitti_odometry(args.data / "odometry", "06", 0, args.last)
-    frames, calib = seq.require_frames(), seq.require_calib()
-    p_gt = seq.require_ground_truth().p_world_m
-    path_m = float(np.linalg.norm(np.diff(p_gt, axis=0), axis=1).sum())
-    print(f"KITTI 06 frames 0-{args.last}: {len(frames)} frames, GT path {path_m:.1f} m, "
-          f"cv2.setNumThreads(1), best of {args.repeat}")
-    print(f"{'preset':<22}{'wall s/f':>9}{'cpu s/f':>9}{'RMSE(m)':>9}{'drift(%)':>10}"
-          f"{'failed':>8}{'inliers':>9}")
-    for name in args.presets:
+    print(f"cv2.setNumThreads(1), best of {args.repeat}; RMSE without alignment, ATE after "
+          "SE(3) alignment, t_err: KITTI devkit (NaN below 100 m)")
+    for drive in args.drives:
+        seq = load_drive(drive, args.data, args.synthetic_cache)
+        frames, calib = seq.require_frames(), seq.require_calib()
+        path_m = seq.require_ground_truth().path_length_m()
+        print(f"\n{drive}: {len(frames)} frames, GT path {path_m:.1f} m")
+        print(f"{'preset':<20}{'wall s/f':>9}{'cpu s/f':>9}{'Hz(cpu)':>8}{'RMSE m':>8}"
+              f"{'drift %':>8}{'t_err %':>8}{'ATE m':>8}{'failed':>7}{'inliers':>8}")
+        cpu_of: dict[str, float] = {}
+        for name in args.presets:
+            vo, depth = PRESETS[name]
+            walls, cpus = [], []
+            for _ in range(args.repeat):
+                t0, c0 = time.perf_counter(), time.process_time()
+                res = run_vo(frames, calib, vo, depth)
+                walls.append((time.perf_counter() - t0) / len(frames))
+                cpus.append((time.process_time() - c0) / len(frames))
+            cpu_of[name] = min(cpus)
+            m = accuracy(res.T_first_cam0(), seq)
+            print(f"{name:<20}{min(walls):>9.3f}{min(cpus):>9.3f}{1 / min(cpus):>8.1f}"
+                  f"{m['rmse']:>8.3f}{m['drift']:>8.3f}{m['t_err']:>8.2f}{m['ate']:>8.3f}"
+                  f"{res.n_failed:>7d}{res.n_inliers.mean():>8.0f}", flush=True)
+        if YARDSTICK in cpu_of:
+            ratios = ", ".join(f"{k} {v / cpu_of[YARDSTICK]:.2f}" for k, v in cpu_of.items())
+            print(f"CPU time / {YARDSTICK}: {ratios}")
+    if not args.no_stages:
+        name = args.stages_preset
         vo, depth = PRESETS[name]
-        walls, cpus = [], []
-        for _ in range(args.repeat):
-            t0, c0 = time.perf_counter(), time.process_time()
-            res = run_vo(frames, calib, vo, depth)
-            walls.append((time.perf_counter() - t0) / len(frames))
-            cpus.append((time.process_time() - c0) / len(frames))
-        err = np.linalg.norm(res.T_first_cam0()[:, :3, 3] - p_gt, axis=1)
-        rmse = float(np.sqrt(np.mean(err**2)))
-        print(f"{name:<22}{min(walls):>9.3f}{min(cpus):>9.3f}{rmse:>9.3f}"
-              f"{100 * err[-1] / path_m:>10.3f}{res.n_failed:>8d}{res.n_inliers.mean():>9.0f}")
-    if args.stages:
-        vo, depth = PRESETS["fast (ORB+sparse)"]
-        print("fast preset, CPU ms per frame by stage:")
-        for stage, s in stage_times_s(frames, calib, vo, depth).items():
+        seq = load_drive("06", args.data, args.synthetic_cache)
+        print(f"\n{name} on KITTI 06, CPU ms per frame by stage:")
+        for stage, s in stage_times_s(seq.require_frames(), seq.require_calib(), vo,
+                                      depth).items():
             print(f"  {stage:<22}{1000 * s:>7.1f}")
 
 

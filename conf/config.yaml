@@ -16,6 +16,8 @@ defaults:
   - paths: default
   - experiment: null
   - override hydra/launcher: local
+  - override hydra/job_logging: odofuse
+  - override hydra/hydra_logging: odofuse
   - _self_
 
 seed: 0
@@ -23,7 +25,13 @@ mode: run
 
 hydra:
   job:
+    name: odofuse  # the log file (odofuse.log) and the help header
     chdir: false
+  help:
+    app_name: odofuse
+    header: |
+      odofuse: car odometry by fusing stereo vision, IMU and GPS (a cached Hydra pipeline).
+      Usage: odofuse [group=option ...] [key=value ...]; -m sweeps comma-separated values.
   run:
     dir: ${paths.output_dir}/runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+from odofuse._resources import conf_dir
+
+CONF_DIR = conf_dir()
 
 
 def main() -> None:

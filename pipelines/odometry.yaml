@@ -6,6 +6,11 @@
 #   config:   dotted config keys whose resolved values enter the step's cache key and are
 #             handed to the function (and nothing else of the config)
 #   version:  bump when the function's results change for the same inputs and config
+#   params:   config key -> the library's parameter dataclass (or a function) that validates
+#             it; every active step's settings are built from these when the run starts,
+#             before any step runs
+#   key:      optional "module:function" mapping the step's config to what its cache key
+#             covers (default: the config itself)
 #   requires: the step runs only when the sensor set contains one of these sensors
 #   cache:    false for steps that are cheap or lazy (the dataset reader: its content is
 #             fingerprinted instead; depth: a source evaluated inside vo); they still get keys
@@ -14,12 +19,17 @@ steps:
     fn: odofuse.pipeline.steps:load_dataset
     inputs: []
     config: [dataset]
+    params:
+      dataset.synthetic: odofuse.data.synthetic:SyntheticParams
     version: 2
     cache: false
   depth:
     fn: odofuse.pipeline.steps:depth_step
     inputs: [dataset]
     config: [depth, faults.vision]
+    params:
+      depth: odofuse.vision.depth:DepthParams
+      faults.vision: odofuse.core.faults:VisionFaults
     version: 1
     requires: [vision]
     cache: false  # a lazy source: the dense maps are computed inside vo on a vo cache miss
@@ -27,37 +37,51 @@ steps:
     fn: odofuse.pipeline.steps:vo_step
     inputs: [dataset, depth]
     config: [vo, depth, faults.vision]
+    params:
+      vo: odofuse.vision.vo:VoParams
     version: 2
     requires: [vision]
   gps:
     fn: odofuse.pipeline.steps:gps_step
     inputs: [dataset]
     config: [gps, faults.gps, seed]
+    params:
+      gps: odofuse.core.gnss:GpsParams
+      faults.gps: odofuse.core.faults:GpsFaults
     version: 3
+    requires: [gps, imu]  # the IMU's initial position and heading come from the fixes
   imu:
     fn: odofuse.pipeline.steps:imu_step
     inputs: [dataset, gps]
     config: [imu, faults.imu, seed]
+    params:
+      imu: odofuse.core.imu:ImuParams
+      faults.imu: odofuse.core.faults:ImuFaults
     version: 2
     requires: [imu]
   calibration:
     fn: odofuse.pipeline.steps:calibration_step
     inputs: [dataset, vo, imu, gps]
-    optional: [vo, imu]
+    optional: [vo, imu, gps]
     config: [sigma, calibration, sensors]
-    version: 3
+    version: 4
   fusion:
     fn: odofuse.pipeline.steps:fusion_step
     inputs: [dataset, vo, imu, gps, calibration]
-    optional: [vo, imu]
+    optional: [vo, imu, gps]
     config: [fusion, sensors, seed]
-    version: 3
+    params:
+      fusion: odofuse.pipeline.fusion_params:fusion_params
+    key: odofuse.pipeline.fusion_params:fusion_key_config  # the chosen estimator's settings
+    version: 4
   metrics:
     fn: odofuse.pipeline.steps:metrics_step
     inputs: [dataset, vo, imu, gps, fusion, calibration]
-    optional: [vo, imu]
+    optional: [vo, imu, gps]
     config: [sensors, metrics, faults, gps.outages_s]
-    version: 4
+    params:
+      faults: odofuse.core.faults:FaultParams
+    version: 5
   report:
     fn: odofuse.pipeline.steps:report_step
     inputs: [dataset, metrics, calibration]

@@ -1,2 +1,5 @@
 # Peer: planar extended Kalman filter (filterpy) on the same inputs and sigmas.
-estimator: ekf
+# Its settings live under fusion.peer.* (schema: odofuse/pipeline/fusion_params.py).
+defaults:
+  - schema_ekf
+  - _self_

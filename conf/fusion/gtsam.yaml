@@ -1,2 +1,5 @@
 # Peer: GTSAM factor graph (optional: pip install -e ".[gtsam]").
-estimator: gtsam
+# Its settings live under fusion.gtsam.* (schema: odofuse/pipeline/fusion_params.py).
+defaults:
+  - schema_gtsam
+  - _self_

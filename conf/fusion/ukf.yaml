@@ -1,2 +1,5 @@
 # Peer: unscented Kalman filter (filterpy, Merwe sigma points) on the same inputs and sigmas.
-estimator: ukf
+# Its settings live under fusion.peer.* (schema: odofuse/pipeline/fusion_params.py).
+defaults:
+  - schema_ukf
+  - _self_

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from odofuse.core.types import GpsFixes, ImuSamples
+from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.errors import ConfigError
 
 __all__ = [
@@ -26,6 +26,7 @@ __all__ = [
     "apply_gps_faults",
     "apply_imu_faults",
     "vision_fault_frames",
+    "window_errors",
 ]
 
 Windows = tuple[tuple[float, float], ...]
@@ -218,3 +219,34 @@ def apply_imu_faults(imu: ImuSamples, faults: ImuFaults, rng: np.random.Generato
 def vision_fault_frames(t_s: np.ndarray, faults: VisionFaults) -> np.ndarray:
     """(N,) bool: frames hit by a vision blackout (``t_s`` from the first frame)."""
     return in_windows(np.asarray(t_s) - t_s[0], faults.blackout_s)
+
+
+def window_errors(est: Trajectory, ref: Trajectory, faults: FaultParams,
+                   t0_s: float | None = None) -> dict[str, float]:
+    """Position error during each fault window and for 10 s after it.
+
+    Windows are seconds from ``t0_s`` (the first frame of the drive; default the first
+    reference time). Per window ``k`` of a sensor: ``fault_<sensor><k>_during_rmse_m``,
+    ``..._during_max_m``, ``..._after10s_rmse_m``, ``..._after10s_max_m``, the distance
+    driven inside the window ``..._distance_m`` and ``..._during_max_pct`` (the largest
+    error inside it in % of that distance). NaN when no pose falls inside.
+    """
+    out: dict[str, float] = {}
+    err = np.linalg.norm(est.p_world_m - ref.p_world_m, axis=1)
+    t = est.t_s - (ref.t_s[0] if t0_s is None else t0_s)
+    nan = float("nan")
+    for sensor, windows in faults.windows().items():
+        for k, (a, b) in enumerate(windows):
+            name = f"fault_{sensor}{k}"
+            for label, (lo, hi) in (("during", (a, b)), ("after10s", (b, b + 10.0))):
+                e = err[in_windows(t, ((lo, hi),))]
+                out[f"{name}_{label}_rmse_m"] = float(np.sqrt(np.mean(e ** 2))) if e.size else nan
+                out[f"{name}_{label}_max_m"] = float(e.max()) if e.size else nan
+            sel = in_windows(t, ((a, b),))
+            dist = nan
+            if sel.sum() > 1:
+                dist = float(np.linalg.norm(np.diff(ref.p_world_m[sel], axis=0), axis=1).sum())
+            out[f"{name}_distance_m"] = dist
+            out[f"{name}_during_max_pct"] = (100.0 * out[f"{name}_during_max_m"] / dist
+                                             if dist > 0 else nan)
+    return out

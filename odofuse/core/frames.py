@@ -12,8 +12,10 @@ import numpy as np
 from odofuse.core.geodesy import oxts_to_T_level_imu
 from odofuse.core.geometry import inv_T
 from odofuse.core.types import GpsFixes, Trajectory
+from odofuse.errors import FusionError
 
-__all__ = ["level_truth", "level_to_cam0_first", "T_cam0first_level", "cam0_to_level"]
+__all__ = ["level_truth", "level_to_cam0_first", "T_cam0first_level", "cam0_to_level",
+           "register_truths", "to_output_frame"]
 
 
 def level_truth(gps_truth: GpsFixes, rpy_rad: np.ndarray) -> Trajectory:
@@ -40,7 +42,7 @@ def level_to_cam0_first(traj: Trajectory, T_cam0_imu: np.ndarray,
     ``T_cam0first_cam0_k = T_cam0first_level @ T_level_imu_k @ inv(T_cam0_imu)``.
     """
     if traj.world != "level" or traj.body != "imu":
-        raise ValueError(f"expected a level/imu track, got {traj.world}/{traj.body}")
+        raise FusionError(f"expected a level/imu track, got {traj.world}/{traj.body}")
     T = T_cam0first_level_ @ traj.T_world_body @ inv_T(T_cam0_imu)
     return Trajectory(traj.t_s, T, world="cam0_first", body="cam0")
 
@@ -49,6 +51,55 @@ def cam0_to_level(traj: Trajectory, T_cam0_imu: np.ndarray,
                   T_cam0first_level_: np.ndarray) -> Trajectory:
     """Inverse of :func:`level_to_cam0_first`: cam0-first/cam0 -> level/imu."""
     if traj.body != "cam0":
-        raise ValueError(f"expected a cam0 track, got {traj.world}/{traj.body}")
+        raise FusionError(f"expected a cam0 track, got {traj.world}/{traj.body}")
     T = inv_T(T_cam0first_level_) @ traj.T_world_body @ T_cam0_imu
     return Trajectory(traj.t_s, T, world="level", body="imu")
+
+
+def register_truths(truth_level: Trajectory | None, gt_cam0: Trajectory | None,
+                    T_cam0_imu: np.ndarray | None, has_cameras: bool,
+                    real: np.ndarray | None = None) -> tuple[str, np.ndarray | None]:
+    """The run's output frame, and ``T_cam0first_level`` that maps level tracks into it.
+
+    Returns ``("level", None)`` without cameras; with cameras ``("cam0_first", T)`` where
+    ``T`` (4, 4) registers the dataset's two ground truths with each other: the OXTS track
+    ``truth_level`` (level/imu) is mapped into the camera ground-truth frame through its
+    first pose, then an SE(3) Umeyama fit of those positions onto ``gt_cam0``
+    (cam0_first/cam0) absorbs the disagreement of the two. ``real`` (N,) bool leaves records
+    out of the fit (KITTI records the logger filled in sit up to 1.2 m along-track from
+    poses/06.txt). ``T`` is None without OXTS truth or extrinsics. One fixed change of frame,
+    from ground truth only; it feeds no estimator.
+    """
+    from odofuse.core._align import umeyama
+    from odofuse.core.timing import associate
+
+    if not has_cameras:
+        return "level", None
+    if truth_level is None or T_cam0_imu is None:
+        return "cam0_first", None
+    T0 = T_cam0first_level(truth_level.T_world_body[0], T_cam0_imu)
+    if gt_cam0 is None or len(gt_cam0) < 3:
+        return "cam0_first", T0
+    truth_c0 = level_to_cam0_first(truth_level, T_cam0_imu, T0)
+    if real is not None and real.sum() >= 3:
+        truth_c0 = truth_c0.slice(real)
+    i, j = associate(truth_c0.t_s, gt_cam0.t_s, max_diff_s=0.02)
+    if len(i) < 3:
+        return "cam0_first", T0
+    sim = umeyama(truth_c0.p_world_m[i], gt_cam0.p_world_m[j], with_scale=False)
+    return "cam0_first", sim.apply(T0[None])[0]
+
+
+def to_output_frame(traj: Trajectory, frame: str, T_cam0_imu: np.ndarray | None,
+                    T_c0f_level: np.ndarray | None, absolute: bool) -> Trajectory:
+    """A track in the run's output frame (see :func:`register_truths`).
+
+    In the cam0-first frame, models with GPS (``absolute``) go through the fixed change of
+    frame ``T_c0f_level``; models without GPS are relative, like VO and KITTI's convention:
+    they are anchored on their own first pose. Tracks already in cam0_first pass through.
+    """
+    if frame == "level" or traj.world == "cam0_first":
+        return traj
+    if not absolute or T_c0f_level is None:
+        T_c0f_level = T_cam0first_level(traj.T_world_body[0], T_cam0_imu)
+    return level_to_cam0_first(traj, T_cam0_imu, T_c0f_level)

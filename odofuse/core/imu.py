@@ -58,7 +58,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from odofuse.core.geometry import make_T, rot_from_rpy, rot_z, rpy_from_rot, so3_exp
+from odofuse.core.geometry import (
+    circular_mean,
+    make_T,
+    rot_from_rpy,
+    rot_z,
+    rpy_from_rot,
+    so3_exp,
+    wrap_angle,
+)
 from odofuse.core.gnss import course_over_ground
 from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.errors import ConfigError, FusionError, MissingDataError
@@ -72,6 +80,9 @@ __all__ = [
     "rest_interval_from_seconds",
     "gps_speed_over",
     "level_attitude",
+    "gps_noise_m",
+    "gps_heading",
+    "align_in_motion",
     "estimate_bias",
     "initial_state",
     "integrate_imu",
@@ -119,7 +130,15 @@ class ImuParams:
         (False; the rest bias then also absorbs the tilt: mean at rest minus ``g e_z``).
     gps_window_s : seconds of GPS fixes fitted for the initial position and velocity.
     course_window_s, min_speed_mps : course-over-ground fit window and the speed above which
-        the course gives the heading.
+        a fix's course enters the heading estimate (:func:`gps_heading`).
+    heading_horizon_s : seconds after the first such fix over which their courses are
+        combined (carried back to the first sample by the gyro).
+    motion_align : in-motion alignment when the drive does not start at rest
+        (:func:`align_in_motion`): roll/pitch from the accelerometer minus the acceleration
+        the GPS track shows, with heading, position and velocity, in one least-squares fit.
+    align_window_s : seconds of fixes that fit uses.
+    align_tilt_prior_rad : prior std of the roll/pitch correction of that fit (about the
+        levelling of the first ``level_window_s``); it keeps short drives on the levelling.
     """
 
     bias: str = "rest"
@@ -137,7 +156,11 @@ class ImuParams:
     level_window_s: float = 2.0
     gps_window_s: float = 2.0
     course_window_s: float = 4.0
-    min_speed_mps: float = 5.0
+    min_speed_mps: float = 1.0
+    heading_horizon_s: float = 30.0
+    motion_align: bool = True
+    align_window_s: float = 15.0
+    align_tilt_prior_rad: float = 0.02
 
     def __post_init__(self) -> None:
         _choice(self.bias, ("rest", "none"), "imu.bias")
@@ -148,7 +171,8 @@ class ImuParams:
         for key in ("gravity_mps2", "rest_window_s", "rest_accel_std_mps2",
                     "rest_gyro_std_radps", "rest_gyro_max_radps", "rest_min_s",
                     "rest_max_gps_speed_mps",
-                    "level_window_s", "gps_window_s", "course_window_s"):
+                    "level_window_s", "gps_window_s", "course_window_s",
+                    "heading_horizon_s", "align_window_s", "align_tilt_prior_rad"):
             _positive(getattr(self, key), f"imu.{key}")
         _positive(self.min_speed_mps, "imu.min_speed_mps", allow_zero=True)
 
@@ -164,6 +188,8 @@ class InitialState:
     R_level_imu : (3, 3) attitude.
     source : ``"gps"``, ``"ground_truth"`` or ``"rest"`` (the stated source).
     detail : how each part was obtained (for the run's manifest).
+    yaw_sigma_rad : std of the initial heading (rad) where the source estimated it (GPS
+        course, in-motion alignment); None: not stated (an estimator uses its own prior).
     """
 
     p_level_m: np.ndarray
@@ -171,6 +197,7 @@ class InitialState:
     R_level_imu: np.ndarray
     source: str
     detail: str = ""
+    yaw_sigma_rad: float | None = None
 
     def __post_init__(self) -> None:
         for name, shape in (("p_level_m", (3,)), ("v_level_mps", (3,)), ("R_level_imu", (3, 3))):
@@ -182,6 +209,11 @@ class InitialState:
         R = self.R_level_imu
         if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
             raise FusionError("InitialState.R_level_imu is not a rotation matrix")
+        if self.yaw_sigma_rad is not None:
+            ys = float(self.yaw_sigma_rad)
+            if not (np.isfinite(ys) and ys > 0):
+                raise FusionError(f"InitialState.yaw_sigma_rad: must be finite > 0, got {ys}")
+            object.__setattr__(self, "yaw_sigma_rad", ys)
 
 
 @dataclass(frozen=True)
@@ -450,30 +482,86 @@ def dead_reckon(
     return Trajectory(imu.t_s, make_T(R, p), world="level", body="imu")
 
 
-def _gps_heading(
-    imu: ImuSamples, gps: GpsFixes, R_rel: np.ndarray, params: ImuParams
-) -> tuple[float, str]:
-    """Initial yaw: GPS course at the first fast, fully windowed fix, carried back by the gyro.
+def gps_noise_m(gps: GpsFixes) -> float:
+    """Per-axis horizontal noise std (m) of the fixes, from their second differences.
 
-    ``R_rel`` (N, 3, 3) is the attitude integrated from a yaw-0 levelled start; since
-    ``R(t) = Rz(yaw0) R_rel(t)``, ``yaw0 = course(t_k) - yaw(R_rel(t_k))``.
+    For white noise of std ``sigma`` on fixes at a steady rate,
+    ``p[k+1] - 2 p[k] + p[k-1]`` has std ``sqrt(6) sigma``; the motion adds ``a dt^2``
+    (1 cm at 1 m/s^2 and 10 Hz). Robust (median absolute deviation), so that a few jumps
+    do not count. NaN with fewer than three fixes.
+
+    Parameters
+    ----------
+    gps : fixes, ENU (m).
     """
-    yaw, v = course_over_ground(gps.t_s, gps.p_enu_m, params.course_window_s, 0.0)
+    p = np.asarray(gps.p_enu_m, dtype=float)[:, :2]
+    if len(p) < 3:
+        return float("nan")
+    d2 = (p[2:] - 2.0 * p[1:-1] + p[:-2]).ravel()
+    return float(1.4826 * np.median(np.abs(d2)) / np.sqrt(6.0))
+
+
+def _window_mean_1d(t_s: np.ndarray, x: np.ndarray, half_window_s: float) -> np.ndarray:
+    lo, hi = _window_bounds(t_s, half_window_s)
+    mean, _ = _window_mean_std(x[:, None], lo, hi)
+    return mean[:, 0] + x.mean()
+
+
+def gps_heading(
+    imu: ImuSamples, gps: GpsFixes, R_rel: np.ndarray, params: ImuParams
+) -> tuple[float, float | None, str]:
+    """Initial yaw from the GPS course of the fixes that move, carried back by the gyro.
+
+    ``R_rel`` (N, 3, 3) is the attitude integrated from a yaw-0 levelled start, so
+    ``R(t) = Rz(yaw0) R_rel(t)`` and every fix ``k`` gives ``yaw0 = course_k - yaw_rel_k``,
+    with ``yaw_rel_k`` the gyro yaw averaged over the same ``course_window_s`` as the course
+    fit (the course of a window is the mean direction over it). The fixes used are those
+    faster than ``min_speed_mps`` with a full window, over ``heading_horizon_s`` from the
+    first of them (a walking-pace drive gives its heading too, not only one faster than a
+    fixed speed); their estimates are combined by a circular mean weighted by
+    ``1 / sigma_k^2``, ``sigma_k = sigma_v / speed_k`` (``sigma_v``: the course fit's
+    velocity std from the fixes' noise, :func:`gps_noise_m`). Assumes the car drives
+    forward (course = heading, no side slip).
+
+    Returns
+    -------
+    yaw0_rad : heading at the first IMU sample (0 when no fix moves fast enough).
+    sigma_rad : its std (overlapping windows counted once per window), or None when unknown.
+    detail : how it was obtained.
+    """
+    W = params.course_window_s
+    yaw_c, v = course_over_ground(gps.t_s, gps.p_enu_m, W, 0.0)
     speed = np.hypot(v[:, 0], v[:, 1])
-    half = params.course_window_s / 2.0
+    half = W / 2.0
     margin = np.minimum(gps.t_s - gps.t_s[0], gps.t_s[-1] - gps.t_s)
     inside = (gps.t_s >= imu.t_s[0]) & (gps.t_s <= imu.t_s[-1])
     fast = inside & np.isfinite(speed) & (speed >= params.min_speed_mps)
-    ok = np.flatnonzero(fast & (margin >= half))
-    if len(ok) == 0 and fast.any():
+    ok = fast & (margin >= half - 1e-9)
+    if not ok.any() and fast.any():
         # fixes spanning less than the window: the fix whose window is the most complete
-        ok = np.array([int(np.argmax(np.where(fast, margin, -np.inf)))])
-    if len(ok) == 0:
-        return 0.0, "heading 0 (GPS never faster than min_speed_mps)"
-    k = int(ok[0])
-    j = int(np.clip(np.searchsorted(imu.t_s, gps.t_s[k]), 0, len(imu) - 1))
-    yaw_rel = rpy_from_rot(R_rel[j])[0, 2]
-    return float(yaw[k] - yaw_rel), f"heading from GPS course at t={gps.t_s[k] - imu.t_s[0]:.2f} s"
+        ok = np.zeros(len(fast), bool)
+        ok[int(np.argmax(np.where(fast, margin, -np.inf)))] = True
+    if not ok.any():
+        return 0.0, None, "heading 0 (GPS never faster than min_speed_mps)"
+    t_ok = gps.t_s[ok]
+    ok &= gps.t_s <= t_ok[0] + params.heading_horizon_s + 1e-9
+    yaw_rel = np.unwrap(rpy_from_rot(R_rel)[:, 2])
+    yaw_rel_w = _window_mean_1d(imu.t_s, yaw_rel, half)
+    yaw_rel_k = np.interp(gps.t_s[ok], imu.t_s, yaw_rel_w)
+    delta = wrap_angle(yaw_c[ok] - yaw_rel_k)
+    sigma_gps = gps_noise_m(gps)
+    n_win = max(2.0, W * float(np.median(1.0 / np.diff(gps.t_s)))) if len(gps) > 1 else 2.0
+    sigma_v = (sigma_gps * np.sqrt(12.0 / (n_win * W * W))) if np.isfinite(sigma_gps) else 0.2
+    w = speed[ok] ** 2
+    yaw0 = float(circular_mean(delta, w))
+    t_used = gps.t_s[ok]
+    n_indep = 1.0 + (t_used[-1] - t_used[0]) / W
+    sigma_fit = max(sigma_v, 1e-3) / np.sqrt(w.sum() / len(w)) / np.sqrt(n_indep)
+    spread = float(np.sqrt(np.sum(w * wrap_angle(delta - yaw0) ** 2) / w.sum()))
+    sigma = float(np.clip(max(sigma_fit, spread / np.sqrt(n_indep)), 2e-3, np.pi))
+    return yaw0, sigma, (f"heading from GPS course at t={t_used[0] - imu.t_s[0]:.2f}-"
+                         f"{t_used[-1] - imu.t_s[0]:.2f} s ({len(t_used)} fixes, "
+                         f"sigma {np.degrees(sigma):.1f} deg)")
 
 
 def _motion_compensated(
@@ -493,6 +581,105 @@ def _motion_compensated(
     speed = float(np.hypot(v[k, 0], v[k, 1])) if np.isfinite(v[k, 0]) else 0.0
     w = (imu.gyro_radps[:n] - b_g).mean(axis=0)
     return f_mean - speed * np.array([0.0, w[2], -w[1]])
+
+
+def align_in_motion(
+    imu: ImuSamples, gps: GpsFixes, R_level_imu0: np.ndarray, accel_bias_mps2: np.ndarray,
+    gyro_bias_radps: np.ndarray, params: ImuParams, yaw_sigma_rad: float | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, str] | None:
+    """In-motion alignment: attitude, position and velocity at the first sample from GPS + IMU.
+
+    A car that starts moving cannot be levelled on its accelerometer: the specific force is
+    ``R^T (a + g e_up)`` and the acceleration ``a`` tilts the levelling by about ``|a| / g``
+    (1 m/s^2: 6 deg, and dead reckoning then leaks ``g`` times that into the horizontal).
+    The GPS track shows the acceleration. With ``d(t)`` the IMU displacement integrated from
+    the attitude guess ``R_level_imu0`` at zero initial velocity, an attitude error
+    ``R_true = exp(dtheta) R`` leaks ``dtheta x g e_up`` into the acceleration, a constant
+    in the level frame (the gyro carries the error along), and a heading error ``dpsi``
+    rotates ``d(t)``; so over the fixes of the first ``align_window_s`` (level frame, m, s)
+
+        p_gps(t) - d(t) = p0 + v0 (t - t0) + 0.5 c (t - t0)^2 + dpsi (e_up x d(t)),
+        c = g (dtheta_y, -dtheta_x)
+
+    is linear in ``p0, v0`` (horizontal), ``c`` and ``dpsi``: the accelerometer minus the
+    GPS-derived acceleration gives roll/pitch. It is solved by least squares with the
+    fixes weighted by their noise (:func:`gps_noise_m`), a prior ``align_tilt_prior_rad`` on
+    the total roll/pitch correction and ``yaw_sigma_rad`` on the heading correction (so a
+    short or standing drive stays on the levelling and the course heading), the attitude
+    corrected and ``d(t)`` re-integrated until the corrections vanish. The vertical
+    position and velocity come from a straight-line fit of the heights.
+
+    Parameters
+    ----------
+    imu : samples (IMU frame). gps : fixes, ENU about the first fix (level frame).
+    R_level_imu0 : (3, 3) attitude guess (levelling and course heading).
+    accel_bias_mps2, gyro_bias_radps : (3,) biases removed before integrating.
+    params : ``align_window_s``, ``align_tilt_prior_rad``, gravity, integration.
+    yaw_sigma_rad : std of the heading guess (None: 1 rad).
+
+    Returns
+    -------
+    ``(R_level_imu, p_level_m (3,), v_level_mps (3,), yaw_sigma_rad, detail)``, or None
+    when fewer than 8 fixes fall in the window.
+    """
+    g = params.gravity_mps2
+    t0 = imu.t_s[0]
+    after = gps.t_s[gps.t_s >= t0 - 1e-9]
+    if len(after) == 0:
+        return None
+    t_end = min(float(after[0]) + params.align_window_s, float(imu.t_s[-1]))
+    sel = (gps.t_s >= t0 - 1e-9) & (gps.t_s <= t_end + 1e-9)
+    n = int(sel.sum())
+    if n < 8:
+        return None
+    sigma = gps_noise_m(gps)
+    sigma = max(sigma, 1e-3) if np.isfinite(sigma) else 1.0
+    t_sel, z = gps.t_s[sel], gps.p_enu_m[sel]
+    tau = t_sel - t0
+    s_tilt = g * params.align_tilt_prior_rad
+    s_yaw = 1.0 if yaw_sigma_rad is None else float(yaw_sigma_rad)
+    R = np.asarray(R_level_imu0, dtype=float).copy()
+    tilt, yaw = np.zeros(2), 0.0
+    b_a, b_g = np.asarray(accel_bias_mps2, float), np.asarray(gyro_bias_radps, float)
+
+    def solve(R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        _, _, d = integrate_imu(imu.t_s, imu.accel_mps2 - b_a, imu.gyro_radps - b_g, R,
+                                np.zeros(3), np.zeros(3), g, params.integration)
+        dk = np.stack([np.interp(t_sel, imu.t_s, d[:, i]) for i in range(3)], axis=1)
+        y = z - dk
+        A = np.zeros((2 * n + 3, 7))
+        b = np.zeros(2 * n + 3)
+        ex, ey = slice(0, n), slice(n, 2 * n)  # east rows, north rows
+        A[ex, 0], A[ex, 1], A[ex, 2], A[ex, 6] = 1.0, tau, 0.5 * tau**2, -dk[:, 1]
+        A[ey, 3], A[ey, 4], A[ey, 5], A[ey, 6] = 1.0, tau, 0.5 * tau**2, dk[:, 0]
+        b[:n], b[n:2 * n] = y[:, 0], y[:, 1]
+        A[:2 * n] /= sigma
+        b[:2 * n] /= sigma
+        # priors on the totals: roll/pitch correction (as c) and heading correction
+        A[2 * n, 2], b[2 * n] = 1.0 / s_tilt, -g * tilt[1] / s_tilt
+        A[2 * n + 1, 5], b[2 * n + 1] = 1.0 / s_tilt, g * tilt[0] / s_tilt
+        A[2 * n + 2, 6], b[2 * n + 2] = 1.0 / s_yaw, -yaw / s_yaw
+        x, *_ = np.linalg.lstsq(A, b, rcond=None)
+        return x, A, y
+
+    for _ in range(6):
+        x, _, _ = solve(R)
+        d_tilt = np.array([-x[5] / g, x[2] / g])
+        tilt, yaw = tilt + d_tilt, yaw + x[6]
+        R = so3_exp(np.array([d_tilt[0], d_tilt[1], x[6]])) @ R
+        if max(np.abs(d_tilt).max(), abs(x[6])) < 1e-6:
+            break
+    x, A, y = solve(R)
+    cov = np.linalg.pinv(A.T @ A)
+    yaw_sig = float(np.clip(np.sqrt(max(cov[6, 6], 0.0)), 2e-3, s_yaw))
+    Az = np.stack([np.ones(n), tau], axis=1)
+    cz, *_ = np.linalg.lstsq(Az, y[:, 2], rcond=None)
+    p0 = np.array([x[0], x[3], cz[0]])
+    v0 = np.array([x[1], x[4], cz[1]])
+    detail = (f"in-motion alignment over {n} fixes ({t_end - t0:.1f} s): roll/pitch "
+              f"correction {np.degrees(tilt[0]):+.2f}, {np.degrees(tilt[1]):+.2f} deg, heading "
+              f"{np.degrees(yaw):+.2f} deg")
+    return R, p0, v0, yaw_sig, detail
 
 
 def _gps_position_velocity(
@@ -571,11 +758,17 @@ def initial_state(
         return InitialState(np.zeros(3), np.zeros(3), R_lev, "rest", detail + "; p, v zero, yaw 0")
     zero = InitialState(np.zeros(3), np.zeros(3), R_lev, "gps")
     R_rel, _, _ = _integrate(imu, zero, b_a, b_g, params)
-    yaw0, how_yaw = _gps_heading(imu, gps, R_rel, params)
+    yaw0, yaw_sigma, how_yaw = gps_heading(imu, gps, R_rel, params)
     R0 = rot_z(yaw0)[0] @ R_lev
+    aligned = None
+    if params.motion_align and not at_rest and params.level:
+        aligned = align_in_motion(imu, gps, R0, b_a, b_g, params, yaw_sigma)
+    if aligned is not None:
+        R0, p0, v0, yaw_sigma, how_pv = aligned
+        return InitialState(p0, v0, R0, "gps", f"{detail}; {how_yaw}; {how_pv}", yaw_sigma)
     _, _, d = _integrate(imu, InitialState(np.zeros(3), np.zeros(3), R0, "gps"), b_a, b_g, params)
     p0, v0, how_pv = _gps_position_velocity(imu, gps, d, at_rest, params.gps_window_s)
-    return InitialState(p0, v0, R0, "gps", f"{detail}; {how_yaw}; {how_pv}")
+    return InitialState(p0, v0, R0, "gps", f"{detail}; {how_yaw}; {how_pv}", yaw_sigma)
 
 
 def _ground_truth_state(

@@ -21,6 +21,7 @@ from scipy.spatial.transform import Rotation
 
 from odofuse.core._align import Similarity, umeyama
 from odofuse.core.geometry import inv_T, so3_log
+from odofuse.core.timing import associate
 from odofuse.core.types import Trajectory
 from odofuse.errors import OdofuseError
 
@@ -43,6 +44,7 @@ __all__ = [
     "rpe",
     "standard_metrics",
     "thesis_metrics",
+    "truth_quality",
 ]
 
 AlignMode = Literal["none", "origin", "se3", "sim3"]
@@ -106,9 +108,9 @@ def associate_by_time(
     """Pair poses with the nearest timestamps, as evo's ``sync.associate_trajectories``.
 
     Every pose of the shorter trajectory is matched to the nearest-in-time pose of the
-    longer one (timestamps of ``ref`` shifted by ``offset_s``) when within ``max_diff_s``.
-    If two poses would match the same partner (never the case for ``max_diff_s`` under half
-    the sampling period), only the first pair is kept.
+    longer one (timestamps of ``ref`` shifted by ``offset_s``) when within ``max_diff_s``,
+    by :func:`odofuse.core.timing.associate` (its one tie rule: the earlier partner wins a
+    tie; pairs are one-to-one).
 
     Returns
     -------
@@ -117,17 +119,7 @@ def associate_by_time(
     t_est, t_ref = est.t_s, ref.t_s + offset_s
     est_short = len(est) <= len(ref)
     t_short, t_long = (t_est, t_ref) if est_short else (t_ref, t_est)
-    j = np.clip(np.searchsorted(t_long, t_short, side="right"), 0, len(t_long) - 1)
-    diff_ub = t_long[j] - t_short
-    diff_lb = np.where(j > 0, t_short - t_long[np.maximum(j - 1, 0)], np.inf)
-    take_ub = (diff_ub <= max_diff_s) & (diff_ub < diff_lb)
-    take_lb = ~take_ub & (diff_lb <= max_diff_s) & (diff_lb <= diff_ub)
-    ok = (take_ub | take_lb) & (t_short >= t_long[0] - max_diff_s)
-    ok &= t_short <= t_long[-1] + max_diff_s
-    i_short = np.flatnonzero(ok)
-    i_long = np.where(take_ub, j, j - 1)[ok]
-    _, first = np.unique(i_long, return_index=True)
-    i_short, i_long = i_short[np.sort(first)], i_long[np.sort(first)]
+    i_short, i_long = associate(t_short, t_long, max_diff_s)
     if len(i_short) == 0:
         raise OdofuseError(
             f"associate_by_time: no timestamps match within {max_diff_s} s (offset {offset_s} s)"
@@ -567,3 +559,34 @@ def standard_metrics(
     out["drift_pct"] = drift_pct(est, ref)
     out.update(thesis_metrics(est, ref, v_axis))
     return out
+
+
+def truth_quality(pos_accuracy_m: np.ndarray | None, poor_m: float = 1.0) -> dict[str, float]:
+    """How far the reference itself can be trusted: the OXTS's own position accuracy.
+
+    KITTI's ground truth is the OXTS RT3003 solution, RTK-grade only while it has RTK; its
+    ``pos_accuracy`` field says how good it is per record (metres; tens of metres where the
+    solution is poor). An estimate is not "wrong" by less than that, so metrics report it
+    beside the errors instead of trusting such a reference.
+
+    Parameters
+    ----------
+    pos_accuracy_m : (N,) the reference's position accuracy per pose (m), NaN where
+        unknown (records the logger filled in), or None when the dataset has none.
+    poor_m : accuracy above which a pose's reference counts as poor.
+
+    Returns
+    -------
+    ``truth_pos_accuracy_max_m``, ``truth_pos_accuracy_median_m``, ``truth_poor_pct``
+    (percentage of poses above ``poor_m``) and ``n_truth_poor_frames`` (how many); NaN for
+    all when unknown.
+    """
+    keys = ("truth_pos_accuracy_max_m", "truth_pos_accuracy_median_m", "truth_poor_pct",
+            "n_truth_poor_frames")
+    acc = None if pos_accuracy_m is None else np.asarray(pos_accuracy_m, dtype=float)
+    if acc is None or not np.isfinite(acc).any():
+        return {k: float("nan") for k in keys}
+    a = acc[np.isfinite(acc)]
+    poor = a > poor_m
+    return dict(zip(keys, (float(a.max()), float(np.median(a)), 100.0 * float(poor.mean()),
+                           float(poor.sum()))))

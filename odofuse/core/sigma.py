@@ -36,12 +36,14 @@ import numpy as np
 
 from odofuse.core.geometry import relative_T, so3_log
 from odofuse.core.gnss import convert_accuracy
+from odofuse.core.timing import associate
 from odofuse.core.types import Trajectory
 from odofuse.errors import ConfigError, FusionError
 
 __all__ = [
     "SensorSigma",
     "match_times",
+    "tracks_vs_truth",
     "step_errors",
     "sigma_from_ground_truth",
     "calibrate",
@@ -117,18 +119,17 @@ def match_times(
 ) -> tuple[Trajectory, Trajectory]:
     """Restrict both tracks to the timestamps they share (within ``tol_s``).
 
-    Useful for GPS tracks with outages. Returns ``(est_sub, gt_sub)`` with ``gt_sub.t_s``
-    replaced by ``est_sub.t_s`` so that they compare equal.
+    Useful for GPS tracks with outages (pairs by :func:`odofuse.core.timing.associate`).
+    Returns ``(est_sub, gt_sub)`` with ``gt_sub.t_s`` replaced by ``est_sub.t_s`` so that
+    they compare equal.
     """
     if len(gt) < 2 or len(est) < 2:
         raise FusionError("sigma: each track needs at least two poses")
-    j = np.clip(np.searchsorted(gt.t_s, est.t_s), 1, len(gt) - 1)
-    j = np.where(np.abs(gt.t_s[j - 1] - est.t_s) <= np.abs(gt.t_s[j] - est.t_s), j - 1, j)
-    ok = np.abs(gt.t_s[j] - est.t_s) <= tol_s
-    if ok.sum() < 2:
+    i, j = associate(est.t_s, gt.t_s, tol_s)
+    if len(i) < 2:
         raise FusionError("sigma: fewer than two common timestamps between the tracks")
-    gt_sub = Trajectory(est.t_s[ok], gt.T_world_body[j[ok]], gt.world, gt.body)
-    return est.slice(ok), gt_sub
+    gt_sub = Trajectory(est.t_s[i], gt.T_world_body[j], gt.world, gt.body)
+    return est.slice(i), gt_sub
 
 
 def step_errors(
@@ -310,3 +311,40 @@ def vo_sigma_from_spec(
               f"{step_m} m per step")
     return SensorSigma(drift_percent / 100.0 * step_m,
                        float(np.radians(rot_drift_deg_per_m * step_m)), "manufacturer", detail)
+
+
+def tracks_vs_truth(
+    vo: Trajectory | None, gt_cam0: Trajectory | None, imu: Trajectory | None,
+    gps: Trajectory | None, gps_jumped: np.ndarray | None, truth_level: Trajectory | None,
+    real: np.ndarray | None = None,
+) -> dict[str, tuple[Trajectory, Trajectory, str]]:
+    """Per sensor, ``(track, ground truth on the same timestamps, kind)`` to calibrate on.
+
+    Parameters
+    ----------
+    vo, gt_cam0 : the VO track and the camera ground truth (cam0_first/cam0), or None.
+    imu : the dead-reckoning track (level/imu), or None.
+    gps, gps_jumped : the GPS-alone track (level/imu) and its (M,) injected-jump flags.
+    truth_level : the OXTS truth (level/imu), or None (then no IMU or GPS entry).
+    real : (N,) bool over ``truth_level``, False for records the logger filled in (their
+        truth is made up, so the IMU is not calibrated on them).
+
+    Kinds: ``"relative"`` for VO and IMU (per-step increments), ``"absolute"`` for GPS. The
+    IMU is matched to the nearest truth pose within half a sample (injected timestamp jitter
+    stays under that); a GPS sigma models the nominal noise, so injected multipath jumps are
+    left out (they are what the innovation gates must catch).
+    """
+    out: dict[str, tuple[Trajectory, Trajectory, str]] = {}
+    if vo is not None and gt_cam0 is not None:
+        out["vision"] = (vo, gt_cam0, "relative")
+    if imu is not None and truth_level is not None:
+        tol_s = 0.5 * float(np.min(np.diff(truth_level.t_s))) if len(truth_level) > 1 else 1e-3
+        ref = truth_level.slice(real) if real is not None else truth_level
+        out["imu"] = (*match_times(imu, ref, tol_s=tol_s), "relative")
+    if gps is not None and truth_level is not None:
+        track = gps
+        if gps_jumped is not None and gps_jumped.any() and len(gps_jumped) == len(gps) \
+                and (~gps_jumped).sum() >= 2:
+            track = gps.slice(~gps_jumped)
+        out["gps"] = (*match_times(track, truth_level), "absolute")
+    return out

@@ -29,6 +29,11 @@ from odofuse.vision.image_io import png_size_px, read_gray
 
 __all__ = [
     "ODOMETRY_TO_RAW",
+    "DatasetContents",
+    "list_odometry_sequences",
+    "list_raw_drives",
+    "odometry_contents",
+    "raw_contents",
     "RawDriveRange",
     "load_kitti_odometry",
     "load_kitti_raw",
@@ -60,6 +65,91 @@ ODOMETRY_TO_RAW: dict[str, RawDriveRange] = {
     "10": RawDriveRange("2011_09_30", "0034", 0, 1200),
 }
 """KITTI odometry devkit mapping (``readme.txt``); sequence 03 has no raw drive."""
+
+
+@dataclasses.dataclass(frozen=True)
+class DatasetContents:
+    """What a drive on disk provides, from its folder layout alone (nothing is read).
+
+    ``missing`` says, per absent kind (``"images"``, ``"imu_gps"``, ``"ground_truth"``), why
+    it is absent, naming the folder or file looked for.
+    """
+
+    images: bool
+    imu_gps: bool
+    ground_truth: bool
+    missing: dict[str, str] = dataclasses.field(default_factory=dict)
+
+
+def odometry_base(root: Path) -> Path:
+    """The folder holding ``sequences/`` and ``poses/``: ``root/dataset`` (the layout of the
+    KITTI download) or ``root`` itself when it already is that folder."""
+    root = Path(root)
+    if not (root / "dataset" / "sequences").is_dir() and (root / "sequences").is_dir():
+        return root
+    return root / "dataset"
+
+
+def odometry_contents(root: Path, sequence: str, raw_root: Path | None) -> DatasetContents:
+    """:class:`DatasetContents` of KITTI odometry sequence ``sequence`` under ``root``."""
+    base = odometry_base(root)
+    seq_dir = base / "sequences" / sequence
+    missing: dict[str, str] = {}
+    images = (seq_dir / "image_0").is_dir() and (seq_dir / "image_1").is_dir()
+    if not images:
+        missing["images"] = f"no {seq_dir / 'image_0'} and {seq_dir / 'image_1'}"
+    poses = base / "poses" / f"{sequence}.txt"
+    if not poses.is_file():
+        missing["ground_truth"] = f"no {poses}"
+    imu_gps = False
+    if raw_root is None:
+        missing["imu_gps"] = ("dataset.raw_root is not set (the KITTI raw root holding "
+                              "<date>/<date>_drive_<drive>_sync/oxts)")
+    elif sequence not in ODOMETRY_TO_RAW:
+        missing["imu_gps"] = f"odometry sequence {sequence} has no KITTI raw drive"
+    else:
+        r = ODOMETRY_TO_RAW[sequence]
+        oxts = Path(raw_root) / r.date / f"{r.date}_drive_{r.drive}_sync" / "oxts"
+        imu_gps = oxts.is_dir()
+        if not imu_gps:
+            missing["imu_gps"] = f"no {oxts} (sequence {sequence} is raw drive {r.drive})"
+    return DatasetContents(images, imu_gps, poses.is_file(), missing)
+
+
+def raw_contents(root: Path, date: str, drive: str) -> DatasetContents:
+    """:class:`DatasetContents` of KITTI raw drive ``<date>_drive_<drive>_sync``."""
+    drive_dir = Path(root) / date / f"{date}_drive_{drive}_sync"
+    missing: dict[str, str] = {}
+    images = (drive_dir / "image_00").is_dir() and (drive_dir / "image_01").is_dir()
+    if not images:
+        missing["images"] = f"no {drive_dir / 'image_00'} and {drive_dir / 'image_01'} " \
+                            "(an OXTS-only drive)"
+    oxts = (drive_dir / "oxts").is_dir()
+    if not oxts:
+        missing["imu_gps"] = missing["ground_truth"] = f"no {drive_dir / 'oxts'}"
+    return DatasetContents(images, oxts, oxts, missing)
+
+
+def list_raw_drives(root: Path) -> list[str]:
+    """Every KITTI raw synced drive under ``root`` with OXTS, as ``DATE/DRIVE`` (sorted).
+
+    Looks for ``root/<date>/<date>_drive_<drive>_sync/oxts`` (the usual raw download).
+    """
+    out = []
+    for oxts in sorted(Path(root).glob("*/*_drive_*_sync/oxts")):
+        drive_dir = oxts.parent
+        date = drive_dir.parent.name
+        prefix = f"{date}_drive_"
+        if oxts.is_dir() and drive_dir.name.startswith(prefix):
+            out.append(f"{date}/{drive_dir.name[len(prefix):-len('_sync')]}")
+    return out
+
+
+def list_odometry_sequences(root: Path) -> list[str]:
+    """Every KITTI odometry sequence under ``root`` with stereo images (sorted names)."""
+    base = odometry_base(root)
+    return sorted(d.name for d in (base / "sequences").glob("*")
+                  if (d / "image_0").is_dir() and (d / "image_1").is_dir())
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -134,7 +224,7 @@ def _oxts_sensors(rec: np.ndarray, t_s: np.ndarray) -> tuple[ImuSamples, GpsFixe
     # posmode, velmode, orimode = -1: the logger filled the record in (no packet arrived)
     filled = np.any(rec[:, 27:30] < 0, axis=1)
     extra = OxtsExtra(rpy_rad=rec[:, 3:6].copy(), v_enu_mps=rec[:, [7, 6, 10]].copy(),
-                      filled=filled)
+                      filled=filled, pos_accuracy_m=rec[:, 23].copy())
     return imu, gps, extra
 
 
@@ -166,8 +256,8 @@ def load_kitti_odometry(root: Path, sequence: str, first: int = 0, last: int | N
     and GPS share it) and ground truth ``T_cam0first_cam0`` (world ``"cam0_first"``, body
     ``"cam0"``) re-based on the first selected frame, when ``poses/NN.txt`` exists.
     """
-    root = Path(root)
-    seq_dir = root / "dataset" / "sequences" / sequence
+    base = odometry_base(root)
+    seq_dir = base / "sequences" / sequence
     if not seq_dir.is_dir():
         raise DataFormatError("missing folder", seq_dir)
     fp = _Fingerprint()
@@ -182,7 +272,7 @@ def load_kitti_odometry(root: Path, sequence: str, first: int = 0, last: int | N
     fp.files([left[i] for i in idx] + [right[i] for i in idx])
     t_s = times[idx] - times[idx[0]]
     gt = None
-    poses_path = root / "dataset" / "poses" / f"{sequence}.txt"
+    poses_path = base / "poses" / f"{sequence}.txt"
     if poses_path.is_file():
         T = kitti.read_poses(poses_path)
         if len(T) < len(left):
@@ -307,13 +397,18 @@ def _optional_raw_calib(date_dir: Path) -> StereoCalib | None:
 
 
 # ----------------------------------------------------------------------- synthetic
-def synthetic_key(params: SyntheticParams, seed: int) -> str:
-    """sha256 of canonical JSON over the parameters, the seed and the generator version."""
+def synthetic_key(params: SyntheticParams, seed: int, code: str = "") -> str:
+    """sha256 of canonical JSON over the parameters, the seed, the generator version and
+    ``code``, a fingerprint of the generator's code (the pipeline passes one, so that a
+    changed renderer regenerates the drive)."""
     doc = {"params": dataclasses.asdict(params), "seed": int(seed), "version": GENERATOR_VERSION}
+    if code:
+        doc["code"] = code
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
 
-def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int) -> Sequence:
+def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
+                   code: str = "") -> Sequence:
     """Generate (once) and load the synthetic drive of ``params`` and ``seed``.
 
     The drive lives in ``cache_dir/synthetic/<synthetic_key>/`` in KITTI raw layout. It is
@@ -322,7 +417,7 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int) -> Seque
     with :func:`load_kitti_raw`, the reader of real data.
     """
     parent = Path(cache_dir) / "synthetic"
-    target = parent / synthetic_key(params, seed)
+    target = parent / synthetic_key(params, seed, code)
     if not target.is_dir():
         parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name[:12]}.", dir=parent))

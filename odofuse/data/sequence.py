@@ -70,11 +70,15 @@ class OxtsExtra:
     filled : (N,) bool, records the KITTI logger filled in: no OXTS packet arrived, so the
         position, velocity and inertial modes are ``-1`` and every other value is made up
         (e.g. records 0-11 of 2011_09_30_drive_0020). None: not known (all real).
+    pos_accuracy_m : (N,) the OXTS solution's own position accuracy (m, its
+        ``pos_accuracy`` field: centimetres with RTK, metres to tens of metres without), or
+        None when not known.
     """
 
     rpy_rad: np.ndarray
     v_enu_mps: np.ndarray
     filled: np.ndarray | None = None
+    pos_accuracy_m: np.ndarray | None = None
 
     def filled_mask(self) -> np.ndarray:
         """(N,) bool: :attr:`filled`, or all False when unknown."""

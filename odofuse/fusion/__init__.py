@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -24,6 +24,7 @@ from odofuse.fusion.pf import ParticleFilter
 
 __all__ = [
     "ESTIMATORS",
+    "Estimator",
     "DEFAULT_ESTIMATOR",
     "run_fusion",
     "make_params",
@@ -45,13 +46,29 @@ __all__ = [
 
 DEFAULT_ESTIMATOR = "joint"
 
-ESTIMATORS: dict[str, tuple[type, Callable[..., FusionResult]]] = {
-    "joint": (JointParams, run_joint),
-    "cascade": (CascadeParams, run_cascade),
-    "ekf": (PeerParams, run_ekf),
-    "ukf": (PeerParams, run_ukf),
-    "gtsam": (GtsamParams, run_gtsam),
+class Estimator(NamedTuple):
+    """One entry of the estimator registry.
+
+    ``params``: its settings dataclass; ``run``: ``(inputs, params, sensors, rng) ->
+    FusionResult``; ``node``: the config key of its settings (``fusion.<node>.*``; the EKF
+    and UKF share ``peer``); ``stochastic``: whether it draws random numbers (only then
+    does the seed enter its cache key).
+    """
+
+    params: type
+    run: Callable[..., FusionResult]
+    node: str
+    stochastic: bool = False
+
+
+ESTIMATORS: dict[str, Estimator] = {
+    "joint": Estimator(JointParams, run_joint, "joint"),
+    "cascade": Estimator(CascadeParams, run_cascade, "cascade", stochastic=True),
+    "ekf": Estimator(PeerParams, run_ekf, "peer"),
+    "ukf": Estimator(PeerParams, run_ukf, "peer"),
+    "gtsam": Estimator(GtsamParams, run_gtsam, "gtsam"),
 }
+"""The estimator registry: name -> :class:`Estimator` (the one list of estimators)."""
 
 
 def make_params(estimator: str, params: Mapping[str, Any] | Any | None) -> Any:
@@ -62,7 +79,7 @@ def make_params(estimator: str, params: Mapping[str, Any] | Any | None) -> Any:
     if estimator not in ESTIMATORS:
         raise ConfigError(f"fusion.estimator: unknown {estimator!r}; choose one of "
                           f"{sorted(ESTIMATORS)}")
-    cls = ESTIMATORS[estimator][0]
+    cls = ESTIMATORS[estimator].params
     if params is None:
         return cls()
     if isinstance(params, cls):
@@ -110,4 +127,4 @@ def run_fusion(
         bad = sensors - {"imu", "vision", "gps"}
         if bad:
             raise ConfigError(f"fusion.sensors: unknown {sorted(bad)}; use imu, vision, gps")
-    return ESTIMATORS[estimator][1](inputs, prm, sensors, rng)
+    return ESTIMATORS[estimator].run(inputs, prm, sensors, rng)

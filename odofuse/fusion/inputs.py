@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 
 from odofuse.core.geometry import inv_T
+from odofuse.core.timing import associate
 from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.errors import FusionError
 
@@ -164,17 +165,15 @@ def align_gps(t_s: np.ndarray, gps: GpsFixes | None, tol_s: float | None = None)
     """GPS positions on the frame clock: (N, 3) ``p_level_m``, NaN rows where no fix.
 
     A fix is assigned to the nearest frame when within ``tol_s`` (default: half the median
-    frame interval).
+    frame interval), by :func:`odofuse.core.timing.associate` (one fix per frame).
     """
     t_s = np.asarray(t_s, float)
     out = np.full((len(t_s), 3), np.nan)
     if gps is None or len(gps) == 0:
         return out
     tol = 0.5 * float(np.median(np.diff(t_s))) if tol_s is None else tol_s
-    idx = np.clip(np.searchsorted(t_s, gps.t_s), 1, len(t_s) - 1)
-    idx = np.where(np.abs(t_s[idx - 1] - gps.t_s) < np.abs(t_s[idx] - gps.t_s), idx - 1, idx)
-    ok = np.abs(t_s[idx] - gps.t_s) <= tol
-    out[idx[ok]] = gps.p_enu_m[ok]
+    i_fix, i_frame = associate(gps.t_s, t_s, tol)
+    out[i_frame] = gps.p_enu_m[i_fix]
     return out
 
 

@@ -57,7 +57,7 @@ def predict(
     if not np.any(std > 0):
         return particles + motion
     out = rng.standard_normal(particles.shape)
-    out *= std
+    out *= std if np.ndim(noise_std) else float(std[0])  # a scalar multiplies faster
     out += particles
     out += motion
     return out
@@ -85,13 +85,22 @@ def log_likelihood_gaussian(
         raise FusionError(f"log_likelihood_gaussian: sigma must be > 0, got {sig}")
     if not np.any(use):
         return np.zeros(len(particles))
+    const = -0.5 * use.sum() * np.log(2.0 * np.pi) - np.log(sig[use]).sum()
     if np.all(use):
-        r = particles - z
+        r = np.subtract(particles, z)
+        if np.ndim(sigma) == 0:  # isotropic: scale the squared norm, one pass fewer
+            np.square(r, out=r)
+            out = r @ np.full(r.shape[1], -0.5 / float(sigma) ** 2)
+            out += const
+            return out
         r /= sig
     else:
         r = (particles[:, use] - z[use]) / sig[use]
-    const = -0.5 * use.sum() * np.log(2.0 * np.pi) - np.log(sig[use]).sum()
-    return const - 0.5 * np.einsum("ij,ij->i", r, r)
+    # squared norms by a matrix-vector product (BLAS) instead of einsum, in place
+    np.square(r, out=r)
+    out = r @ np.full(r.shape[1], -0.5)
+    out += const
+    return out
 
 
 def normalise_log_weights(log_w: np.ndarray) -> np.ndarray:
@@ -103,7 +112,8 @@ def normalise_log_weights(log_w: np.ndarray) -> np.ndarray:
     log_w = np.asarray(log_w, dtype=float)
     top = log_w.max()
     if np.isfinite(top):  # fast path: no NaN, at least one finite entry
-        w = np.exp(log_w - top)
+        w = np.subtract(log_w, top)
+        np.exp(w, out=w)
         total = w.sum()
         if np.isfinite(total):
             w /= total
@@ -128,15 +138,35 @@ def _cumsum(weights: np.ndarray) -> np.ndarray:
     return c
 
 
+_ARANGE: dict[int, np.ndarray] = {}
+
+
+def _arange(n: int) -> np.ndarray:
+    """Read-only ``np.arange(n)`` shared between calls (filters resample the same N)."""
+    a = _ARANGE.get(n)
+    if a is None:
+        if len(_ARANGE) > 16:
+            _ARANGE.clear()
+        a = np.arange(n)
+        a.setflags(write=False)
+        _ARANGE[n] = a
+    return a
+
+
 def systematic_resample(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Systematic resampling: one uniform offset, N evenly spaced positions. (N,) indexes."""
     n = len(weights)
     u = rng.random()
     # Particle i takes the positions (u + j) / n in [c[i-1], c[i]): count them in O(N)
     # instead of a binary search per position (same result as searchsorted(side="right")).
-    below = np.clip(np.ceil(_cumsum(weights) * n - u), 0, n).astype(np.int64)
+    c = np.cumsum(weights)
+    c *= n / c[-1]  # the cumulative sum scaled to [0, n] in one pass
+    c -= u
+    np.ceil(c, out=c)
+    np.clip(c, 0, n, out=c)
+    below = c.astype(np.int64)
     below[-1] = n
-    return np.repeat(np.arange(n), np.diff(below, prepend=0))
+    return np.repeat(_arange(n), np.diff(below, prepend=0))
 
 
 def stratified_resample(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:

@@ -10,7 +10,6 @@ import json
 import logging
 import os
 import shutil
-import sys
 import uuid
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -21,6 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from odofuse.errors import ConfigError, OdofuseError
 from odofuse.pipeline.cache import Cache
 from odofuse.pipeline.dag import load_dag
+from odofuse.pipeline.preflight import preflight
 from odofuse.pipeline.progress import make_progress
 from odofuse.pipeline.runner import StepContext, StepRecord, run_dag
 
@@ -30,11 +30,41 @@ log = logging.getLogger("odofuse")
 RUN_FILES = ("config.yaml", "steps.json", "metrics.json")
 
 
+def auto_threads(requested: int | None, parallel_jobs: int) -> int:
+    """Threads for one job: ``requested``, else this machine's cores shared by the jobs that
+    run at once (a single run uses every core; two sweep jobs on 2 cores get one each)."""
+    if requested is not None:
+        if int(requested) < 1:
+            raise ConfigError(f"runtime.threads: must be >= 1, got {requested}")
+        return int(requested)
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        cores = os.cpu_count() or 1
+    return max(1, cores // max(1, int(parallel_jobs)))
+
+
+def _parallel_jobs() -> int:
+    """How many jobs of this launch run at once (1 for a single run)."""
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    if hc.mode != RunMode.MULTIRUN:
+        return 1
+    launcher = hc.launcher
+    n = launcher.get("n_jobs") if hasattr(launcher, "get") else None
+    try:
+        return max(1, int(n)) if n is not None and int(n) > 0 else (os.cpu_count() or 1)
+    except (TypeError, ValueError):
+        return 1
+
+
 def set_threads(n: int) -> None:
     """Limit OpenCV and BLAS/OpenMP threads of this process (2 sweep jobs share 2 cores)."""
-    import cv2
+    from odofuse.vision import set_opencv_threads
 
-    cv2.setNumThreads(int(n))
+    set_opencv_threads(n)
     try:
         from threadpoolctl import threadpool_limits
 
@@ -52,6 +82,7 @@ def task(cfg: DictConfig) -> float | None:
         launch_dir = Path(HydraConfig.get().runtime.cwd)
         for key in ("output_dir", "cache_dir"):
             plain["paths"][key] = str(launch_dir / plain["paths"][key])  # no-op if absolute
+        plain["runtime"]["threads"] = auto_threads(plain["runtime"]["threads"], _parallel_jobs())
         set_threads(plain["runtime"]["threads"])
         mode = plain["mode"]
         if mode == "run":
@@ -66,8 +97,8 @@ def task(cfg: DictConfig) -> float | None:
             return None
         raise ConfigError(f"mode: unknown mode {mode!r}; use run, report or evaluate")
     except OdofuseError as exc:
+        # once, on stderr (the console handler) and in the run's odofuse.log
         log.error("%s", exc)
-        print(f"odofuse: error: {exc}", file=sys.stderr)
         raise SystemExit(2) from exc
 
 
@@ -81,6 +112,8 @@ def execute(
     dag = load_dag()
     cache = Cache(Path(plain["paths"]["cache_dir"]))
     sensors = plain["sensors"]["use"]
+    if compute:
+        preflight(dag, plain, sensors, wanted)  # errors before work: nothing runs or caches
     ctx = StepContext(progress=make_progress(bool(plain["runtime"]["progress"])),
                       cache_dir=cache.root)
 
@@ -137,6 +170,10 @@ def print_summary(metrics: Mapping[str, Any], thesis: bool) -> None:
     """Print the run's tables: the thesis's Tables 4-7 layout, and the standard metrics."""
     from odofuse.report.run_report import rms_table, sigma_table, standard_table
 
+    note = metrics.get("info", {}).get("evaluation", "")
+    if note.startswith("no ground truth"):
+        print(note)
+        print()
     tables = [standard_table(metrics["models"])]
     if thesis:
         tables = [sigma_table(metrics.get("sigmas")), rms_table(metrics["models"]), *tables]
@@ -154,17 +191,33 @@ def _headline(metrics: Mapping[str, Any]) -> float | None:
     return None if value is None else float(value)
 
 
+def _one_pose_per_frame(traj: Any, frame_t_s: Any) -> bool:
+    """Whether ``traj`` has exactly one pose at each frame time (KITTI files have no times)."""
+    import numpy as np
+
+    if frame_t_s is None:
+        return True
+    frame_t_s = np.asarray(frame_t_s, dtype=float)
+    return len(traj) == len(frame_t_s) and bool(
+        np.allclose(traj.t_s, frame_t_s, rtol=0.0, atol=1e-6))
+
+
 def _trajectory_files(metrics: Mapping[str, Any]) -> dict[str, bytes]:
+    """``trajectories/<model>.tum.txt`` for every model and the ground truth, and
+    ``<model>.kitti.txt`` (no timestamps: line k is frame k) only for those with one pose per
+    frame; a model with gaps (GPS alone where fixes are missing) is written as TUM only."""
     from odofuse.io.trajectory_files import kitti_poses_text, tum_text
 
     files: dict[str, bytes] = {}
-    for model, traj in metrics.get("trajectories", {}).items():
-        files[f"trajectories/{model}.kitti.txt"] = kitti_poses_text(traj.T_world_body).encode()
+    frame_t_s = metrics.get("frame_t_s")
+    tracks = dict(metrics.get("trajectories", {}))
+    if metrics.get("ground_truth") is not None:
+        tracks["ground_truth"] = metrics["ground_truth"]
+    for model, traj in tracks.items():
+        if _one_pose_per_frame(traj, frame_t_s):
+            files[f"trajectories/{model}.kitti.txt"] = kitti_poses_text(
+                traj.T_world_body).encode()
         files[f"trajectories/{model}.tum.txt"] = tum_text(traj).encode()
-    gt = metrics.get("ground_truth")
-    if gt is not None:
-        files["trajectories/ground_truth.kitti.txt"] = kitti_poses_text(gt.T_world_body).encode()
-        files["trajectories/ground_truth.tum.txt"] = tum_text(gt).encode()
     return files
 
 

@@ -1,17 +1,20 @@
 """Content-addressed step cache (redun-style key chain, DVC-style atomic entries).
 
-A key is the sha256 of canonical JSON over the step name, its declared version, its
-resolved config subtree, the keys of its inputs and the fingerprint of the raw data it
-reads. An entry lives at ``<root>/<step>/<key[:2]>/<key>/`` and holds the artefact files
-and ``manifest.json`` (what made it, and the sha256 of every file). Entries are written
-into a temporary sibling folder and renamed into place, so a reader never sees half an
-entry, a killed run leaves only an ignored ``.tmp-*`` folder, and two processes racing to
-write the same entry both end with one complete copy. An entry whose files no longer
-match their checksums is treated as absent (and removed), never read.
+A key is the sha256 of canonical JSON over the step name, its declared version, the
+fingerprint of the code it runs and of the numeric libraries that code uses
+(:mod:`odofuse.pipeline.codehash`), its resolved config subtree, the keys of its inputs and
+the fingerprint of the raw data it reads. An entry lives at
+``<root>/<step>/<key[:2]>/<key>/`` and holds the artefact files and ``manifest.json`` (what
+made it, and the sha256 of every file). Entries are written into a temporary sibling folder
+and renamed into place, so a reader never sees half an entry, a killed run leaves only an
+ignored ``.tmp-*`` folder, and two processes racing to write the same entry both end with
+one complete copy. An entry whose files no longer match their checksums is treated as absent
+(and removed), never read.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -19,7 +22,7 @@ import os
 import shutil
 import time
 import uuid
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -33,9 +36,26 @@ log = logging.getLogger(__name__)
 MANIFEST = "manifest.json"
 
 
+def _refuse(obj: Any) -> Any:
+    raise CacheError(f"a cache key cannot hold a {type(obj).__module__}.{type(obj).__name__} "
+                     f"({obj!r:.80}): keys are made of JSON values (str, numbers, bool, None, "
+                     "lists, dicts) only")
+
+
 def canonical_json(obj: Any) -> str:
-    """Canonical JSON (sorted keys, no spaces, finite numbers only) used for keys."""
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False, default=str)
+    """Canonical JSON (sorted keys, no spaces, finite numbers only) used for keys.
+
+    Raises
+    ------
+    CacheError
+        For a value JSON cannot hold (an object, a set, NaN): an unknown object's ``str()``
+        may hide what distinguishes two values, so it never stands in for it.
+    """
+    try:
+        return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False,
+                          default=_refuse)
+    except ValueError as exc:
+        raise CacheError(f"a cache key cannot hold {exc}") from exc
 
 
 def step_key(
@@ -44,11 +64,13 @@ def step_key(
     config: Mapping[str, Any],
     input_keys: Mapping[str, str],
     data_fingerprint: str,
+    code_fingerprint: str = "",
 ) -> str:
     """sha256 hex key of one step execution (see module docstring)."""
     payload = {
         "step": step,
         "version": version,
+        "code": code_fingerprint,
         "config": config,
         "inputs": dict(input_keys),
         "data": data_fingerprint,
@@ -72,6 +94,26 @@ class Cache:
 
     def entry_dir(self, step: str, key: str) -> Path:
         return self.root / step / key[:2] / key
+
+    @contextlib.contextmanager
+    def computing(self, step: str, key: str) -> Iterator[None]:
+        """Hold the entry's lock while it is computed: a concurrent job (another sweep job,
+        on this machine or on a node sharing the folder) that wants the same entry waits,
+        then finds it in the cache instead of computing it again (``fcntl.flock``; without
+        it, concurrent writers are still safe, only duplicated)."""
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not POSIX
+            yield
+            return
+        lock = self.root / step / key[:2] / f".lock-{key}"
+        lock.parent.mkdir(parents=True, exist_ok=True)
+        with open(lock, "a+b") as fh:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
 
     def has(self, step: str, key: str) -> bool:
         return self._verified(self.entry_dir(step, key)) is not None

@@ -44,12 +44,14 @@ def sweep_table(sweep_dir: Path) -> Any:
 def write_sweep_summary(sweep_dir: Path) -> dict[str, Path]:
     """Write ``summary.csv``, ``summary.md`` (and the report's HTML/plot) into ``sweep_dir``."""
     from odofuse.report import write_sweep_report
+    from odofuse.report.sweep_report import write_drive_summary
 
     table = sweep_table(sweep_dir)
     if table.empty:
         log.warning("sweep %s: no job wrote metrics.json", sweep_dir)
         return {}
     paths = write_sweep_report(sweep_dir, table, title=f"odofuse sweep {sweep_dir.name}")
+    paths.update(write_drive_summary(sweep_dir, table))
     log.info("sweep summary: %s", ", ".join(str(p) for p in paths.values()))
     return paths
 

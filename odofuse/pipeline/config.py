@@ -65,7 +65,6 @@ def _build_base() -> type:
     from odofuse.core.gnss import GpsParams
     from odofuse.core.imu import ImuParams
     from odofuse.data.synthetic import SyntheticParams
-    from odofuse.pipeline.fusion_params import FusionParams
     from odofuse.vision.depth import DepthParams
     from odofuse.vision.vo import VoParams
 
@@ -88,7 +87,7 @@ def _build_base() -> type:
         ("sensors", SensorsConf),
         ("sigma", SigmaConf),
         ("calibration", CalibrationConf),
-        ("fusion", schema_of(FusionParams)),
+        ("fusion", Any),  # one schema per estimator: conf/fusion/<name>.yaml (fusion_params)
         ("depth", schema_of(DepthParams)),
         ("vo", schema_of(VoParams)),
         ("imu", schema_of(ImuParams)),
@@ -105,7 +104,8 @@ def _build_base() -> type:
         ("seed", int, field(default=0)),
         ("mode", str, field(default="run")),
     ]
-    fields += [(name, tp, field(default_factory=tp)) for name, tp in groups]
+    fields += [(name, tp, field(default=None) if tp is Any else field(default_factory=tp))
+               for name, tp in groups]
     return make_dataclass("OdofuseConf", fields)
 
 
@@ -117,7 +117,11 @@ def register_configs() -> None:
     global _REGISTERED
     if _REGISTERED:
         return
+    from odofuse.pipeline.fusion_params import fusion_schemas
+
     cs = ConfigStore.instance()
     base = _build_base()
     cs.store(name="base_config", node=base)
+    for name, schema in fusion_schemas().items():
+        cs.store(group="fusion", name=name, node=schema)
     _REGISTERED = True

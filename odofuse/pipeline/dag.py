@@ -14,11 +14,12 @@ from typing import Any
 
 import yaml
 
+from odofuse._resources import pipelines_dir
 from odofuse.errors import ConfigError
 
 __all__ = ["StepSpec", "Dag", "load_dag", "PIPELINES_DIR"]
 
-PIPELINES_DIR = Path(__file__).resolve().parents[2] / "pipelines"
+PIPELINES_DIR = pipelines_dir()
 
 
 @dataclass(frozen=True)
@@ -34,6 +35,8 @@ class StepSpec:
     requires: tuple[str, ...] = ()
     cache: bool = True
     compress: bool = False
+    params: tuple[tuple[str, str], ...] = ()  # (config key, "module:ParamsClass|function")
+    key: str | None = None  # "module:function": config -> what the cache key covers
 
     def function(self) -> Callable[..., Any]:
         module, _, attr = self.fn.partition(":")
@@ -41,6 +44,23 @@ class StepSpec:
             return getattr(importlib.import_module(module), attr)
         except (ImportError, AttributeError) as exc:
             raise ConfigError(f"step {self.name}: cannot import {self.fn}: {exc}") from exc
+
+    def param_classes(self) -> list[tuple[str, Any]]:
+        """``(config key, parameter dataclass or validating function)`` of each settings
+        subtree the step validates."""
+        return [(key, self._import(target, f"params {key}")) for key, target in self.params]
+
+    def key_config(self, sub: dict[str, Any]) -> Any:
+        """What the step's cache key covers of its config ``sub`` (``key:``, else ``sub``)."""
+        return self._import(self.key, "key")(sub) if self.key else sub
+
+    def _import(self, target: str, what: str) -> Any:
+        module, _, attr = target.partition(":")
+        try:
+            return getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError(f"step {self.name}: {what}: cannot import {target}: "
+                              f"{exc}") from exc
 
 
 @dataclass(frozen=True)
@@ -110,7 +130,8 @@ def load_dag(path: Path | None = None) -> Dag:
     except (OSError, yaml.YAMLError) as exc:
         raise ConfigError(f"{path}: cannot read the pipeline declaration: {exc}") from exc
     steps: dict[str, StepSpec] = {}
-    known = {"fn", "inputs", "optional", "config", "version", "requires", "cache", "compress"}
+    known = {"fn", "inputs", "optional", "config", "version", "requires", "cache", "compress",
+             "params", "key"}
     for name, raw in (doc or {}).get("steps", {}).items():
         unknown = set(raw) - known
         if unknown or "fn" not in raw or "version" not in raw:
@@ -118,6 +139,12 @@ def load_dag(path: Path | None = None) -> Dag:
                               f"{sorted(unknown)}")
         inputs = tuple(str(i) for i in raw.get("inputs", []))
         optional = tuple(str(i) for i in raw.get("optional", []))
+        params = raw.get("params") or {}
+        config = [str(c) for c in raw.get("config", [])]
+        if not isinstance(params, dict) or not all(
+                any(k == c or str(k).startswith(c + ".") for c in config) for k in params):
+            raise ConfigError(f"{path}: step {name}: params must map keys of its config (or "
+                              "below them) to parameter classes")
         if set(optional) - set(inputs):
             raise ConfigError(f"{path}: step {name}: optional {sorted(set(optional) - set(inputs))}"
                               " are not among its inputs")
@@ -131,6 +158,8 @@ def load_dag(path: Path | None = None) -> Dag:
             requires=tuple(raw.get("requires", [])),
             cache=bool(raw.get("cache", True)),
             compress=bool(raw.get("compress", False)),
+            params=tuple((str(k), str(v)) for k, v in params.items()),
+            key=str(raw["key"]) if raw.get("key") else None,
         )
     for spec in steps.values():
         for dep in spec.inputs:

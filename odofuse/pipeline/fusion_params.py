@@ -1,66 +1,110 @@
-"""The ``fusion`` config group: which estimator, and the settings of each one."""
+"""The ``fusion`` config group: one schema per estimator, built from the registry.
+
+``conf/fusion/<name>.yaml`` selects the schema ``schema_<name>`` (Hydra's structured config
+per group option), which holds ``estimator: <name>``, that estimator's settings under
+``fusion.<node>`` (:data:`odofuse.fusion.ESTIMATORS`: ``fusion.joint.*``,
+``fusion.cascade.*``, ``fusion.peer.*`` for the EKF/UKF, ``fusion.gtsam.*``), and the
+particle-filter shortcuts ``fusion.particles``, ``fusion.resampling`` and
+``fusion.ess_threshold``: they set every cascade stage, and every option accepts them so
+that a sweep over estimators and particle counts (``experiment=ablation``) composes; the
+estimators that draw no particles ignore them.
+
+:func:`fusion_key_config` is the fusion step's cache-key config: the chosen estimator's
+effective settings only, and the seed only for an estimator that draws random numbers, so
+jobs that differ in settings their estimator ignores share one cache entry.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass, field, make_dataclass
+from typing import Any, Optional
 
 from odofuse.errors import ConfigError
+from odofuse.fusion import ESTIMATORS
 from odofuse.fusion.cascade import CascadeParams
-from odofuse.fusion.joint import JointParams
-from odofuse.fusion.peers import GtsamParams, PeerParams
+from odofuse.pipeline.schema import schema_of, to_params
 
-__all__ = ["FusionParams", "ESTIMATORS"]
+__all__ = ["FusionParams", "fusion_params", "fusion_schemas", "fusion_key_config",
+           "SHORTCUTS"]
 
-ESTIMATORS = ("joint", "cascade", "ekf", "ukf", "gtsam")
+SHORTCUTS = ("particles", "resampling", "ess_threshold")
+"""Keys every fusion option accepts; only the cascade (particle filters) reads them."""
 
 
 @dataclass(frozen=True)
 class FusionParams:
-    """Fusion settings.
+    """The chosen estimator and its settings (the cascade's with the shortcuts applied)."""
 
-    Attributes
-    ----------
-    estimator : ``joint`` (odofuse's error-state filter, the default), ``cascade`` (the
-        thesis's cascaded particle filters), ``ekf``/``ukf`` (filterpy peers), ``gtsam``.
-    particles : when set, the particle count of every cascade stage.
-    resampling, ess_threshold : when set, override the cascade's resampling scheme
-        (systematic, stratified, residual, multinomial) and ESS threshold.
-    cascade, joint, peer, gtsam : per-estimator settings.
+    estimator: str
+    settings: Any
+
+
+def fusion_schemas() -> dict[str, type]:
+    """``{"schema_<name>": dataclass}`` for every registered estimator (ConfigStore nodes)."""
+    out = {}
+    for name, est in ESTIMATORS.items():
+        out[f"schema_{name}"] = make_dataclass(f"{name.capitalize()}FusionConf", [
+            ("estimator", str, field(default=name)),
+            ("particles", Optional[int], field(default=None)),  # noqa: UP045
+            ("resampling", Optional[str], field(default=None)),  # noqa: UP045
+            ("ess_threshold", Optional[float], field(default=None)),  # noqa: UP045
+            (est.node, schema_of(est.params), field(default_factory=schema_of(est.params))),
+        ])
+    return out
+
+
+def _cascade_with_shortcuts(c: CascadeParams, node: Mapping[str, Any]) -> CascadeParams:
+    changes: dict[str, Any] = {}
+    if node.get("particles") is not None:
+        n = int(node["particles"])
+        changes["position_stages"] = tuple(
+            dataclasses.replace(s, particles=n) for s in c.position_stages)
+        changes["orientation_stages"] = tuple(
+            dataclasses.replace(s, particles=n) for s in c.orientation_stages)
+    if node.get("resampling") is not None:
+        changes["resampling"] = node["resampling"]
+    if node.get("ess_threshold") is not None:
+        changes["ess_threshold"] = float(node["ess_threshold"])
+    return dataclasses.replace(c, **changes) if changes else c
+
+
+def fusion_params(node: Mapping[str, Any]) -> FusionParams:
+    """Validate a composed ``fusion`` node into :class:`FusionParams`.
+
+    Raises
+    ------
+    ConfigError
+        Unknown estimator, ``fusion.particles < 1``, or a bad setting (naming the key).
     """
+    name = node.get("estimator")
+    if name not in ESTIMATORS:
+        raise ConfigError(f"fusion.estimator: {name!r} is not one of {', '.join(ESTIMATORS)}")
+    if node.get("particles") is not None and int(node["particles"]) < 1:
+        raise ConfigError(f"fusion.particles: must be >= 1, got {node['particles']}")
+    est = ESTIMATORS[name]
+    settings = to_params(est.params, node.get(est.node) or {})
+    if est.params is CascadeParams:
+        settings = _cascade_with_shortcuts(settings, node)
+    return FusionParams(name, settings)
 
-    estimator: str = "joint"
-    particles: int | None = None
-    resampling: str | None = None
-    ess_threshold: float | None = None
-    cascade: CascadeParams = field(default_factory=CascadeParams)
-    joint: JointParams = field(default_factory=JointParams)
-    peer: PeerParams = field(default_factory=PeerParams)
-    gtsam: GtsamParams = field(default_factory=GtsamParams)
 
-    def __post_init__(self) -> None:
-        if self.estimator not in ESTIMATORS:
-            raise ConfigError(f"fusion.estimator: {self.estimator!r} is not one of "
-                              f"{', '.join(ESTIMATORS)}")
-        if self.particles is not None and self.particles < 1:
-            raise ConfigError(f"fusion.particles: must be >= 1, got {self.particles}")
+def _plain(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, (tuple, list)):
+        return [_plain(v) for v in value]
+    if isinstance(value, frozenset):
+        return sorted(_plain(v) for v in value)
+    return value
 
-    def effective_cascade(self) -> CascadeParams:
-        """The cascade settings with ``particles``/``resampling``/``ess_threshold`` applied."""
-        c = self.cascade
-        changes = {}
-        if self.particles is not None:
-            changes["position_stages"] = tuple(
-                dataclasses.replace(s, particles=self.particles) for s in c.position_stages)
-            changes["orientation_stages"] = tuple(
-                dataclasses.replace(s, particles=self.particles) for s in c.orientation_stages)
-        if self.resampling is not None:
-            changes["resampling"] = self.resampling
-        if self.ess_threshold is not None:
-            changes["ess_threshold"] = self.ess_threshold
-        return dataclasses.replace(c, **changes) if changes else c
 
-    def settings(self) -> object:
-        """The settings object of the chosen estimator."""
-        return {"joint": self.joint, "cascade": self.effective_cascade(), "ekf": self.peer,
-                "ukf": self.peer, "gtsam": self.gtsam}[self.estimator]
+def fusion_key_config(sub: Mapping[str, Any]) -> dict[str, Any]:
+    """The fusion step's key config: ``{"fusion": {estimator, settings}, "sensors", "seed"}``
+    with the effective settings of the chosen estimator only, and ``seed`` None for an
+    estimator that draws no random numbers."""
+    params = fusion_params(sub["fusion"])
+    stochastic = ESTIMATORS[params.estimator].stochastic
+    return {"fusion": {"estimator": params.estimator, "settings": _plain(params.settings)},
+            "sensors": sub["sensors"], "seed": sub["seed"] if stochastic else None}

@@ -14,6 +14,9 @@ class _Null:
     def update(self, n: int = 1) -> None:
         pass
 
+    def set_description_str(self, desc: str) -> None:
+        pass
+
     def close(self) -> None:
         pass
 
@@ -24,18 +27,19 @@ class _Null:
         pass
 
 
-def make_progress(enabled: bool) -> Callable[[str, int], Any]:
-    """A factory ``(description, total) -> bar`` with ``update(n)`` and ``close()``.
+def make_progress(enabled: bool) -> Callable[..., Any]:
+    """A factory ``(description, total, unit="frame") -> bar`` with ``update(n)``,
+    ``set_description_str(text)`` and ``close()``.
 
     Bars are off when ``enabled`` is False, when ``CI`` is set, or when stderr is no TTY.
     """
     quiet = (not enabled) or bool(os.environ.get("CI")) or not sys.stderr.isatty()
 
-    def factory(desc: str, total: int) -> Any:
+    def factory(desc: str, total: int, unit: str = "frame") -> Any:
         if quiet:
             return _Null()
         from tqdm import tqdm
 
-        return tqdm(total=total, desc=desc, unit="frame", leave=False, dynamic_ncols=True)
+        return tqdm(total=total, desc=desc, unit=unit, leave=False, dynamic_ncols=True)
 
     return factory

@@ -15,6 +15,7 @@ from typing import Any
 
 from odofuse.errors import CacheError
 from odofuse.pipeline.cache import Cache, step_key
+from odofuse.pipeline.codehash import step_code_fingerprint
 from odofuse.pipeline.dag import Dag
 
 __all__ = ["StepRecord", "StepContext", "run_dag", "select"]
@@ -40,7 +41,7 @@ class StepRecord:
 class StepContext:
     """Side channels a step may use; nothing here changes its result."""
 
-    progress: Callable[[str, int], Any] = field(default=lambda desc, total: _NullBar())
+    progress: Callable[..., Any] = field(default=lambda desc, total, unit="frame": _NullBar())
     log: logging.Logger = field(default=log)
     run_variants: Callable[[tuple[str, ...]], dict[str, dict[str, Any]]] | None = None
     cache_dir: Path | None = None  # where generated datasets live (not part of any key)
@@ -48,6 +49,9 @@ class StepContext:
 
 class _NullBar:
     def update(self, n: int = 1) -> None:
+        pass
+
+    def set_description_str(self, desc: str) -> None:
         pass
 
     def close(self) -> None:
@@ -94,42 +98,65 @@ def run_dag(
     keys: dict[str, str] = {}
     records: list[StepRecord] = []
     fingerprint = ""
-    for name in dag.active(sensors, wanted):
+    active = dag.active(sensors, wanted)
+    # one bar over the steps (every step shows while it runs; vo adds its own frame bar)
+    bar = ctx.progress("odofuse", len(active), unit="step") if compute else _NullBar()
+    try:
+        _run_steps(dag, cfg, cache, active, ctx, compute, on_call, bar, results, keys,
+                   records, fingerprint)
+    finally:
+        bar.close()
+    return results, records
+
+
+def _run_steps(dag: Dag, cfg: Mapping[str, Any], cache: Cache, active: list[str],
+               ctx: StepContext, compute: bool, on_call: Callable[[str], None] | None,
+               bar: Any, results: dict[str, Any], keys: dict[str, str],
+               records: list[StepRecord], fingerprint: str) -> None:
+    for name in active:
+        bar.set_description_str(f"odofuse: {name}")
         spec = dag.steps[name]
         sub = _subtree(cfg, spec.config)
+        key_sub = spec.key_config(sub)
         inputs = {dep: results.get(dep) for dep in spec.inputs}
         t0 = time.perf_counter()
+        code = step_code_fingerprint(spec.fn)
         if not spec.cache:
             # cheap or lazy steps (the dataset reader, the on-demand depth source): run every
             # time; their key still chains into their dependants' keys
             results[name] = spec.function()(**inputs, cfg=sub, ctx=ctx)
             fingerprint = getattr(results[name], "fingerprint", fingerprint) or fingerprint
-            keys[name] = step_key(name, spec.version, sub,
-                                  {d: keys[d] for d in spec.inputs if d in keys}, fingerprint)
+            keys[name] = step_key(name, spec.version, key_sub,
+                                  {d: keys[d] for d in spec.inputs if d in keys}, fingerprint,
+                                  code)
             records.append(StepRecord(name, keys[name], "uncached", time.perf_counter() - t0,
                                       spec.version))
+            bar.update(1)
             continue
-        key = step_key(name, spec.version, sub,
-                       {d: keys[d] for d in spec.inputs if d in keys}, fingerprint)
+        key = step_key(name, spec.version, key_sub,
+                       {d: keys[d] for d in spec.inputs if d in keys}, fingerprint, code)
         keys[name] = key
         hit = cache.load(name, key)
+        if hit is None and not compute:
+            raise CacheError(f"step {name} (key {key[:12]}) is not in the cache "
+                             f"{cache.root}: run the pipeline first")
+        if hit is None:
+            with cache.computing(name, key):
+                hit = cache.load(name, key)  # a concurrent job may have just computed it
+                if hit is None:
+                    if on_call:
+                        on_call(name)
+                    log.info("running step %s", name)
+                    artefact = spec.function()(**inputs, cfg=sub, ctx=ctx)
+                    cache.store(name, key, artefact, compress=spec.compress, meta={
+                        "version": spec.version, "code": code, "config": key_sub, "inputs": {
+                            d: keys[d] for d in spec.inputs if d in keys},
+                        "data_fingerprint": fingerprint,
+                        "seconds": time.perf_counter() - t0})
+                    results[name] = artefact
+                    status = "miss"
         if hit is not None:
             results[name] = hit[0]
             status = "hit"
-        elif not compute:
-            raise CacheError(f"step {name} (key {key[:12]}) is not in the cache "
-                             f"{cache.root}: run the pipeline first")
-        else:
-            if on_call:
-                on_call(name)
-            log.info("running step %s", name)
-            artefact = spec.function()(**inputs, cfg=sub, ctx=ctx)
-            cache.store(name, key, artefact, compress=spec.compress, meta={
-                "version": spec.version, "config": sub, "inputs": {
-                    d: keys[d] for d in spec.inputs if d in keys},
-                "data_fingerprint": fingerprint,
-                "seconds": time.perf_counter() - t0})
-            results[name] = artefact
-            status = "miss"
         records.append(StepRecord(name, key, status, time.perf_counter() - t0, spec.version))
-    return results, records
+        bar.update(1)

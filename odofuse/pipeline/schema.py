@@ -141,7 +141,7 @@ class PathsConf:
 class RuntimeConf:
     """Execution settings that never change results (not part of any cache key)."""
 
-    threads: int = 1
+    threads: Optional[int] = None  # noqa: UP045 - None: every core alone, shared in a sweep
     progress: bool = True
 
 

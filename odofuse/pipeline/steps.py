@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,27 +23,29 @@ from odofuse.core.faults import (
     VisionFaults,
     apply_gps_faults,
     apply_imu_faults,
-    in_windows,
     vision_fault_frames,
+    window_errors,
 )
-from odofuse.core.frames import T_cam0first_level, level_to_cam0_first, level_truth
+from odofuse.core.frames import level_truth, register_truths, to_output_frame
 from odofuse.core.gnss import GpsParams, drop_fixes_at, gps_trajectory, simulate_gps
 from odofuse.core.imu import ImuParams, hold_filled_samples, run_dead_reckoning
 from odofuse.core.metrics import associate_by_time, common_frame_rms, standard_metrics
 from odofuse.core.sigma import (
     SensorSigma,
     calibrate,
-    match_times,
     sigma_from_ground_truth,
     sigma_from_manufacturer,
+    tracks_vs_truth,
 )
 from odofuse.core.types import Trajectory
 from odofuse.data.sequence import Sequence
 from odofuse.errors import ConfigError, DataFormatError, MissingDataError, OdofuseError
 from odofuse.pipeline.artefacts import Calibration, GpsTrack, ImuTrack, VoTrack
-from odofuse.pipeline.fusion_params import FusionParams
+from odofuse.pipeline.codehash import module_fingerprint
+from odofuse.pipeline.fusion_params import fusion_params
 from odofuse.pipeline.runner import StepContext
 from odofuse.pipeline.schema import to_params
+from odofuse.vision.source import StereoFeatureSource
 
 __all__ = [
     "load_dataset",
@@ -89,7 +90,8 @@ def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
     name = ds["name"]
     if name == "synthetic":
         params = to_params(SyntheticParams, ds["synthetic"])
-        seq = load_synthetic(_cache_dir(ctx), params, seed=int(ds["seed"]))
+        seq = load_synthetic(_cache_dir(ctx), params, seed=int(ds["seed"]),
+                             code=module_fingerprint("odofuse.data.synthetic"))
         if ds["first"] or ds["last"] is not None or ds["step"] != 1:
             ranged = load_kitti_raw(Path(seq.source), params.date, params.drive, ds["first"],
                                     ds["last"], ds["step"])
@@ -106,11 +108,9 @@ def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
         return _check_nonempty(_reading(seq_dir, lambda: load_kitti_odometry(
             root, str(ds["sequence"]), ds["first"], ds["last"], ds["step"], raw_root=raw)))
     if name == "kitti_raw":
-        if not ds["date"] or not ds["drive"]:
-            raise ConfigError("dataset.date and dataset.drive: required for kitti_raw")
-        date = raw_date(ds["date"])
+        date, drive = raw_drive(ds)
         return _check_nonempty(_reading(root / date, lambda: load_kitti_raw(
-            root, date, str(ds["drive"]), ds["first"], ds["last"], ds["step"])))
+            root, date, drive, ds["first"], ds["last"], ds["step"])))
     raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, kitti_odometry "
                       "or kitti_raw")
 
@@ -125,6 +125,22 @@ def raw_date(value: Any) -> str:
     if len(text) == 8 and text.isdigit():
         return f"{text[:4]}_{text[4:6]}_{text[6:]}"
     return text
+
+
+def raw_drive(ds: Mapping[str, Any]) -> tuple[str, str]:
+    """``(date, drive)`` of a ``kitti_raw`` dataset config.
+
+    ``dataset.drive`` is a drive number (``0020``, with ``dataset.date``) or
+    ``DATE/DRIVE`` (``2011_09_28/0016``), the form a sweep over every drive uses.
+    """
+    drive = str(ds["drive"] or "")
+    date = ds["date"]
+    if "/" in drive:
+        date, _, drive = drive.rpartition("/")
+    if not date or not drive:
+        raise ConfigError("dataset.date and dataset.drive: required for kitti_raw "
+                          "(or dataset.drive=DATE/DRIVE)")
+    return raw_date(date), drive
 
 
 def _reading(where: Path, read: Any) -> Sequence:
@@ -147,59 +163,6 @@ def _check_nonempty(seq: Sequence) -> Sequence:
 
 
 # ------------------------------------------------------------------------------ vision
-@dataclass(frozen=True)
-class StereoFeatureSource:
-    """``depth`` output: stereo keypoints with depth per frame, computed on demand.
-
-    Dense disparity maps are large and cheap to recompute relative to their storage, so the
-    depth step is not cached on its own (its key still chains into ``vo``); its work runs
-    inside the ``vo`` step when that one misses the cache.
-    """
-
-    frames: Any
-    calib: Any
-    vo: Any
-    depth: Any
-    fault_frames: np.ndarray
-    fault_mode: str
-    on_bad_frame: str = "error"
-    skipped: list[int] = field(default_factory=list, compare=False)
-
-    def __len__(self) -> int:
-        return len(self.frames)
-
-    def _read(self, i: int, both: bool) -> tuple[np.ndarray, np.ndarray] | None:
-        """Frame ``i``'s images; None for an unreadable frame under ``on_bad_frame=skip``."""
-        try:
-            if both:
-                return self.frames.pair(i)
-            left = self.frames.left(i)
-            return left, left
-        except DataFormatError as exc:
-            if self.on_bad_frame != "skip":
-                err = DataFormatError(f"frame {i}: {exc.args[0]} (set "
-                                      "faults.vision.on_bad_frame=skip to skip such frames)")
-                err.path, err.line = exc.path, exc.line
-                raise err from exc
-            log.warning("vo: skipping unreadable frame %d: %s", i, exc)
-            self.skipped.append(i)
-            return None
-
-    def features(self, i: int, detector: Any = None) -> Any:
-        from odofuse.vision.vo import empty_frame_features, frame_features
-
-        if self.fault_frames[i] and self.fault_mode == "drop":
-            return empty_frame_features(self.vo.detector)
-        images = self._read(i, both=not self.fault_frames[i])
-        if images is None:
-            return empty_frame_features(self.vo.detector)
-        left, right = images
-        if self.fault_frames[i]:
-            value = 0 if self.fault_mode == "black" else 255
-            left = right = np.full_like(left, value)
-        return frame_features(left, right, self.calib, self.vo, self.depth, detector)
-
-
 def _vision_params(cfg: Mapping[str, Any]) -> tuple[Any, Any]:
     from odofuse.vision.depth import DepthParams
     from odofuse.vision.vo import VoParams
@@ -212,9 +175,8 @@ def depth_step(dataset: Sequence, cfg: Mapping[str, Any], ctx: StepContext) -> A
     from odofuse.vision.depth import DepthParams
 
     faults = to_params(VisionFaults, cfg["faults.vision"])
-    frames = dataset.require_frames()
     return StereoFeatureSource(
-        frames, dataset.require_calib(), None, to_params(DepthParams, cfg["depth"]),
+        dataset.require_frames(), dataset.require_calib(), to_params(DepthParams, cfg["depth"]),
         vision_fault_frames(dataset.t_s, faults), faults.mode, faults.on_bad_frame)
 
 
@@ -224,10 +186,18 @@ def vo_step(dataset: Sequence, depth: StereoFeatureSource, cfg: Mapping[str, Any
     from odofuse.vision.vo import run_vo_on_features
 
     vo, dp = _vision_params(cfg)
-    source = dataclasses.replace(depth, vo=vo, depth=dp)
+    source = dataclasses.replace(depth, depth=dp)
+    skipped: list[int] = []
+
+    def features(i: int, detector: Any = None) -> Any:
+        feats, skip = source.features(i, vo, detector)
+        if skip:
+            skipped.append(i)
+        return feats
+
     bar = ctx.progress("vo", len(source))
     try:
-        result = run_vo_on_features(len(source), source.features, dataset.require_calib(), vo,
+        result = run_vo_on_features(len(source), features, dataset.require_calib(), vo,
                                     progress=bar.update)
     finally:
         bar.close()
@@ -236,7 +206,7 @@ def vo_step(dataset: Sequence, depth: StereoFeatureSource, cfg: Mapping[str, Any
         log.warning("vo: %d of %d frame pairs failed (constant-velocity carried)",
                     result.n_failed, len(result))
     codes = np.where(depth.fault_frames, FRAME_FAULT, FRAME_OK).astype(np.uint8)
-    codes[np.asarray(source.skipped, dtype=int)] = FRAME_SKIPPED
+    codes[np.asarray(skipped, dtype=int)] = FRAME_SKIPPED
     return VoTrack(result, traj, codes)
 
 
@@ -299,30 +269,19 @@ def imu_step(dataset: Sequence, gps: GpsTrack, cfg: Mapping[str, Any],
 # ------------------------------------------------------------------------- calibration
 def _tracks_vs_truth(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                      gps: GpsTrack | None) -> dict[str, tuple[Trajectory, Trajectory, str]]:
-    """Per sensor: (track, ground truth in the same frames, kind)."""
-    out: dict[str, tuple[Trajectory, Trajectory, str]] = {}
-    truth = _level_truth(dataset)
-    if vo is not None:
-        out["vision"] = (vo.trajectory, dataset.require_ground_truth(), "relative")
-    if imu is not None and truth is not None:
-        # nearest truth pose: IMU timestamps may carry injected jitter (< half a sample)
-        tol_s = 0.5 * float(np.min(np.diff(truth.t_s))) if len(truth) > 1 else 1e-3
-        real = ~_filled(dataset)  # the truth of filled-in records is made up too
-        est, ref = match_times(imu.dead_reckoning.trajectory, truth.slice(real), tol_s=tol_s)
-        out["imu"] = (est, ref, "relative")
-    if gps is not None and truth is not None:
-        # a sigma models the nominal noise: injected multipath jumps are left out (they are
-        # what the filters' innovation gates must catch, not something to calibrate on)
-        track, jumped = gps.trajectory, np.asarray(gps.jumped, dtype=bool)
-        if jumped.any() and len(jumped) == len(track) and (~jumped).sum() >= 2:
-            track = track.slice(~jumped)
-        est, ref = match_times(track, truth)
-        out["gps"] = (est, ref, "absolute")
-    return out
+    """Per sensor: (track, ground truth in the same frames, kind) (:func:`tracks_vs_truth`)."""
+    return tracks_vs_truth(
+        vo.trajectory if vo is not None else None,
+        dataset.require_ground_truth() if vo is not None else None,
+        imu.dead_reckoning.trajectory if imu is not None else None,
+        gps.trajectory if gps is not None else None,
+        np.asarray(gps.jumped, dtype=bool) if gps is not None else None,
+        _level_truth(dataset), ~_filled(dataset))
 
 
 def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
-                     gps: GpsTrack, cfg: Mapping[str, Any], ctx: StepContext) -> Calibration:
+                     gps: GpsTrack | None, cfg: Mapping[str, Any],
+                     ctx: StepContext) -> Calibration:
     """``calibration``: a sigma per sensor, from ground truth or from datasheet figures.
 
     With ``sigma=ground_truth`` each sensor is run alone and the std of its error against
@@ -332,6 +291,10 @@ def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
     """
     sensors = set(cfg["sensors"]["use"])
     source = cfg["sigma"]["source"]
+    if dataset.ground_truth is None and not fused_models(sorted(sensors)):
+        # nothing is fused, so no sigma is needed; without ground truth none can be measured
+        return Calibration({}, "none", (), leakage=False,
+                           detail={"note": "no ground truth: no sigma measured"})
     if source == "manufacturer":
         return _manufacturer_sigmas(cfg["sigma"], gps, sensors)
     if source != "ground_truth":
@@ -355,15 +318,16 @@ def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
                        detail={"note": "calibrated on the evaluated drive (thesis practice)"})
 
 
-def _manufacturer_sigmas(sig: Mapping[str, Any], gps: GpsTrack,
+def _manufacturer_sigmas(sig: Mapping[str, Any], gps: GpsTrack | None,
                          sensors: set[str]) -> Calibration:
     sigmas = {
         "vision": sigma_from_manufacturer(sig["vision_position_m"], sig["vision_position_unit"],
                                           sig["vision_orientation_rad"], "vision datasheet"),
         "imu": sigma_from_manufacturer(sig["imu_position_m"], sig["imu_position_unit"],
                                        sig["imu_orientation_rad"], "imu datasheet"),
-        "gps": SensorSigma(float(gps.sigma_enu_m[0]), None, "manufacturer", gps.detail),
     }
+    if gps is not None:
+        sigmas["gps"] = SensorSigma(float(gps.sigma_enu_m[0]), None, "manufacturer", gps.detail)
     return Calibration(sigmas, "manufacturer", (), leakage=False)
 
 
@@ -379,8 +343,8 @@ def fused_models(sensors: list[str]) -> list[str]:
     return models
 
 
-def _fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gps: GpsTrack,
-                   calibration: Calibration) -> Any:
+def _fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
+                   gps: GpsTrack | None, calibration: Calibration) -> Any:
     from odofuse.core.imu import ImuParams, initial_state
     from odofuse.fusion.inputs import FusionInputs
 
@@ -395,115 +359,53 @@ def _fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, 
         imu_track=imu.dead_reckoning.trajectory if imu is not None else None,
         vo_T_prev_curr=vo.result.T_prev_curr if vo is not None else None,
         vo_failed=vo.result.failed if vo is not None else None,
-        T_cam0_imu=T_cam0_imu, gps=gps.fixes,
+        T_cam0_imu=T_cam0_imu, gps=gps.fixes if gps is not None else None,
         imu_filled=imu.filled if imu is not None else None)
 
 
-def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gps: GpsTrack,
-                calibration: Calibration, cfg: Mapping[str, Any], ctx: StepContext) -> dict:
+def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
+                gps: GpsTrack | None, calibration: Calibration, cfg: Mapping[str, Any],
+                ctx: StepContext) -> dict:
     """``fusion``: one estimate per fused sensor model (``fusion.estimator`` chooses how)."""
     from odofuse.fusion import run_fusion
 
-    params = to_params(FusionParams, cfg["fusion"])
+    params = fusion_params(cfg["fusion"])
     sensors = list(cfg["sensors"]["use"])
+    if not fused_models(sensors):
+        return {}  # one sensor: nothing to fuse
     inputs = _fusion_inputs(dataset, vo, imu, gps, calibration)
     out = {}
     for k, model in enumerate(fused_models(sensors)):
         rng = np.random.default_rng([int(cfg["seed"]), _STREAM["fusion"], k])
-        out[model] = run_fusion(inputs, params.estimator, params.settings(),
+        out[model] = run_fusion(inputs, params.estimator, params.settings,
                                 frozenset(model.split("_")), rng)
     return out
 
 
 # ----------------------------------------------------------------------------- metrics
 def _output_frame(dataset: Sequence) -> tuple[str, Any]:
-    """("cam0_first", T_cam0first_level) with cameras and IMU extrinsics, else ("level", None).
-
-    ``T_cam0first_level`` registers the dataset's two ground truths with each other: the OXTS
-    track (level frame) is mapped into the camera ground-truth frame through the first OXTS
-    pose, then an SE(3) Umeyama fit of those positions onto the camera ground truth absorbs
-    the disagreement of the two. Records the logger filled in are left out of the fit (on
-    KITTI 06 the first twelve sit up to 1.2 m along-track from poses/06.txt). It is one
-    fixed change of frame, computed from ground truth only, and feeds no estimator.
-    """
-    if not dataset.has_cameras:
-        return "level", None
-    truth = _level_truth(dataset)
-    T_cam0_imu = dataset.calib.T_cam0_imu
-    if truth is None or T_cam0_imu is None:
-        return "cam0_first", None
-    T0 = T_cam0first_level(truth.T_world_body[0], T_cam0_imu)
-    gt = dataset.ground_truth
-    if gt is None or len(gt) < 3:
-        return "cam0_first", T0
-    from odofuse.core._align import umeyama
-
-    truth_c0 = level_to_cam0_first(truth, T_cam0_imu, T0)
-    real = ~_filled(dataset)
-    if real.sum() >= 3:
-        truth_c0 = truth_c0.slice(real)  # filled-in records sit off the camera truth
-    est, ref = associate_by_time(truth_c0, gt, max_diff_s=0.02)
-    if len(est) < 3:
-        return "cam0_first", T0
-    sim = umeyama(est.p_world_m, ref.p_world_m, with_scale=False)
-    return "cam0_first", sim.apply(T0[None])[0]
+    """The run's output frame and ``T_cam0first_level`` (:func:`register_truths`)."""
+    T_cam0_imu = dataset.calib.T_cam0_imu if dataset.calib is not None else None
+    return register_truths(_level_truth(dataset), dataset.ground_truth, T_cam0_imu,
+                           dataset.has_cameras, ~_filled(dataset))
 
 
 def _to_output(traj: Trajectory, dataset: Sequence, frame: str, T_c0f_level: Any,
                absolute: bool) -> Trajectory:
-    """A track in the run's output frame.
-
-    In the cam0-first frame, models with GPS are absolute: their level-frame poses go through
-    the fixed change of frame ``T_cam0first_level`` (from the true first pose when the
-    dataset has one; it feeds no estimator). Models without GPS are relative, like VO and
-    KITTI's convention: they are anchored on their own first pose.
-    """
-    if frame == "level" or traj.world == "cam0_first":
-        return traj
-    if not absolute or T_c0f_level is None:
-        T_c0f_level = T_cam0first_level(traj.T_world_body[0], dataset.calib.T_cam0_imu)
-    return level_to_cam0_first(traj, dataset.calib.T_cam0_imu, T_c0f_level)
+    """A track in the run's output frame (:func:`to_output_frame`)."""
+    T_cam0_imu = dataset.calib.T_cam0_imu if dataset.calib is not None else None
+    return to_output_frame(traj, frame, T_cam0_imu, T_c0f_level, absolute)
 
 
-def _window_errors(est: Trajectory, ref: Trajectory, faults: FaultParams,
-                   t0_s: float | None = None) -> dict[str, float]:
-    """Position error during each fault window and for 10 s after it.
-
-    Windows are seconds from ``t0_s`` (the first frame of the drive; default the first
-    reference time). Per window ``k`` of a sensor: ``fault_<sensor><k>_during_rmse_m``,
-    ``..._during_max_m``, ``..._after10s_rmse_m``, ``..._after10s_max_m``, the distance
-    driven inside the window ``..._distance_m`` and ``..._during_max_pct`` (the largest
-    error inside it in % of that distance). NaN when no pose falls inside.
-    """
-    out: dict[str, float] = {}
-    err = np.linalg.norm(est.p_world_m - ref.p_world_m, axis=1)
-    t = est.t_s - (ref.t_s[0] if t0_s is None else t0_s)
-    nan = float("nan")
-    for sensor, windows in faults.windows().items():
-        for k, (a, b) in enumerate(windows):
-            name = f"fault_{sensor}{k}"
-            for label, (lo, hi) in (("during", (a, b)), ("after10s", (b, b + 10.0))):
-                e = err[in_windows(t, ((lo, hi),))]
-                out[f"{name}_{label}_rmse_m"] = float(np.sqrt(np.mean(e ** 2))) if e.size else nan
-                out[f"{name}_{label}_max_m"] = float(e.max()) if e.size else nan
-            sel = in_windows(t, ((a, b),))
-            dist = nan
-            if sel.sum() > 1:
-                dist = float(np.linalg.norm(np.diff(ref.p_world_m[sel], axis=0), axis=1).sum())
-            out[f"{name}_distance_m"] = dist
-            out[f"{name}_during_max_pct"] = (100.0 * out[f"{name}_during_max_m"] / dist
-                                             if dist > 0 else nan)
-    return out
-
-
-def _fault_info(faults: FaultParams, vo: VoTrack | None, gps: GpsTrack,
+def _fault_info(faults: FaultParams, vo: VoTrack | None, gps: GpsTrack | None,
                 dataset: Sequence) -> dict[str, Any]:
     """What was injected (``metrics.json`` ``info.faults``) and what it hit."""
     doc = faults.record()
-    doc["gps_fixes"] = int(len(gps.fixes))
-    n_gps_in = len(dataset.gps) if dataset.gps is not None else 0
-    doc["gps_fixes_removed"] = int(n_gps_in - len(gps.fixes)) if n_gps_in else 0
-    doc["gps_jumps"] = int(np.sum(gps.jumped))
+    if gps is not None:
+        doc["gps_fixes"] = int(len(gps.fixes))
+        n_gps_in = len(dataset.gps) if dataset.gps is not None else 0
+        doc["gps_fixes_removed"] = int(n_gps_in - len(gps.fixes)) if n_gps_in else 0
+        doc["gps_jumps"] = int(np.sum(gps.jumped))
     if vo is not None:
         codes = np.asarray(vo.fault_frames)
         doc["vision_fault_frames"] = int(np.sum(codes == FRAME_FAULT))
@@ -511,9 +413,9 @@ def _fault_info(faults: FaultParams, vo: VoTrack | None, gps: GpsTrack,
     return doc
 
 
-def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gps: GpsTrack,
-                 fusion: dict, calibration: Calibration, cfg: Mapping[str, Any],
-                 ctx: StepContext) -> dict:
+def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
+                 gps: GpsTrack | None, fusion: dict, calibration: Calibration,
+                 cfg: Mapping[str, Any], ctx: StepContext) -> dict:
     """``metrics``: every sensor model's trajectory in the output frame, and its figures."""
     sensors = set(cfg["sensors"]["use"])
     frame, T_c0f_level = _output_frame(dataset)
@@ -526,7 +428,7 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gp
         singles["vision"] = vo.trajectory
     if "imu" in sensors and imu is not None:
         singles["imu"] = imu.dead_reckoning.trajectory
-    if "gps" in sensors:
+    if "gps" in sensors and gps is not None:
         singles["gps"] = gps.trajectory
     tracks = {m: _to_output(t, dataset, frame, T_c0f_level, "gps" in m.split("_"))
               for m, t in singles.items()}
@@ -542,13 +444,20 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gp
         faults.gps, outages_s=faults.gps.outages_s + outages))
     models: dict[str, dict[str, float]] = {}
     pairs = {}
+    from odofuse.core.metrics import truth_quality
+
+    # the reference's own accuracy (OXTS pos_accuracy, where the dataset carries it)
+    acc = getattr(dataset.oxts, "pos_accuracy_m", None) if dataset.oxts is not None else None
+    if acc is not None and filled.any() and len(acc) == len(filled):
+        acc = np.where(filled, np.nan, np.asarray(acc, dtype=float))
+    truth_figures = truth_quality(acc) if acc is not None else {}
     for model, traj in tracks.items():
-        figures: dict[str, float] = {}
+        figures: dict[str, float] = dict(truth_figures)
         if gt is not None:
             est, ref = associate_by_time(traj, gt, max_diff_s=0.02)
             pairs[model] = (est, ref)
             figures.update(standard_metrics(est, ref))
-            figures.update(_window_errors(est, ref, windows, float(dataset.t_s[0])))
+            figures.update(window_errors(est, ref, windows, float(dataset.t_s[0])))
         if model == "vision":
             figures["vo_failed_pairs"] = float(vo.result.n_failed)
             figures["vo_skipped_frames"] = float(np.sum(np.asarray(vo.fault_frames)
@@ -563,12 +472,22 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None, gp
     for model, rms in common.items():
         models[model]["position_rms_common_m"] = rms
         models[model]["n_common_frames"] = float(n_common)
-    return {"frame": frame, "trajectories": tracks, "ground_truth": gt, "models": models,
+    return {"frame": frame, "frame_t_s": np.asarray(dataset.t_s, dtype=float),
+            "trajectories": tracks, "ground_truth": gt, "models": models,
             "spreads": spreads, "faults": faults.name,
-            "info": {"faults": _fault_info(faults, vo, gps, dataset)},
+            "info": {"faults": _fault_info(faults, vo, gps, dataset),
+                     "evaluation": _evaluation_note(dataset, gt)},
             "sigmas": {s: dataclasses.asdict(v) for s, v in calibration.sigmas.items()},
             "calibration": {"source": calibration.source, "sequences": calibration.sequences,
                             "leakage": calibration.leakage}}
+
+
+def _evaluation_note(dataset: Sequence, gt: Trajectory | None) -> str:
+    """``metrics.json`` ``info.evaluation``: what the figures were scored against."""
+    if gt is None:
+        return (f"no ground truth: {dataset.name} has none (e.g. KITTI odometry test "
+                "sequences 11-21); trajectories are written, no figure is computed")
+    return f"scored against the ground truth of {dataset.name} ({gt.world}/{gt.body})"
 
 
 # ------------------------------------------------------------------------------ report
@@ -581,8 +500,10 @@ def render_report(dataset: Sequence, metrics: Mapping[str, Any], calibration: Ca
               for s, v in calibration.sigmas.items()}
     title = (f"odofuse: {dataset.name}, sensors {cfg['sensors']['name']}, "
              f"experiment {cfg['experiment']['name']}")
+    note = None if metrics["ground_truth"] is not None else \
+        metrics.get("info", {}).get("evaluation", "no ground truth")
     return render_run_report(metrics["trajectories"], metrics["ground_truth"], metrics["models"],
-                             metrics["spreads"], sigmas, title, thesis_tables=True)
+                             metrics["spreads"], sigmas, title, thesis_tables=True, note=note)
 
 
 def report_step(dataset: Sequence, metrics: dict, calibration: Calibration,

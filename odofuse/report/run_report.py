@@ -179,6 +179,7 @@ def render_run_report(
     sigmas: Mapping[str, Mapping[str, float]] | None,
     title: str,
     thesis_tables: bool = True,
+    note: str | None = None,
 ) -> dict[str, bytes]:
     """Render the run report: ``{"report.md", "report.html", "plots/<name>.png": bytes}``.
 
@@ -192,6 +193,7 @@ def render_run_report(
     sigmas : sensor (``vision``, ``imu``, ``gps``) -> ``{"position_m": .., "orientation_rad":
         ..}`` standard deviations fed to the filter, or None.
     title : page title. thesis_tables : include Tables 4-7 beside the thesis's figures.
+    note : a paragraph under the title (e.g. "no ground truth: ..."), or None.
     """
     plots = _plots(trajectories, ground_truth, spreads)
     tables = [sigma_table(sigmas), rms_table(metrics)] if thesis_tables else []
@@ -199,6 +201,9 @@ def render_run_report(
 
     md = [f"# {title}", ""]
     body = []
+    if note:
+        md += [f"**{note}**", ""]
+        body.append(f'<p class="note"><strong>{html.escape(note)}</strong></p>')
     for t in tables:
         md += [t.to_markdown(), ""]
         body.append(t.to_html())

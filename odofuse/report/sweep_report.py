@@ -25,7 +25,8 @@ from odofuse.report._render import (
 )
 from odofuse.report.run_report import STANDARD_COLUMNS, write_files
 
-__all__ = ["FULLEST_FIRST", "rank_jobs", "render_sweep_report", "write_sweep_report"]
+__all__ = ["DRIVE_KEYS", "FULLEST_FIRST", "drive_table", "rank_jobs", "render_sweep_report",
+           "split_overrides", "write_drive_summary", "write_sweep_report"]
 
 # Which model ranks a sweep when none is named: the fullest fused model present.
 FULLEST_FIRST: tuple[str, ...] = ("vision_imu_gps", "vision_imu", "gps", "vision", "imu")
@@ -51,13 +52,33 @@ def _job_key(table: pd.DataFrame) -> pd.Series:
     return pd.Series([str(i) for i in table.index], index=table.index)
 
 
-def _label(table: pd.DataFrame) -> pd.Series:
-    """``job (k=v, ...)`` from the job name and its override columns."""
-    text = [
+def _override_columns(table: pd.DataFrame) -> list[str]:
+    """The text columns other than ``job`` and ``model``: the jobs' overrides."""
+    return [
         c
         for c in table.columns
         if c not in ("job", "model") and not pd.api.types.is_numeric_dtype(table[c])
     ]
+
+
+def split_overrides(table: pd.DataFrame) -> tuple[list[str], dict[str, str]]:
+    """``(swept, constant)``: override columns whose value differs between jobs, and the
+    others with their one value (``{key: value}``, in column order)."""
+    swept, constant = [], {}
+    for c in _override_columns(table):
+        values = table[c].astype(object).where(table[c].notna(), None)
+        distinct = set(values.map(lambda v: None if v is None else str(v)))
+        if len(distinct) > 1:
+            swept.append(c)
+        else:
+            (only,) = distinct
+            constant[str(c)] = "" if only is None else only
+    return swept, constant
+
+
+def _label(table: pd.DataFrame) -> pd.Series:
+    """``job (k=v, ...)`` from the job name and the overrides that vary between jobs."""
+    text, _ = split_overrides(table)
     jobs = _job_key(table)
     out = []
     for idx in table.index:
@@ -146,7 +167,9 @@ def _bar_chart(table: pd.DataFrame, metric: str, model: str | None) -> bytes:
 
 
 def _summary_table(table: pd.DataFrame, metric: str) -> Table:
-    text = [c for c in table.columns if not pd.api.types.is_numeric_dtype(table[c])]
+    swept, _ = split_overrides(table)
+    text = [c for c in ("job",) if c in table.columns] + swept + (
+        ["model"] if "model" in table.columns else [])
     nums = [c for c in _HEADLINE if c in table.columns]
     if metric not in nums:
         nums.insert(0, metric)
@@ -176,13 +199,20 @@ def render_sweep_report(
     png = _bar_chart(ranked, metric, chosen)
     summary = _summary_table(ranked, metric)
     what = f"`{metric}`" + (f" of model `{chosen}`" if chosen else "")
+    swept, constant = split_overrides(table)
     intro = (
         f"{len(set(_job_key(table)))} jobs, ranked by {what} (lower is better). "
-        "Headline metrics only; every column is in summary.csv."
+        + (f"Swept: {', '.join(f'`{c}`' for c in swept)}. " if swept else "")
+        + "Headline metrics only; every column is in summary.csv."
     )
-    md = f"# {title}\n\n{intro}\n\n{summary.to_markdown()}\n![ablation](ablation.png)\n"
+    same = ", ".join(f"`{k}={v}`" for k, v in constant.items())
+    same_md = f"Same in every job: {same}\n\n" if constant else ""
+    md = (f"# {title}\n\n{intro}\n\n{same_md}{summary.to_markdown()}\n"
+          "![ablation](ablation.png)\n")
+    same_html = (f'<p class="constants" style="font-size:small">Same in every job: '
+                 f"{html.escape(same).replace('`', '')}</p>\n" if constant else "")
     body = (
-        f"<p>{html.escape(intro).replace('`', '')}</p>\n{summary.to_html()}\n"
+        f"<p>{html.escape(intro).replace('`', '')}</p>\n{same_html}{summary.to_html()}\n"
         f'<figure><img alt="ablation" src="{png_data_uri(png)}"></figure>'
     )
     return {
@@ -215,3 +245,67 @@ def write_sweep_report(
     ``{"summary.csv": Path, "summary.md": Path, "summary.html": Path, "ablation.png": Path}``.
     """
     return write_files(out_dir, render_sweep_report(table, title, rank_by, model))
+
+
+# ------------------------------------------------------------------------- per drive
+DRIVE_KEYS = ("dataset.drive", "dataset.sequence")
+"""Override columns that name a drive: a sweep over one of them gets a per-drive summary."""
+
+
+def drive_table(table: pd.DataFrame, metric: str = "position_rms_2d_m",
+                reference: str = "gps") -> pd.DataFrame | None:
+    """One row per drive, a column per model, then the aggregate rows.
+
+    Parameters
+    ----------
+    table : the long sweep table (``job``, override columns, ``model``, metrics), with a
+        :data:`DRIVE_KEYS` column that varies between jobs.
+    metric : the figure compared (default: 2-D position RMSE without alignment, m).
+    reference : the single-sensor model the fused ones are compared with.
+
+    Returns
+    -------
+    DataFrame indexed by drive with ``<model>`` (metric) and, when ``reference`` is present,
+    ``<model>/<reference>`` (ratio) columns; the last three rows are ``median``, ``worst``
+    (largest) and ``worse than <reference>`` (how many drives exceed ``reference``'s figure,
+    for the models and ratios). None when no drive column varies or ``metric`` is absent.
+    """
+    swept, _ = split_overrides(table)
+    key = next((k for k in DRIVE_KEYS if k in swept), None)
+    if key is None or "model" not in table.columns or metric not in table.columns:
+        return None
+    wide = table.pivot_table(index=key, columns="model", values=metric, aggfunc="first")
+    wide = wide[[m for m in dict.fromkeys(table["model"].astype(str)) if m in wide.columns]]
+    wide.index = wide.index.astype(str)
+    wide.columns = [str(c) for c in wide.columns]
+    fused = [m for m in wide.columns if m != reference and reference in m.split("_")]
+    for m in fused if reference in wide.columns else []:
+        wide[f"{m}/{reference}"] = wide[m] / wide[reference]
+    agg = {"median": wide.median(), "worst": wide.max()}
+    if reference in wide.columns:
+        worse = {c: float((wide[c] > wide[reference]).sum()) for c in wide.columns
+                 if c != reference and not c.endswith(f"/{reference}")}
+        worse.update({c: float((wide[c] > 1.0).sum()) for c in wide.columns
+                      if c.endswith(f"/{reference}")})
+        agg[f"worse than {reference}"] = pd.Series(worse)
+    rows = pd.DataFrame(agg).T.reindex(columns=wide.columns)
+    out = pd.concat([wide, rows])
+    out.index.name = key
+    return out
+
+
+def write_drive_summary(out_dir: Path, table: pd.DataFrame,
+                        metric: str = "position_rms_2d_m") -> dict[str, Path]:
+    """``drives.csv`` and ``drives.md`` of a sweep over drives (nothing otherwise)."""
+    drives = drive_table(table, metric)
+    if drives is None:
+        return {}
+    n = len(drives) - 3
+    cols = [str(drives.index.name), *map(str, drives.columns)]
+    rows = [[str(i), *(fmt_num(v) if pd.notna(v) else "-" for v in r)]
+            for i, r in zip(drives.index, drives.to_numpy())]
+    md = (f"# Per drive: `{metric}`\n\n{n} drives; last rows: median, worst, and how many "
+          "drives are worse than GPS alone (ratio columns: how many exceed 1).\n\n"
+          f"{Table('', cols, rows).to_markdown()}\n")
+    return write_files(out_dir, {"drives.csv": drives.to_csv().encode(),
+                                 "drives.md": md.encode()})

@@ -10,8 +10,8 @@ from scipy.spatial import cKDTree
 
 from odofuse.errors import ConfigError
 
-__all__ = ["Features", "make_detector", "detect", "match", "match_guided", "empty_features",
-           "descriptor_distance", "ratio_test"]
+__all__ = ["Features", "KltTracker", "make_detector", "detect", "match", "match_guided",
+           "match_ids", "empty_features", "descriptor_distance", "ratio_test"]
 
 
 @dataclass(frozen=True)
@@ -21,7 +21,8 @@ class Features:
     Attributes
     ----------
     uv_px : (N, 2) float64 positions (u column, v row) in the left image (px).
-    desc : (N, D) descriptors (float32 for SIFT, uint8 for ORB).
+    desc : (N, D) descriptors (float32 for SIFT, uint8 for ORB); for the KLT tracker (N, 1)
+        int64 track ids (the same id in two frames is the same tracked point).
     """
 
     uv_px: np.ndarray
@@ -35,19 +36,112 @@ class Features:
 
 
 def empty_features(detector: str) -> Features:
+    if detector == "klt":
+        return Features(np.zeros((0, 2)), np.zeros((0, 1), dtype=np.int64))
     d = 128 if detector == "sift" else 32
     dtype = np.float32 if detector == "sift" else np.uint8
     return Features(np.zeros((0, 2)), np.zeros((0, d), dtype=dtype))
 
 
-def make_detector(detector: str, n_features: int) -> cv2.Feature2D:
-    """A SIFT or ORB detector keeping at most ``n_features`` keypoints (0: no limit for SIFT)."""
+class KltTracker:
+    """Keypoints tracked from frame to frame by pyramidal Lucas-Kanade (as VISO2, VINS-Fusion).
+
+    Each call of :meth:`track` with the next left image tracks the previous image's keypoints
+    into it (``cv2.calcOpticalFlowPyrLK``, forward-backward check), drops those that fail,
+    then tops the set up to ``n_features`` with new Shi-Tomasi corners
+    (``cv2.goodFeaturesToTrack``) at least ``min_distance_px`` from every kept track. The
+    returned :class:`Features` carry track ids as descriptors: a point keeps its id while it
+    is tracked, so matching two consecutive frames is an intersection of ids. The tracker is
+    stateful: frames must come in order (``run_vo_on_features`` asks for each frame once, in
+    order, and makes one tracker per run).
+
+    Parameters
+    ----------
+    n_features : keypoints kept per frame (tracked + new).
+    min_distance_px : smallest distance between keypoints (px).
+    quality : Shi-Tomasi quality level (fraction of the best corner's score).
+    win_px : LK window side (px). levels : LK pyramid levels above the image.
+    fb_max_px : largest forward-backward error of a kept track (px).
+    block_px : Shi-Tomasi block size (px).
+    """
+
+    def __init__(self, n_features: int = 1500, min_distance_px: float = 10.0,
+                 quality: float = 0.001, win_px: int = 21, levels: int = 3,
+                 fb_max_px: float = 0.5, block_px: int = 3) -> None:
+        self.n_features = int(n_features)
+        self.min_distance_px = float(min_distance_px)
+        self.quality = float(quality)
+        self.win_px = int(win_px)
+        self.levels = int(levels)
+        self.fb_max_px = float(fb_max_px)
+        self.block_px = int(block_px)
+        self._img: np.ndarray | None = None
+        self._uv = np.zeros((0, 2), np.float32)
+        self._ids = np.zeros(0, np.int64)
+        self._next_id = 0
+
+    def reset(self) -> None:
+        """Forget the previous frame (the next frame starts new tracks only)."""
+        self._img = None
+        self._uv = np.zeros((0, 2), np.float32)
+        self._ids = np.zeros(0, np.int64)
+
+    def _lk(self, img_a: np.ndarray, img_b: np.ndarray,
+            uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
+        nxt, st, _ = cv2.calcOpticalFlowPyrLK(
+            img_a, img_b, uv.reshape(-1, 1, 2), None, winSize=(self.win_px, self.win_px),
+            maxLevel=self.levels, criteria=criteria)
+        return nxt.reshape(-1, 2), st.reshape(-1).astype(bool)
+
+    def track(self, image: np.ndarray) -> Features:
+        """Track into the next (H, W) uint8 image and re-detect; see the class docstring."""
+        h, w = image.shape
+        uv, ids = np.zeros((0, 2), np.float32), np.zeros(0, np.int64)
+        if self._img is not None and len(self._uv):
+            fwd, ok = self._lk(self._img, image, self._uv)
+            back, ok_b = self._lk(image, self._img, fwd)
+            fb = np.sum((back - self._uv) ** 2, axis=1)
+            m = 2.0  # margin (px) from the border
+            keep = ok & ok_b & (fb < self.fb_max_px ** 2) & (fwd[:, 0] >= m) & \
+                (fwd[:, 0] < w - 1 - m) & (fwd[:, 1] >= m) & (fwd[:, 1] < h - 1 - m)
+            uv, ids = fwd[keep], self._ids[keep]
+        n_new = self.n_features - len(uv)
+        if n_new > 0:
+            mask = np.full((h, w), 255, np.uint8)
+            r = max(int(round(self.min_distance_px)), 1)
+            for x, y in np.rint(uv).astype(int):
+                cv2.circle(mask, (int(x), int(y)), r, 0, -1)
+            new = cv2.goodFeaturesToTrack(image, n_new, self.quality, self.min_distance_px,
+                                          mask=mask, blockSize=self.block_px)
+            if new is not None and len(new):
+                new = new.reshape(-1, 2).astype(np.float32)
+                uv = np.concatenate([uv, new])
+                ids = np.concatenate([ids, self._next_id + np.arange(len(new))])
+                self._next_id += len(new)
+        self._img, self._uv, self._ids = image, uv, ids
+        return Features(uv.astype(float), ids.reshape(-1, 1))
+
+
+def make_detector(detector: str, n_features: int, **klt: float) -> cv2.Feature2D | KltTracker:
+    """A SIFT or ORB detector keeping at most ``n_features`` keypoints (0: no limit for SIFT),
+    or a fresh :class:`KltTracker` (``detector="klt"``, options in ``klt``)."""
     if detector == "sift":
         return cv2.SIFT_create(nfeatures=n_features)
     if detector == "orb":
         return cv2.ORB_create(nfeatures=n_features, scaleFactor=1.2, nlevels=8,
                               edgeThreshold=19, patchSize=19, fastThreshold=12)
-    raise ConfigError(f"vo.detector: unknown {detector!r} (sift, orb)")
+    if detector == "klt":
+        return KltTracker(n_features, **klt)  # type: ignore[arg-type]
+    raise ConfigError(f"vo.detector: unknown {detector!r} (sift, orb, klt)")
+
+
+def match_ids(ids_a: np.ndarray, ids_b: np.ndarray) -> np.ndarray:
+    """(M, 2) index pairs ``(i_a, i_b)`` of equal track ids (KLT features), by ``i_a``."""
+    a, b = np.asarray(ids_a).reshape(-1), np.asarray(ids_b).reshape(-1)
+    _, ia, ib = np.intersect1d(a, b, assume_unique=True, return_indices=True)
+    order = np.argsort(ia)
+    return np.column_stack([ia[order], ib[order]]).astype(int)
 
 
 def _bucket(uv: np.ndarray, response: np.ndarray, image_size: tuple[int, int],
@@ -63,9 +157,15 @@ def _bucket(uv: np.ndarray, response: np.ndarray, image_size: tuple[int, int],
     return np.sort(order[rank < per_cell])
 
 
-def detect(image: np.ndarray, detector: cv2.Feature2D, name: str,
+def detect(image: np.ndarray, detector: cv2.Feature2D | KltTracker, name: str,
            bucket_cell_px: int = 0, bucket_per_cell: int = 0) -> Features:
-    """Detect and describe keypoints of a (H, W) uint8 image; optional bucketing by grid cell."""
+    """Detect and describe keypoints of a (H, W) uint8 image; optional bucketing by grid cell.
+
+    A :class:`KltTracker` tracks into the image instead (no bucketing: its minimum distance
+    spreads the keypoints).
+    """
+    if isinstance(detector, KltTracker):
+        return detector.track(image)
     kps, desc = detector.detectAndCompute(image, None)
     if desc is None or len(kps) == 0:
         return empty_features(name)

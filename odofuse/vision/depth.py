@@ -1,6 +1,6 @@
 """Stereo disparity and depth on rectified grayscale pairs (OpenCV).
 
-Three methods, chosen by :class:`DepthParams.method`:
+Four methods, chosen by :class:`DepthParams.method`:
 
 - ``"sgbm"`` (default, the thesis's choice): dense semi-global block matching
   (``cv2.StereoSGBM``), the disparity of a keypoint is read from the dense map;
@@ -8,7 +8,11 @@ Three methods, chosen by :class:`DepthParams.method`:
 - ``"sparse"``: no dense map. Each given left keypoint is matched along its rectified row in
   the right image (normalised cross-correlation of a patch, ``cv2.matchTemplate``) with a
   uniqueness test and parabolic sub-pixel refinement. Much faster than a dense map when only
-  a few thousand keypoints need depth (the fast VO preset).
+  a few thousand keypoints need depth (the fast VO preset);
+- ``"lk"``: no dense map either. Each left keypoint is tracked into the right image by
+  pyramidal Lucas-Kanade (``cv2.calcOpticalFlowPyrLK``, sub-pixel by construction) and back
+  again; a match must return to within ``lk_fb_max_px``, stay on its row (``row_band_px``)
+  and fall in the disparity range (VINS-Fusion's stereo matching; the KLT VO preset).
 
 Disparities are in pixels, ``NaN`` where invalid; depth is ``fx * baseline / disparity``
 (metres, along the optical axis of cam0).
@@ -35,6 +39,7 @@ __all__ = [
     "row_match_disparity_px",
     "row_search_disparity_px",
     "keypoint_disparity_px",
+    "lk_disparity_px",
 ]
 
 _SGBM_MODES = {
@@ -51,7 +56,7 @@ class DepthParams:
 
     Attributes
     ----------
-    method : ``"sgbm"`` (default), ``"bm"`` or ``"sparse"``.
+    method : ``"sgbm"`` (default), ``"bm"``, ``"sparse"`` or ``"lk"``.
     num_disparities : disparity search range (px), a positive multiple of 16.
     min_disparity : smallest disparity searched (px).
     block_size : matching block side (px), odd; BM needs >= 5.
@@ -75,9 +80,13 @@ class DepthParams:
     row_band_px : row matching: right keypoints within this many rows are candidates.
     row_ratio : row matching: descriptor ratio test among the candidates.
     refine_px : row matching: NCC refinement range around the descriptor match (px).
+    lk_win_px : ``"lk"``: Lucas-Kanade window side (px).
+    lk_levels : ``"lk"``: pyramid levels above the image (disparities up to about
+        ``2**lk_levels * lk_win_px / 2`` px are found from a zero initial disparity).
+    lk_fb_max_px : ``"lk"``: largest left-right-left error of a kept match (px).
     """
 
-    method: Literal["sgbm", "bm", "sparse"] = "sgbm"
+    method: Literal["sgbm", "bm", "sparse", "lk"] = "sgbm"
     num_disparities: int = 128
     min_disparity: int = 0
     block_size: int = 5
@@ -97,10 +106,17 @@ class DepthParams:
     row_band_px: float = 2.0
     row_ratio: float = 0.9
     refine_px: int = 2
+    lk_win_px: int = 21
+    lk_levels: int = 3
+    lk_fb_max_px: float = 0.5
 
     def __post_init__(self) -> None:
-        if self.method not in ("sgbm", "bm", "sparse"):
-            raise ConfigError(f"depth.method: unknown {self.method!r} (sgbm, bm, sparse)")
+        if self.method not in ("sgbm", "bm", "sparse", "lk"):
+            raise ConfigError(f"depth.method: unknown {self.method!r} (sgbm, bm, sparse, lk)")
+        if self.lk_win_px < 3 or self.lk_levels < 0 or not self.lk_fb_max_px > 0:
+            raise ConfigError(f"depth.lk_*: need lk_win_px >= 3, lk_levels >= 0, "
+                              f"lk_fb_max_px > 0, got {self.lk_win_px}, {self.lk_levels}, "
+                              f"{self.lk_fb_max_px}")
         if self.num_disparities <= 0 or self.num_disparities % 16:
             raise ConfigError(
                 f"depth.num_disparities: must be a positive multiple of 16, got "
@@ -122,6 +138,12 @@ class DepthParams:
     def fast(cls) -> DepthParams:
         """The fast preset: sparse row matching at the keypoints (no dense map)."""
         return cls(method="sparse")
+
+    @classmethod
+    def lk(cls) -> DepthParams:
+        """Stereo by Lucas-Kanade at the keypoints (pair with :meth:`VoParams.klt`): 11 px
+        window (a 21 px one smooths across depth edges), 5 pyramid levels."""
+        return cls(method="lk", lk_win_px=11, lk_levels=5)
 
     def with_(self, **changes: object) -> DepthParams:
         """A copy with some fields changed (validated)."""
@@ -174,9 +196,9 @@ def disparity_px(left: np.ndarray, right: np.ndarray, params: DepthParams) -> np
     -------
     (H, W) float32 disparity (px, sub-pixel to 1/16), NaN where invalid.
     """
-    if params.method == "sparse":
-        raise ConfigError("depth.method: 'sparse' has no dense disparity map "
-                          "(use sparse_disparity_px)")
+    if params.method in ("sparse", "lk"):
+        raise ConfigError(f"depth.method: {params.method!r} has no dense disparity map "
+                          "(use keypoint_disparity_px)")
     _check_pair(left, right)
     raw = _matcher(params).compute(left, right)
     disp = raw.astype(np.float32) / 16.0
@@ -456,6 +478,51 @@ def _pick_disparity(score: np.ndarray, u_minus_clo: int, params: DepthParams) ->
     return float(u_minus_clo - (j + off))
 
 
+def lk_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray,
+                    params: DepthParams) -> np.ndarray:
+    """Disparity of left keypoints by pyramidal Lucas-Kanade into the right image and back.
+
+    Parameters
+    ----------
+    left, right : (H, W) uint8 rectified images of cam0 and cam1.
+    uv_px : (N, 2) keypoints (u column, v row) in the left image.
+    params : ``lk_win_px``, ``lk_levels``, ``lk_fb_max_px``, ``row_band_px`` and the
+        disparity range ``[min_disparity, min_disparity + num_disparities)``.
+
+    Returns
+    -------
+    (N,) float64 disparity ``u_left - u_right`` (px, sub-pixel), NaN where the match failed
+    the forward-backward, row or range checks.
+    """
+    _check_pair(left, right)
+    uv = np.asarray(uv_px, dtype=np.float32).reshape(-1, 2)
+    out = np.full(len(uv), np.nan)
+    if len(uv) == 0:
+        return out
+    win = (params.lk_win_px, params.lk_win_px)
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
+    guess = uv.copy()
+    guess[:, 0] -= params.min_disparity
+    fwd, st, _ = cv2.calcOpticalFlowPyrLK(left, right, uv.reshape(-1, 1, 2),
+                                          guess.reshape(-1, 1, 2), winSize=win,
+                                          maxLevel=params.lk_levels, criteria=crit,
+                                          flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    back, st_b, _ = cv2.calcOpticalFlowPyrLK(right, left, fwd, uv.reshape(-1, 1, 2).copy(),
+                                             winSize=win, maxLevel=params.lk_levels,
+                                             criteria=crit, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    fwd, back = fwd.reshape(-1, 2).astype(float), back.reshape(-1, 2).astype(float)
+    disp = uv[:, 0] - fwd[:, 0]
+    w = left.shape[1]
+    ok = st.reshape(-1).astype(bool) & st_b.reshape(-1).astype(bool) & \
+        (np.sum((back - uv) ** 2, axis=1) < params.lk_fb_max_px ** 2) & \
+        (np.abs(fwd[:, 1] - uv[:, 1]) <= params.row_band_px) & \
+        (disp >= max(params.min_disparity, 1e-3)) & \
+        (disp < params.min_disparity + params.num_disparities) & (fwd[:, 0] >= 0) & \
+        (fwd[:, 0] <= w - 1)
+    out[ok] = disp[ok]
+    return out
+
+
 def keypoint_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray,
                           params: DepthParams, desc: np.ndarray | None = None,
                           right_uv_px: np.ndarray | None = None,
@@ -464,12 +531,15 @@ def keypoint_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray
 
     Dense methods compute the full map then read it with :func:`sample_disparity_px`; the
     sparse method matches only the keypoints (:func:`sparse_disparity_px`, by descriptors
-    when the right image's keypoints and descriptors are given).
+    when the right image's keypoints and descriptors are given); ``"lk"`` tracks them into
+    the right image (:func:`lk_disparity_px`).
 
     Returns
     -------
     (N,) float64 disparities (px), NaN where invalid.
     """
+    if params.method == "lk":
+        return lk_disparity_px(left, right, uv_px, params)
     if params.method == "sparse":
         return sparse_disparity_px(left, right, uv_px, params, desc, right_uv_px, right_desc)
     disp = disparity_px(left, right, params)

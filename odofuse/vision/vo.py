@@ -1,15 +1,17 @@
 """Frame-to-frame stereo visual odometry, the thesis's recipe (ch. 3) and beyond.
 
-For each frame ``t`` the left image's keypoints are detected and described once (SIFT by
-default, ORB for the fast preset) and given a disparity (dense SGBM map by default, sparse
-row matching for the fast preset), hence a 3-D point in cam0 at ``t``. For each pair
-``(t, t+1)``:
+For each frame ``t`` the left image's keypoints are detected and described once (SIFT for
+``VoParams()``, ORB for the fast preset), or tracked from ``t-1`` by pyramidal Lucas-Kanade
+with re-detection of Shi-Tomasi corners (``detector="klt"``, the KLT preset, as VISO2 and
+VINS-Fusion), and given a disparity (dense SGBM map, sparse row matching for the fast
+preset, Lucas-Kanade into the right image for the KLT preset), hence a 3-D point in cam0 at
+``t``. For each pair ``(t, t+1)``:
 
 1. match the descriptors of the keypoints at ``t`` that have a usable 3-D point to those at
    ``t+1`` (Lowe's ratio test, optionally mutual best): against all keypoints, or (fast
    preset, ``guided_radius_px > 0``) only against those within a window around the point's
    projection by the previous relative motion (constant velocity, as ORB-SLAM's tracking),
-   falling back to all keypoints when that fails;
+   falling back to all keypoints when that fails; KLT keypoints are matched by track id;
 2. 3-D points at ``t`` with a valid depth in ``[min_depth_m, max_depth_m]`` and their matched
    2-D keypoints at ``t+1`` go to ``cv2.solvePnPRansac`` with P3P hypotheses (4 points per
    hypothesis) and inliers by reprojection error: this gives ``T_curr_prev``;
@@ -30,14 +32,13 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Literal
+from typing import Literal, Protocol
 
 import cv2
 import numpy as np
 
 from odofuse.core.geometry import chain_relative, inv_T, make_T
 from odofuse.core.types import StereoCalib
-from odofuse.data.sequence import StereoFrames
 from odofuse.errors import ConfigError, VisionError
 from odofuse.vision._features import (
     Features,
@@ -46,6 +47,7 @@ from odofuse.vision._features import (
     make_detector,
     match,
     match_guided,
+    match_ids,
 )
 from odofuse.vision._stereo_ba import StereoObs, refine_stereo_ba, triangulate_rectified
 from odofuse.vision.depth import DepthParams, keypoint_disparity_px
@@ -69,7 +71,9 @@ class VoParams:
 
     Attributes
     ----------
-    detector : ``"sift"`` (default) or ``"orb"``.
+    detector : ``"sift"`` (default), ``"orb"`` or ``"klt"`` (Lucas-Kanade tracking with
+        Shi-Tomasi re-detection, :class:`odofuse.vision._features.KltTracker`; pair with
+        ``depth.method="lk"``).
     n_features : most keypoints kept per image (0: all, SIFT only).
     ratio : Lowe's ratio test threshold (best / second-best distance).
     mutual : keep a match only when it is also the best match backwards.
@@ -104,9 +108,12 @@ class VoParams:
     guided_min_inliers : see ``guided_radius_px``.
     max_descriptor_distance : guided matching rejects a best match farther than this
         (Hamming bits for ORB, L2 for SIFT); ``None`` (default): no limit.
+    klt_min_distance_px, klt_quality, klt_win_px, klt_levels, klt_fb_max_px : KLT tracker
+        settings: smallest distance between keypoints (px), Shi-Tomasi quality level, LK
+        window side (px), pyramid levels, largest forward-backward error (px).
     """
 
-    detector: Literal["sift", "orb"] = "sift"
+    detector: Literal["sift", "orb", "klt"] = "sift"
     n_features: int = 3000
     ratio: float = 0.8
     mutual: bool = True
@@ -129,16 +136,26 @@ class VoParams:
     guided_radius_px: float = 0.0
     guided_min_inliers: int = 30
     max_descriptor_distance: float | None = None
+    klt_min_distance_px: float = 10.0
+    klt_quality: float = 0.001
+    klt_win_px: int = 21
+    klt_levels: int = 3
+    klt_fb_max_px: float = 0.5
 
     def __post_init__(self) -> None:
-        if self.detector not in ("sift", "orb"):
-            raise ConfigError(f"vo.detector: unknown {self.detector!r} (sift, orb)")
+        if self.detector not in ("sift", "orb", "klt"):
+            raise ConfigError(f"vo.detector: unknown {self.detector!r} (sift, orb, klt)")
         if self.pnp not in _PNP_FLAGS:
             raise ConfigError(f"vo.pnp: unknown {self.pnp!r} ({', '.join(_PNP_FLAGS)})")
         if self.refine not in ("none", "lm", "stereo_ba"):
             raise ConfigError(f"vo.refine: unknown {self.refine!r} (none, lm, stereo_ba)")
-        if self.n_features < 0 or (self.detector == "orb" and self.n_features == 0):
+        if self.n_features < 0 or (self.detector != "sift" and self.n_features == 0):
             raise ConfigError(f"vo.n_features: must be > 0 (>= 0 for SIFT), got {self.n_features}")
+        if self.klt_win_px < 3 or self.klt_levels < 0 or not self.klt_fb_max_px > 0 or \
+                not 0 < self.klt_quality < 1 or self.klt_min_distance_px < 1:
+            raise ConfigError("vo.klt_*: need klt_win_px >= 3, klt_levels >= 0, "
+                              "klt_fb_max_px > 0, 0 < klt_quality < 1, "
+                              "klt_min_distance_px >= 1")
         if not 0.0 < self.ratio <= 1.0:
             raise ConfigError(f"vo.ratio: must be in (0, 1], got {self.ratio}")
         if not 0.0 < self.confidence < 1.0:
@@ -178,6 +195,24 @@ class VoParams:
         the constant-velocity projection within 20 px, LM refinement."""
         return cls(detector="orb", n_features=3000, ratio=0.8, mutual=False,
                    max_depth_baselines=60.0, guided_radius_px=20.0)
+
+    @classmethod
+    def klt(cls) -> VoParams:
+        """The KLT preset (pair with :meth:`DepthParams.lk`): up to 1500 keypoints 15 px
+        apart tracked by Lucas-Kanade (11 px window) with Shi-Tomasi re-detection, matched by
+        track id, P3P-RANSAC, LM refinement (on KITTI 06 LM beat the stereo BA here)."""
+        return cls(detector="klt", n_features=1500, klt_min_distance_px=15.0, klt_win_px=11,
+                   refine="lm")
+
+    def klt_options(self) -> dict[str, float]:
+        """Keyword arguments of :class:`odofuse.vision._features.KltTracker`."""
+        return {"min_distance_px": self.klt_min_distance_px, "quality": self.klt_quality,
+                "win_px": self.klt_win_px, "levels": self.klt_levels,
+                "fb_max_px": self.klt_fb_max_px}
+
+    def make_detector(self) -> object:
+        """A fresh detector (or KLT tracker) for these settings."""
+        return make_detector(self.detector, self.n_features, **self.klt_options())
 
     def with_(self, **changes: object) -> VoParams:
         """A copy with some fields changed (validated)."""
@@ -253,13 +288,17 @@ def frame_features(left: np.ndarray, right: np.ndarray, calib: StereoCalib, vo: 
                    depth: DepthParams, detector: cv2.Feature2D | None = None) -> FrameFeatures:
     """Detect, describe and triangulate the left keypoints of one stereo pair.
 
-    With sparse depth the right image's keypoints are detected too and matched along the row.
+    With sparse depth the right image's keypoints are detected too and matched along the row
+    (KLT keypoints, which have no descriptors, by the NCC row search). With ``"lk"`` depth the
+    left keypoints are tracked into the right image.
     """
-    det = detector if detector is not None else make_detector(vo.detector, vo.n_features)
+    det = detector if detector is not None else vo.make_detector()
     feats = detect(left, det, vo.detector, vo.bucket_cell_px, vo.bucket_per_cell)
     if len(feats) == 0:
         disp = np.zeros(0)
-    elif depth.method == "sparse":
+    elif depth.method == "lk":
+        disp = keypoint_disparity_px(left, right, feats.uv_px, depth)
+    elif depth.method == "sparse" and vo.detector != "klt":
         right_feats = detect(right, det, vo.detector)
         disp = keypoint_disparity_px(left, right, feats.uv_px, depth, feats.desc,
                                      right_feats.uv_px, right_feats.desc)
@@ -329,6 +368,9 @@ def _match_pair(prev: FrameFeatures, curr: FrameFeatures, usable: np.ndarray,
     """
     idx = np.flatnonzero(usable)
     binary = vo.detector == "orb"
+    if vo.detector == "klt":
+        ab = match_ids(prev.feats.desc[idx], curr.feats.desc)
+        return np.column_stack([idx[ab[:, 0]], ab[:, 1]]) if len(ab) else ab
     if T_prev_curr_guess is not None:
         T_cp = inv_T(T_prev_curr_guess)
         p = prev.p_cam0_m[idx] @ T_cp[:3, :3].T + T_cp[:3, 3]
@@ -392,7 +434,17 @@ def _estimate_pair(prev: FrameFeatures, curr: FrameFeatures, calib: StereoCalib,
     return _PairEstimate(T_pc, n_matches, len(inl), rms)
 
 
-def run_vo(frames: StereoFrames, calib: StereoCalib, vo: VoParams, depth: DepthParams,
+class StereoPairs(Protocol):
+    """What :func:`run_vo` reads: ``len(frames)`` and ``frames.pair(i) -> (left, right)``
+    uint8 images (e.g. :class:`odofuse.data.sequence.StereoFrames`; vision does not import
+    the data layer, which imports vision for image I/O and rendering)."""
+
+    def __len__(self) -> int: ...
+
+    def pair(self, i: int) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+def run_vo(frames: StereoPairs, calib: StereoCalib, vo: VoParams, depth: DepthParams,
            progress: Callable[[int], None] | None = None) -> VoResult:
     """Stereo VO over all frames (see the module docstring).
 
@@ -408,7 +460,7 @@ def run_vo(frames: StereoFrames, calib: StereoCalib, vo: VoParams, depth: DepthP
     :class:`VoResult` with N-1 relative poses; failed pairs carry the previous motion
     (identity before the first success).
     """
-    det = make_detector(vo.detector, vo.n_features)
+    det = vo.make_detector()
 
     def features(i: int, detector: cv2.Feature2D | None = det) -> FrameFeatures:
         left, right = frames.pair(i)
@@ -434,7 +486,7 @@ def run_vo_on_features(n: int, features: Callable[..., FrameFeatures], calib: St
     """
     if n < 2:
         raise VisionError(f"run_vo: need at least 2 frames, got {n}")
-    det = make_detector(vo.detector, vo.n_features)
+    det = vo.make_detector()
     T_rel = np.empty((n - 1, 4, 4))
     n_matches = np.zeros(n - 1, dtype=int)
     n_inliers = np.zeros(n - 1, dtype=int)

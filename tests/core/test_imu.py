@@ -393,3 +393,58 @@ def test_drive_0020_starts_moving_and_uses_gps(kitti_root) -> None:
     for r in (r_gps, r_gt):
         assert error_at_m(r.trajectory, d.ground_truth, 5.0) < 15.0
         assert error_at_m(r.trajectory, d.ground_truth, 10.0) < 40.0
+
+
+# --- in-motion alignment --------------------------------------------------------------------
+
+
+def _accelerating_drive(rng: np.random.Generator, roll=0.02, pitch=-0.03, yaw=0.7,
+                        v0_mps=7.0, accel_mps2=1.0, n=200, gps_sigma_m=1.5):
+    """Straight, flat road; the car starts at ``v0_mps`` and accelerates at ``accel_mps2``.
+
+    The IMU sits on the car with a known roll/pitch/yaw (constant); its readings are exact,
+    the GPS fixes carry white noise of ``gps_sigma_m`` per axis.
+    """
+    t = np.arange(n) * 0.1
+    R = rot_from_rpy(roll, pitch, yaw)[0]
+    u = np.array([np.cos(yaw), np.sin(yaw), 0.0])  # direction of travel (level frame)
+    p = np.outer(v0_mps * t + 0.5 * accel_mps2 * t**2, u)
+    f = np.tile(R.T @ (accel_mps2 * u + G * E_UP), (n, 1))
+    imu = ImuSamples(t, f, np.zeros((n, 3)))
+    noisy = p + rng.standard_normal((n, 3)) * gps_sigma_m
+    gps = GpsFixes(t, np.tile([49.0, 8.4, 100.0], (n, 1)), noisy)
+    return imu, gps, R, v0_mps * u
+
+
+def test_in_motion_alignment_recovers_roll_pitch() -> None:
+    imu, gps, R, v0 = _accelerating_drive(np.random.default_rng(7))
+    init = initial_state(imu, ImuParams(), gps=gps)
+    assert "in-motion alignment" in init.detail
+    rp_true = rpy_from_rot(R)[0, :2]
+    err = np.abs(rpy_from_rot(init.R_level_imu)[0, :2] - rp_true)
+    assert err.max() < np.radians(0.3), np.degrees(err)
+    assert np.linalg.norm(init.v_level_mps - v0) < 0.3
+    assert abs(wrap_angle(rpy_from_rot(init.R_level_imu)[0, 2] - 0.7)) < np.radians(2)
+    assert init.yaw_sigma_rad is not None and init.yaw_sigma_rad < np.radians(2)
+    # levelling alone reads the 1 m/s^2 acceleration as a 5.8 deg pitch-up
+    lev = initial_state(imu, ImuParams(motion_align=False), gps=gps)
+    assert abs(rpy_from_rot(lev.R_level_imu)[0, 1] - rp_true[1]) > np.radians(4)
+    # and dead reckoning from the aligned start does not leak gravity
+    params = ImuParams()
+    dr = dead_reckon(imu, init, np.zeros(3), np.zeros(3), params)
+    truth = np.outer(7.0 * imu.t_s + 0.5 * imu.t_s**2, [np.cos(0.7), np.sin(0.7), 0.0])
+    assert np.linalg.norm(dr.p_world_m[-1] - truth[-1]) < 3.0  # 20 s, 280 m
+
+
+def test_in_motion_alignment_is_seeded_and_keeps_a_standing_start() -> None:
+    imu_a, gps_a = _accelerating_drive(np.random.default_rng(3))[:2]
+    imu_b, gps_b = _accelerating_drive(np.random.default_rng(3))[:2]
+    a = initial_state(imu_a, ImuParams(), gps=gps_a)
+    b = initial_state(imu_b, ImuParams(), gps=gps_b)
+    np.testing.assert_array_equal(a.R_level_imu, b.R_level_imu)
+    # a short drive that barely moves: the prior keeps the levelling (no noise fitted in)
+    imu, gps, R, _ = _accelerating_drive(np.random.default_rng(4), v0_mps=0.1,
+                                         accel_mps2=0.0, n=35)
+    init = initial_state(imu, ImuParams(), gps=gps)
+    err = np.abs(rpy_from_rot(init.R_level_imu)[0, :2] - rpy_from_rot(R)[0, :2])
+    assert err.max() < np.radians(0.5), np.degrees(err)

@@ -212,3 +212,124 @@ def test_one_particle_zero_noise_is_dead_reckoning() -> None:
         track.append(filt.estimate())
     expected = np.vstack([np.zeros(3), np.cumsum(increments, axis=0)])
     np.testing.assert_allclose(np.array(track), expected, atol=1e-12)
+
+
+# --------------------------------------------------------------------------------------
+# Reference implementation: the filter step as it was before the speed work (issue 12,
+# item 5), kept verbatim here so that the optimised functions can be pinned against it.
+def _ref_predict(particles, motion, noise_std, rng):
+    std = np.broadcast_to(np.asarray(noise_std, dtype=float), (particles.shape[1],))
+    if not np.any(std > 0):
+        return particles + motion
+    out = rng.standard_normal(particles.shape)
+    out *= std
+    out += particles
+    out += motion
+    return out
+
+
+def _ref_log_likelihood(particles, z, sigma):
+    z = np.asarray(z, dtype=float)
+    sig = np.broadcast_to(np.asarray(sigma, dtype=float), z.shape)
+    use = np.isfinite(z)
+    if not np.any(use):
+        return np.zeros(len(particles))
+    if np.all(use):
+        r = particles - z
+        r /= sig
+    else:
+        r = (particles[:, use] - z[use]) / sig[use]
+    const = -0.5 * use.sum() * np.log(2.0 * np.pi) - np.log(sig[use]).sum()
+    return const - 0.5 * np.einsum("ij,ij->i", r, r)
+
+
+def _ref_normalise(log_w):
+    log_w = np.asarray(log_w, dtype=float)
+    finite = np.isfinite(log_w)
+    if not np.any(finite):
+        return np.full(len(log_w), 1.0 / len(log_w))
+    w = np.exp(np.where(finite, log_w - log_w[finite].max(), -np.inf))
+    return w / w.sum()
+
+
+def _ref_cumsum(weights):
+    c = np.cumsum(weights)
+    c /= c[-1]
+    c[-1] = 1.0
+    return c
+
+
+def _ref_systematic(weights, rng):
+    n = len(weights)
+    u = rng.random()
+    below = np.clip(np.ceil(_ref_cumsum(weights) * n - u), 0, n).astype(np.int64)
+    below[-1] = n
+    return np.repeat(np.arange(n), np.diff(below, prepend=0))
+
+
+def _ref_stratified(weights, rng):
+    n = len(weights)
+    return np.searchsorted(_ref_cumsum(weights), (rng.random(n) + np.arange(n)) / n,
+                           side="right")
+
+
+def _ref_multinomial(weights, rng):
+    return np.searchsorted(_ref_cumsum(weights), rng.random(len(weights)), side="right")
+
+
+def _ref_residual(weights, rng):
+    w = np.asarray(weights, dtype=float)
+    n = len(w)
+    copies = np.floor(n * w).astype(np.int64)
+    det = np.repeat(np.arange(n), copies)
+    k = n - len(det)
+    if k == 0:
+        return det
+    rest = np.searchsorted(_ref_cumsum(n * w - copies), rng.random(k), side="right")
+    return np.concatenate([det, rest])
+
+
+REF_RESAMPLERS = {"systematic": _ref_systematic, "stratified": _ref_stratified,
+                  "residual": _ref_residual, "multinomial": _ref_multinomial}
+
+
+def reference_step(x, w, motion, z, noise_std, sigma, rng, method="systematic",
+                   ess_threshold=1.0):
+    """One predict / weight / resample / estimate step of the reference implementation."""
+    x = _ref_predict(x, motion, noise_std, rng)
+    w = _ref_normalise(np.log(w) + _ref_log_likelihood(x, z, sigma))
+    n = len(w)
+    if not (ess_threshold < 1.0 and 1.0 / np.dot(w, w) >= ess_threshold * n):
+        x, w = np.take(x, REF_RESAMPLERS[method](w, rng), axis=0), np.full(n, 1.0 / n)
+    return x, w, w @ x
+
+
+def optimised_step(x, w, motion, z, noise_std, sigma, rng, method="systematic",
+                   ess_threshold=1.0):
+    """The same step with the library's functions."""
+    x = pf.predict(x, motion, noise_std, rng)
+    w = pf.normalise_log_weights(np.log(w) + pf.log_likelihood_gaussian(x, z, sigma))
+    x, w, _ = pf.resample_if_needed(x, w, rng, method, ess_threshold)
+    return x, w, pf.estimate_mean(x, w)
+
+
+@pytest.mark.parametrize("method", sorted(REF_RESAMPLERS))
+@pytest.mark.parametrize("noise_std", [0.1, np.array([0.1, 0.2, 0.05])])
+def test_same_seed_matches_reference_implementation(method, noise_std) -> None:
+    """Same seed: the optimised filter step reproduces the reference to 1e-12 (10^4
+    particles, 40 steps, partial measurements included), the same resampled indexes."""
+    data = np.random.default_rng(3)
+    x0 = data.normal(size=(10_000, 3))
+    motion = np.array([1.0, 0.1, 0.0])
+    zs = data.normal(size=(40, 3)) + np.arange(40)[:, None] * motion
+    zs[7, 1] = np.nan  # a measurement with a missing component
+    xa, wa, ra = x0.copy(), np.full(len(x0), 1e-4), np.random.default_rng(5)
+    xb, wb, rb = x0.copy(), np.full(len(x0), 1e-4), np.random.default_rng(5)
+    thr = 0.5 if method == "stratified" else 1.0
+    for z in zs:
+        xa, wa, ma = reference_step(xa, wa, motion, z, noise_std, 0.5, ra, method, thr)
+        xb, wb, mb = optimised_step(xb, wb, motion, z, noise_std, 0.5, rb, method, thr)
+        np.testing.assert_allclose(xb, xa, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(wb, wa, rtol=1e-12, atol=0)
+        np.testing.assert_allclose(mb, ma, rtol=0, atol=1e-12)
+    assert ra.random() == rb.random()  # the same number of draws

@@ -25,9 +25,7 @@ TINY = [
     "dataset.synthetic.cy_px=59.5",
     "dataset.synthetic.texture_size_px=512",
     "dataset.synthetic.rest_start_s=1.0",
-    "fusion.cascade.position_stages.0.particles=200",
-    "fusion.cascade.position_stages.1.particles=200",
-    "fusion.cascade.orientation_stages.0.particles=200",
+    "fusion.particles=200",  # every cascade stage; the other estimators ignore it
     "runtime.progress=false",
 ]
 

@@ -87,7 +87,7 @@ def test_run_folder_contract(shared_cache: Path, tmp_path: Path) -> None:
     for model in doc["models"]:
         kitti = read_kitti_poses(tmp_path / "trajectories" / f"{model}.kitti.txt")
         tum = read_tum(tmp_path / "trajectories" / f"{model}.tum.txt")
-        assert len(kitti) == len(tum) and len(kitti) <= len(gt)
+        assert len(kitti) == len(tum) == len(gt)  # a KITTI file has one pose per frame
         np.testing.assert_allclose(tum.p_world_m, kitti[:, :3, 3], atol=1e-9)
         assert tum.t_s[0] >= 0 and np.all(np.diff(tum.t_s) > 0)
     # cam0 in the first cam0 frame: the ground truth starts at the identity
@@ -95,6 +95,19 @@ def test_run_folder_contract(shared_cache: Path, tmp_path: Path) -> None:
     vision = read_kitti_poses(tmp_path / "trajectories" / "vision.kitti.txt")
     np.testing.assert_allclose(vision[0], np.eye(4), atol=1e-9)
     assert not list(tmp_path.glob(".partial-*"))
+
+
+def test_model_with_gaps_is_written_as_tum_only(shared_cache: Path, tmp_path: Path) -> None:
+    """GPS alone has no pose inside an outage: no KITTI file (line k = frame k) for it."""
+    run_and_write(compose_plain(shared_cache, ["sensors=imu_gps", "gps.outages_s=[[2,3]]"]),
+                  tmp_path)
+    traj = tmp_path / "trajectories"
+    n_frames = len(read_tum(traj / "imu.tum.txt"))
+    gps = read_tum(traj / "gps.tum.txt")
+    assert 0 < len(gps) < n_frames
+    assert not (traj / "gps.kitti.txt").exists()
+    for model in ("imu", "imu_gps", "ground_truth"):
+        assert len(read_kitti_poses(traj / f"{model}.kitti.txt")) == n_frames
 
 
 def test_report_mode_rebuilds_from_cache_only(shared_cache: Path, tmp_path: Path,
@@ -211,3 +224,20 @@ def test_sweep_report_mode_recomputes_nothing(tmp_path: Path) -> None:
     for job in sweep.glob("*/steps.json"):
         caches = {r["cache"] for r in json.loads(job.read_text())}
         assert caches <= {"hit", "uncached"}
+
+
+def test_cli_conventions_job_name_streams_and_one_error(tmp_path: Path) -> None:
+    res = _cli(["--help"], tmp_path)
+    assert res.returncode == 0 and res.stdout.startswith("odofuse: car odometry")
+    run_dir = tmp_path / "run"
+    res = _cli([*TINY, "sensors=imu_gps", f"hydra.run.dir={run_dir}"], tmp_path)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert (run_dir / "odofuse.log").is_file() and not list(run_dir.glob("__main__*.log"))
+    assert "running step" in res.stderr and "running step" not in res.stdout  # logs: stderr
+    assert "Standard metrics" in res.stdout and "Standard metrics" not in res.stderr
+    assert "running step" in (run_dir / "odofuse.log").read_text()
+    res = _cli([*TINY, "sensors=imu_gps", "fusion.particles=0",
+                f"hydra.run.dir={tmp_path / 'bad'}"], tmp_path)
+    assert res.returncode == 2
+    assert res.stderr.count("fusion.particles") == 1, res.stderr  # reported once
+    assert res.stdout == ""

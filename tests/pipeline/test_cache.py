@@ -134,3 +134,26 @@ def test_artefact_keeps_dict_order(tmp_path: Path) -> None:
     save_artefact(tmp_path, {"zeta": 1, "alpha": {"z": 1, "a": 2}})
     back = load_artefact(tmp_path)
     assert list(back) == ["zeta", "alpha"] and list(back["alpha"]) == ["z", "a"]
+
+
+def test_concurrent_jobs_compute_an_entry_once(tmp_path: Path) -> None:
+    """Two processes that want the same entry: the second waits for the first's lock, then
+    finds the entry in the cache instead of computing it again."""
+    script = textwrap.dedent(f"""
+        import sys, time
+        from pathlib import Path
+        from odofuse.pipeline.cache import Cache
+        cache = Cache(Path({str(tmp_path)!r}))
+        with cache.computing("fusion", "cd" * 32):
+            if cache.load("fusion", "cd" * 32) is None:
+                print("COMPUTING", flush=True)
+                time.sleep(1.5)
+                cache.store("fusion", "cd" * 32, {{"x": 1}}, meta={{}})
+            else:
+                print("HIT", flush=True)
+    """)
+    procs = [subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    outs = sorted(p.communicate(timeout=60)[0].strip() for p in procs)
+    assert outs == ["COMPUTING", "HIT"]
+    assert Cache(tmp_path).load("fusion", "cd" * 32)[0] == {"x": 1}

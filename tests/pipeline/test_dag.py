@@ -20,13 +20,16 @@ def test_declared_pipeline_order() -> None:
 
 @pytest.mark.parametrize(
     ("sensors", "absent"),
-    [(["imu", "gps"], {"depth", "vo"}), (["vision"], {"imu"}), (["gps"], {"depth", "vo", "imu"}),
+    [(["imu", "gps"], {"depth", "vo"}), (["vision"], {"imu", "gps"}),
+     (["gps"], {"depth", "vo", "imu"}), (["imu"], {"depth", "vo"}),
      (["vision", "imu", "gps"], set())],
 )
 def test_sensor_set_prunes(sensors: list[str], absent: set[str]) -> None:
     active = set(load_dag().active(sensors, ["report"]))
     assert not (active & absent)
-    assert {"dataset", "gps", "calibration", "fusion", "metrics", "report"} <= active
+    assert {"dataset", "calibration", "fusion", "metrics", "report"} <= active
+    # the gps step runs for GPS, and for the IMU's initial position and heading
+    assert ("gps" in active) == bool({"gps", "imu"} & set(sensors))
 
 
 def test_malformed_declaration(tmp_path: Path) -> None:

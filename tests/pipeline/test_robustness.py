@@ -217,7 +217,9 @@ def test_cli_bad_input_exits_non_zero_naming_the_file(tiny_drive: Path, tmp_path
          f"hydra.run.dir={run_dir}"],
         cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode != 0
-    assert "odofuse: error:" in proc.stderr and str(rec) in proc.stderr, proc.stderr[-2000:]
+    assert "odofuse: ERROR:" in proc.stderr and str(rec) in proc.stderr, proc.stderr[-2000:]
+    assert proc.stderr.count(str(rec)) == 1, proc.stderr[-2000:]  # reported once
+    assert str(rec) not in proc.stdout  # stdout carries results only
     _assert_nothing_half_written(run_dir, tmp_path / "out" / "cache")
 
 

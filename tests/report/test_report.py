@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import html as html_lib
 import re
 import shutil
 import subprocess
@@ -249,3 +250,89 @@ def test_report_html_renders_in_headless_chromium(
     colours = len(np.unique(img.reshape(-1, 3)[::7], axis=0))
     assert non_white > 0.05, f"only {non_white:.1%} non-white pixels"
     assert colours > 200, f"only {colours} distinct colours"
+
+
+def _swept_estimators_table() -> pd.DataFrame:
+    """A ``-m fusion=joint,ekf,cascade`` sweep with long constant overrides."""
+    metrics = _fake_run(60, seed=4)["metrics"]
+    rows = []
+    for j, (est, factor) in enumerate((("joint", 1.0), ("ekf", 1.3), ("cascade", 2.0))):
+        for model, m in metrics.items():
+            rows.append({
+                "job": str(j),
+                "paths.cache_dir": "/home/someone/projects/odometry/outputs/cache-shared",
+                "dataset.synthetic.image_width_px": "1226",
+                "dataset.synthetic.image_height_px": "370",
+                "dataset.synthetic.n_frames": "300",
+                "gps.sigma_m": "1.5",
+                "fusion": est,
+                "model": model,
+                **{k: v * factor for k, v in m.items()},
+            })
+    return pd.DataFrame(rows)
+
+
+def test_sweep_summary_shows_what_varies(tmp_path: Path) -> None:
+    from odofuse.report.sweep_report import _label, split_overrides
+
+    table = _swept_estimators_table()
+    swept, constant = split_overrides(table)
+    assert swept == ["fusion"]
+    assert constant["gps.sigma_m"] == "1.5" and "paths.cache_dir" in constant
+    labels = set(_label(table))
+    assert labels == {"0 (fusion=joint)", "1 (fusion=ekf)", "2 (fusion=cascade)"}
+    out = write_sweep_report(tmp_path, table, "sweep")
+    md = out["summary.md"].read_text()
+    header = next(ln for ln in md.splitlines() if ln.startswith("| job"))
+    assert header.startswith("| job | fusion | model |")
+    assert "cache_dir" not in header and "image_width_px" not in header
+    assert md.count("paths.cache_dir") == 1  # constants listed once, above the table
+    assert md.index("Same in every job") < md.index("| job")
+
+
+_PROBE = """<script>
+window.addEventListener('load', () => {
+  const out = [];
+  for (const td of document.querySelectorAll('td')) {
+    const text = td.textContent.trim();
+    if (['joint', 'ekf', 'cascade'].includes(text)) {
+      const r = td.getBoundingClientRect();
+      out.push([text, r.left, r.top, r.right, r.bottom]);
+    }
+  }
+  const pre = document.createElement('pre');
+  pre.id = 'probe';
+  pre.textContent = JSON.stringify({w: window.innerWidth, h: window.innerHeight, cells: out});
+  document.body.appendChild(pre);
+});
+</script>"""
+
+
+@pytest.mark.slow
+def test_sweep_summary_swept_values_on_the_first_screen(tmp_path: Path) -> None:
+    import json
+
+    exe = _chromium()
+    if exe is None:
+        skip_or_fail("chromium not installed (Debian: apt-get install -y chromium)")
+    page = write_sweep_report(tmp_path, _swept_estimators_table(), "sweep")["summary.html"]
+    probe = tmp_path / "probe.html"
+    probe.write_text(page.read_text().replace("</body>", _PROBE + "</body>"))
+    common = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+              "--no-first-run", "--disable-background-networking", "--disable-component-update",
+              "--disable-sync", "--hide-scrollbars", f"--user-data-dir={tmp_path / 'profile'}",
+              "--window-size=1280,800"]
+    shot = tmp_path / "first_screen.png"
+    subprocess.run([*common, f"--screenshot={shot}", page.resolve().as_uri()],
+                   capture_output=True, timeout=120, check=False)
+    assert shot.is_file(), "chromium wrote no screenshot"
+    dom = subprocess.run([*common, "--virtual-time-budget=5000", "--dump-dom",
+                          probe.resolve().as_uri()], capture_output=True, text=True,
+                         timeout=120, check=False).stdout
+    found = re.search(r'<pre id="probe">(.*?)</pre>', dom, re.S)
+    assert found, dom[-2000:]
+    doc = json.loads(html_lib.unescape(found.group(1)))
+    seen = {text for text, left, top, right, bottom in doc["cells"]
+            if left >= 0 and top >= 0 and right <= doc["w"] and bottom <= doc["h"]}
+    # every swept value has a cell within the first 1280x800 screen
+    assert seen == {"joint", "ekf", "cascade"}, doc

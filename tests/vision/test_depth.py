@@ -93,3 +93,22 @@ def test_row_match_with_descriptors() -> None:
     ok = np.isfinite(d)
     assert ok.mean() > 0.8
     np.testing.assert_allclose(d[ok], 7.0, atol=0.15)
+
+
+def test_lk_disparity_recovers_shift_and_rejects_out_of_range() -> None:
+    from odofuse.vision.depth import lk_disparity_px
+
+    left, right = _textured_pair(11, seed=4)
+    rng = np.random.default_rng(5)
+    uv = np.column_stack([rng.uniform(40, 350, 40), rng.uniform(20, 100, 40)])
+    d = lk_disparity_px(left, right, uv, DepthParams.lk())
+    ok = np.isfinite(d)
+    assert ok.mean() > 0.8
+    np.testing.assert_allclose(d[ok], 11.0, atol=0.1)
+    # a disparity range that excludes 11 px rejects every match
+    assert np.isnan(lk_disparity_px(left, right, uv, DepthParams.lk().with_(
+        num_disparities=16, min_disparity=16))).all()
+    with pytest.raises(ConfigError):
+        DepthParams(lk_fb_max_px=0.0)
+    with pytest.raises(ConfigError):
+        disparity_px(left, right, DepthParams.lk())

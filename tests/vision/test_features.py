@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -151,3 +152,32 @@ def test_ncc_matches_zero_mean_definition() -> None:
     got = _ncc(pl, pr)
     np.testing.assert_allclose(got, want, atol=1e-9)
     assert np.all(got[:, 2] > 0.99)
+
+
+def test_klt_tracker_keeps_ids_of_tracked_points() -> None:
+    from odofuse.vision._features import KltTracker, match_ids
+
+    rng = np.random.default_rng(0)
+    base = rng.integers(0, 256, size=(200, 420)).astype(np.float32)
+    base = cv2.GaussianBlur(base, (0, 0), 1.5)
+    img0 = np.clip(base[:, 10:410], 0, 255).astype(np.uint8)
+    img1 = np.clip(base[:, 7:407], 0, 255).astype(np.uint8)  # content moves 3 px right
+    trk = KltTracker(n_features=300, min_distance_px=8.0, win_px=11, levels=2)
+    f0 = trk.track(img0)
+    f1 = trk.track(img1)
+    assert 100 < len(f0) <= 300 and len(f1) <= 300
+    ab = match_ids(f0.desc, f1.desc)
+    assert len(ab) > 0.8 * len(f0)
+    flow = f1.uv_px[ab[:, 1]] - f0.uv_px[ab[:, 0]]
+    np.testing.assert_allclose(flow, np.broadcast_to([3.0, 0.0], flow.shape), atol=0.1)
+    new = np.setdiff1d(f1.desc[:, 0], f0.desc[:, 0])
+    assert np.all(new > f0.desc.max())  # re-detected corners get fresh ids
+    trk.reset()
+    assert np.intersect1d(trk.track(img1).desc, f1.desc).size == 0
+
+
+def test_match_ids() -> None:
+    from odofuse.vision._features import match_ids
+
+    ab = match_ids(np.array([[5], [2], [9]]), np.array([[9], [1], [5]]))
+    np.testing.assert_array_equal(ab, [[0, 2], [2, 0]])

@@ -188,3 +188,26 @@ def test_fast_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
     assert res.n_failed == 0
     assert rmse_m <= 0.3, rmse_m
     assert drift <= 0.01, drift
+
+
+def test_klt_params_validation() -> None:
+    with pytest.raises(ConfigError):
+        VoParams(detector="klt", klt_fb_max_px=0.0)
+    with pytest.raises(ConfigError):
+        VoParams(detector="klt", n_features=0)
+    assert VoParams.klt().detector == "klt" and DepthParams.lk().method == "lk"
+
+
+@pytest.mark.kitti
+def test_klt_vo_on_kitti06(kitti_root: Path) -> None:
+    """The KLT preset on KITTI 06 frames 0-50; bounds about 1.25x what it measured (RMSE
+    0.259 m, end drift 0.59 %)."""
+    import cv2
+
+    cv2.setNumThreads(2)
+    frames, calib, T_gt = _kitti_frames(kitti_root, 50)
+    res = run_vo(frames, calib, VoParams.klt(), DepthParams.lk())
+    rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
+    assert res.n_failed == 0
+    assert rmse_m <= 0.33, rmse_m
+    assert drift <= 0.0074, drift

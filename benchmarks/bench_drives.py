@@ -1,0 +1,155 @@
+"""IMU+GPS against GPS alone on every KITTI raw drive with OXTS under a root (issue 11 item 5).
+
+For each ``<root>/<date>/<date>_drive_<drive>_sync/oxts`` it runs the library pipeline
+in-process (``sensors=imu_gps gps.sigma_m=1.5 seed=0``, default estimator ``fusion=joint``,
+the same settings for every drive) up to the ``metrics`` step and prints a table:
+
+    drive | records | GPS 2-D RMSE | IMU+GPS 2-D RMSE | ratio | worst truth pos_accuracy
+
+with the 2-D RMSE of ``metrics.json`` (``ate_rmse_2d_m``: horizontal error, no alignment;
+GPS-aided models are absolute), and the aggregate rows: median IMU+GPS RMSE, median and
+worst ratio, the number of drives whose ratio exceeds 0.5. ``pos_accuracy`` is the OXTS's
+own position accuracy (m); a large value means the "ground truth" itself is poor there.
+
+    python benchmarks/bench_drives.py                      # ../shared/data/kitti/raw
+    python benchmarks/bench_drives.py --root R --jobs 2 --only 2011_09_26
+    python benchmarks/bench_drives.py --extra imu.level_window_s=3   # same override everywhere
+
+Every run gets a fresh cache folder unless ``--cache-dir`` is given (the step cache keys
+do not see code edits, so a shared cache would hide them while developing).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+
+def find_drives(root: Path) -> list[tuple[str, str]]:
+    """(date, drive) of every ``<date>/<date>_drive_<drive>_sync`` with an ``oxts`` folder."""
+    out = []
+    for date_dir in sorted(p for p in Path(root).iterdir() if p.is_dir()):
+        for d in sorted(date_dir.glob(f"{date_dir.name}_drive_*_sync")):
+            if (d / "oxts" / "data").is_dir():
+                out.append((date_dir.name, d.name.split("_drive_")[1].split("_")[0]))
+    return out
+
+
+def compose(root: Path, date: str, drive: str, cache_dir: Path, out_dir: Path,
+            extra: list[str]) -> dict:
+    """The resolved plain config of one drive's IMU+GPS run."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from odofuse.__main__ import CONF_DIR
+    from odofuse.pipeline.config import register_configs
+
+    register_configs()
+    overrides = [
+        "dataset=kitti_raw", f"dataset.root={root}", f"dataset.date={date}",
+        f"dataset.drive={drive}", "sensors=imu_gps", "gps.sigma_m=1.5", "seed=0",
+        f"paths.output_dir={out_dir}", f"paths.cache_dir={cache_dir}",
+        "runtime.progress=false", *extra]
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR)):
+        cfg = hydra_compose("config", overrides=overrides)
+    return OmegaConf.to_container(cfg, resolve=True)
+
+
+def worst_pos_accuracy_m(root: Path, date: str, drive: str) -> float:
+    """Largest OXTS ``pos_accuracy`` (m) of the drive's real (not filled-in) records."""
+    from odofuse.io.kitti import OXTS_FIELDS, read_oxts
+
+    rec = read_oxts(Path(root) / date / f"{date}_drive_{drive}_sync" / "oxts")
+    acc = rec[:, OXTS_FIELDS.index("pos_accuracy")]
+    real = rec[:, OXTS_FIELDS.index("posmode")] >= 0
+    return float(acc[real].max()) if real.any() else float("nan")
+
+
+def run_drive(root: Path, date: str, drive: str, cache_dir: Path, out_dir: Path,
+              extra: list[str]) -> dict:
+    """One drive's row: records, both 2-D RMSEs, their ratio, worst truth pos_accuracy."""
+    import logging
+
+    logging.getLogger("odofuse").setLevel(logging.WARNING)
+    from odofuse.pipeline.app import execute
+
+    t0 = time.perf_counter()
+    plain = compose(root, date, drive, cache_dir, out_dir, extra)
+    arts, _ = execute(plain, ("metrics",))
+    models = arts["metrics"]["models"]
+    gps = models["gps"]["ate_rmse_2d_m"]
+    fused = models["imu_gps"]["ate_rmse_2d_m"]
+    return {"drive": f"{date}_{drive}", "records": len(arts["dataset"].t_s),
+            "gps_m": gps, "imu_gps_m": fused, "ratio": fused / gps,
+            "imu_m": models.get("imu", {}).get("ate_rmse_2d_m", float("nan")),
+            "pos_acc_m": worst_pos_accuracy_m(root, date, drive),
+            "rejected": models["imu_gps"].get("gps_rejected", float("nan")),
+            "seconds": time.perf_counter() - t0}
+
+
+def summarise(rows: list[dict], limit: float = 0.5) -> dict:
+    """Aggregates: median fused RMSE, median/worst ratio, count of ratios above ``limit``."""
+    ratio = np.array([r["ratio"] for r in rows])
+    fused = np.array([r["imu_gps_m"] for r in rows])
+    worst = int(np.argmax(ratio))
+    return {"n": len(rows), "median_imu_gps_m": float(np.median(fused)),
+            "median_gps_m": float(np.median([r["gps_m"] for r in rows])),
+            "median_ratio": float(np.median(ratio)), "worst_ratio": float(ratio[worst]),
+            "worst_drive": rows[worst]["drive"], "over_limit": int(np.sum(ratio > limit)),
+            "limit": limit}
+
+
+def print_table(rows: list[dict], agg: dict) -> None:
+    print("| drive | records | GPS 2-D RMSE m | IMU+GPS 2-D RMSE m | ratio | IMU alone m "
+          "| GPS rejected | worst truth pos_accuracy m |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for r in rows:
+        flag = " **>0.5**" if r["ratio"] > agg["limit"] else ""
+        print(f"| {r['drive']} | {r['records']} | {r['gps_m']:.3f} | {r['imu_gps_m']:.3f} | "
+              f"{r['ratio']:.3f}{flag} | {r['imu_m']:.2f} | {r['rejected']:.0f} | "
+              f"{r['pos_acc_m']:.2f} |")
+    print(f"| **median** ({agg['n']} drives) | | {agg['median_gps_m']:.3f} | "
+          f"{agg['median_imu_gps_m']:.3f} | {agg['median_ratio']:.3f} | | | |")
+    print(f"| **worst ratio** | {agg['worst_drive']} | | | {agg['worst_ratio']:.3f} | | | |")
+    print(f"| **drives with ratio > {agg['limit']}** | {agg['over_limit']} | | | | | | |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--root", type=Path, default=REPO.parent / "shared/data/kitti/raw")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--cache-dir", type=Path, default=None)
+    ap.add_argument("--only", default="", help="substring a drive's date_drive must contain")
+    ap.add_argument("--extra", action="append", default=[], help="Hydra override, repeatable")
+    args = ap.parse_args(argv)
+    from joblib import Parallel, delayed
+
+    drives = [d for d in find_drives(args.root) if args.only in f"{d[0]}_{d[1]}"]
+    with tempfile.TemporaryDirectory(prefix="bench_drives_") as tmp:
+        cache = args.cache_dir or Path(tmp) / "cache"
+        t0 = time.perf_counter()
+        # longest drives first: better load balance over the workers
+        order = sorted(drives, key=lambda d: -len(list(
+            (args.root / d[0] / f"{d[0]}_drive_{d[1]}_sync" / "oxts" / "data").iterdir())))
+        rows = Parallel(n_jobs=args.jobs)(
+            delayed(run_drive)(args.root, date, drive, cache, Path(tmp), args.extra)
+            for date, drive in order)
+    rows.sort(key=lambda r: r["drive"])
+    agg = summarise(rows)
+    print_table(rows, agg)
+    print(f"\n{len(rows)} drives in {time.perf_counter() - t0:.1f} s "
+          f"({args.jobs} jobs); overrides: {' '.join(args.extra) or 'none'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

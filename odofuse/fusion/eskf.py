@@ -1,0 +1,250 @@
+"""The joint filter's state: nominal state, error covariance, propagation and updates.
+
+Nominal state: ``p_level_m`` (3), ``v_level_mps`` (3), ``R_level_imu`` (3x3),
+``accel_bias_mps2`` (3), ``gyro_bias_radps`` (3), ``mount_rad`` (2: pitch and yaw of the
+vehicle's direction of travel in the IMU frame), and, with VO, a clone of the previous pose
+(``clone_p``, ``clone_R``). Error state (17, or 23 with the clone): ``[dp, dv, dtheta, dba,
+dbg, dmount, dclone_p, dclone_theta]``, attitude errors in the level frame (``R_true =
+exp(dtheta) R``). :func:`boxplus` / :func:`boxminus` map between the two; propagation
+returns its transition so that a smoother (:func:`odofuse.fusion.smoother.rts_smoother`)
+can use it. Pure numpy (Sola 2017, "Quaternion kinematics for the error-state Kalman
+filter").
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from odofuse.core.geometry import so3_exp, so3_log
+
+if TYPE_CHECKING:
+    from odofuse.fusion.joint import JointParams
+
+__all__ = ["EskfState", "boxplus", "boxminus", "N_BASE", "N_CLONE", "POS", "VEL", "ATT"]
+
+_P, _V, _TH, _BA, _BG = (slice(3 * i, 3 * i + 3) for i in range(5))
+_MT = slice(15, 17)  # mounting pitch, yaw of the vehicle frame in the IMU frame (rad)
+_CP, _CT = slice(17, 20), slice(20, 23)  # clone of the previous position, attitude
+N_BASE, N_CLONE = 17, 23
+POS, VEL, ATT = _P, _V, _TH
+"""Slices of the position, velocity and attitude errors in the error state."""
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+class EskfState:
+    """Nominal state + error covariance (17, or 23 with the pose clone)."""
+
+    def __init__(self, p_level_m: np.ndarray, v_level_mps: np.ndarray,
+                 R_level_imu: np.ndarray, sigma0: np.ndarray, params: JointParams,
+                 use_vo: bool) -> None:
+        """Start at the given pose and velocity with a diagonal error covariance.
+
+        Parameters
+        ----------
+        p_level_m, v_level_mps : (3,) initial position (m) and velocity (m/s), level frame.
+        R_level_imu : (3, 3) initial attitude. sigma0 : (17,) initial error stds in the
+            order ``[dp, dv, dtheta, dba, dbg, dmount]``.
+        params : the filter settings (noise figures, constraints' sigmas).
+        use_vo : carry a clone of the previous pose (6 more error states) for VO updates.
+        """
+        self.prm = params
+        self.p = np.asarray(p_level_m, float).copy()
+        self.v = np.asarray(v_level_mps, float).copy()
+        self.R = np.asarray(R_level_imu, float).copy()
+        self.ba = np.zeros(3)
+        self.bg = np.zeros(3)
+        self.g = np.array([0.0, 0.0, -params.gravity_mps2])
+        self.mount = np.zeros(2)
+        self.n = N_CLONE if use_vo else N_BASE
+        d = np.asarray(sigma0, float)
+        self.q_mount = np.where(d[15:17] > 0, params.mount_rw_rad**2, 0.0)
+        self.P = np.zeros((self.n, self.n))
+        self.P[:N_BASE, :N_BASE] = np.diag(d**2)
+        self.clone_p, self.clone_R = self.p.copy(), self.R.copy()
+        if use_vo:
+            self.clone_pose()
+
+    # -- propagation -------------------------------------------------------------------
+    def propagate_imu(self, f0: np.ndarray, f1: np.ndarray, w0: np.ndarray, w1: np.ndarray,
+                      dt: float) -> np.ndarray:
+        """Trapezoid step between samples (f0, w0) and (f1, w1), ``dt`` seconds apart.
+
+        Returns the (n, n) error-state transition of the step."""
+        prm = self.prm
+        wg, wa = prm.gyro_end_weight, prm.accel_end_weight
+        w = (1.0 - wg) * w0 + wg * w1 - self.bg
+        R0 = self.R
+        R1 = R0 @ so3_exp(w * dt)
+        a0 = R0 @ (f0 - self.ba) + self.g
+        a1 = R1 @ (f1 - self.ba) + self.g
+        a = (1.0 - wa) * a0 + wa * a1
+        self.p = self.p + self.v * dt + 0.5 * a * dt * dt
+        self.v = self.v + a * dt
+        Rm = 0.5 * (R0 + R1)
+        F = np.eye(self.n)
+        F[_P, _V] = np.eye(3) * dt
+        F_vth = -_skew(a - self.g) * dt
+        F[_V, _TH] = F_vth
+        F[_P, _TH] = 0.5 * F_vth * dt
+        F[_V, _BA] = -Rm * dt
+        F[_P, _BA] = -0.5 * Rm * dt * dt
+        F[_TH, _BG] = -Rm * dt
+        q = np.zeros(self.n)
+        q[_P] = prm.pos_rw_mps**2 * dt
+        q[_V] = prm.accel_noise_mps2**2 * dt
+        q[_TH] = prm.gyro_noise_radps**2 * dt
+        q[_BA] = prm.accel_bias_rw_mps2**2 * dt
+        q[_BG] = prm.gyro_bias_rw_radps**2 * dt
+        q[_MT] = self.q_mount * dt
+        self.R = R1
+        self.P = F @ self.P @ F.T + np.diag(q)
+        return F
+
+    def propagate_cv(self, dt: float) -> np.ndarray:
+        """Constant velocity, constant attitude (no IMU); returns the transition."""
+        prm = self.prm
+        self.p = self.p + self.v * dt
+        F = np.eye(self.n)
+        F[_P, _V] = np.eye(3) * dt
+        q = np.zeros(self.n)
+        q[_P] = (prm.cv_accel_sigma_mps2 * dt * dt / 2) ** 2
+        q[_V] = prm.cv_accel_sigma_mps2**2 * dt
+        q[_TH] = prm.cv_gyro_sigma_radps**2 * dt
+        q[_BA] = prm.accel_bias_rw_mps2**2 * dt
+        q[_BG] = prm.gyro_bias_rw_radps**2 * dt
+        q[_MT] = self.q_mount * dt
+        self.P = F @ self.P @ F.T + np.diag(q)
+        return F
+
+    # -- updates -----------------------------------------------------------------------
+    def update(self, r: np.ndarray, H: np.ndarray, Rm: np.ndarray, gate: float | None = None
+               ) -> tuple[bool, float]:
+        """Kalman update with residual ``r``; returns (applied, squared Mahalanobis)."""
+        PHt = self.P @ H.T
+        S = H @ PHt + Rm
+        d2 = float(r @ np.linalg.solve(S, r))
+        if gate is not None and d2 > gate:
+            return False, d2
+        K = np.linalg.solve(S, PHt.T).T
+        dx = K @ r
+        I_KH = np.eye(self.n) - K @ H
+        self.P = I_KH @ self.P @ I_KH.T + K @ Rm @ K.T
+        self._inject(dx)
+        return True, d2
+
+    def _inject(self, dx: np.ndarray) -> None:
+        (self.p, self.v, self.R, self.ba, self.bg, self.mount, self.clone_p,
+         self.clone_R) = boxplus((self.p, self.v, self.R, self.ba, self.bg, self.mount,
+                                  self.clone_p, self.clone_R), dx)
+
+    def nominal(self) -> tuple[np.ndarray, ...]:
+        """Copy of the nominal state ``(p, v, R, ba, bg, mount, clone_p, clone_R)``."""
+        return (self.p.copy(), self.v.copy(), self.R.copy(), self.ba.copy(), self.bg.copy(),
+                self.mount.copy(), self.clone_p.copy(), self.clone_R.copy())
+
+    def clone_pose(self) -> np.ndarray:
+        """Copy the current pose (and its covariance) into the clone slots.
+
+        Returns the (n, n) linear map of the cloning (``clone := pose``), part of the next
+        step's transition for a smoother."""
+        self.clone_p, self.clone_R = self.p.copy(), self.R.copy()
+        J = np.eye(self.n)
+        J[_CP] = 0.0
+        J[_CT] = 0.0
+        J[_CP, _P] = np.eye(3)
+        J[_CT, _TH] = np.eye(3)
+        self.P = J @ self.P @ J.T
+        return J
+
+    def recovery_noise(self, z: np.ndarray, dt_streak_s: float) -> np.ndarray:
+        """Widen the position/velocity covariance to the innovation; returns what was added.
+
+        After a run of rejected fixes the innovation ``r = z - p`` (m) is the filter's own
+        error: the position variance per axis is raised to at least ``r_i^2``, the velocity
+        variance to at least ``(r_i / dt_streak_s)^2`` (the error grew over the run,
+        ``dt_streak_s`` seconds from its first fix). A diagonal, so what is added is a
+        valid process noise.
+
+        Returns
+        -------
+        (n, n) covariance added to ``P`` (to add to the smoother's prediction covariance).
+        """
+        r = np.abs(np.asarray(z, float) - self.p)
+        dt = max(dt_streak_s, 0.1)
+        add = np.zeros(self.n)
+        diag = np.diag(self.P)
+        add[_P] = np.maximum(r**2 - diag[_P], 0.0)
+        add[_V] = np.maximum((r / dt) ** 2 - diag[_V], 0.0)
+        Q = np.diag(add)
+        self.P = self.P + Q
+        return Q
+
+    def update_position(self, z: np.ndarray, sigma_m: np.ndarray, gate: float | None
+                        ) -> tuple[bool, float]:
+        H = np.zeros((3, self.n))
+        H[:, _P] = np.eye(3)
+        return self.update(z - self.p, H, np.diag(sigma_m**2), gate)
+
+    def update_nhc(self) -> None:
+        prm = self.prm
+        rows = [0] if prm.nhc_vertical_sigma_mps is None else [0, 1]
+        sig = np.array([prm.nhc_lateral_sigma_mps, prm.nhc_vertical_sigma_mps or 0.0])[rows]
+        Rt = self.R.T
+        vb = Rt @ self.v
+        # Vehicle-frame velocity to first order in the mounting angles (pitch m0, yaw m1):
+        # lateral = vb_y - m1 vb_x, vertical = vb_z + m0 vb_x.
+        h = np.array([vb[1] - self.mount[1] * vb[0], vb[2] + self.mount[0] * vb[0]])
+        J = np.array([[-self.mount[1], 1.0, 0.0], [self.mount[0], 0.0, 1.0]])
+        H = np.zeros((2, self.n))
+        H[:, _V] = J @ Rt
+        H[:, _TH] = J @ Rt @ _skew(self.v)
+        H[0, 16] = -vb[0]
+        H[1, 15] = vb[0]
+        self.update(-h[rows], H[rows], np.diag(sig**2))
+
+    def update_zupt(self) -> None:
+        H = np.zeros((3, self.n))
+        H[:, _V] = np.eye(3)
+        self.update(-self.v, H, np.eye(3) * self.prm.zupt_sigma_mps**2)
+
+    def update_vo(self, T_rel: np.ndarray, sigma_pos_m: float, sigma_rot_rad: float) -> None:
+        """Relative pose ``T_imuprev_imucurr`` between the clone and the current pose."""
+        Rc_t = self.clone_R.T
+        dp = self.p - self.clone_p
+        r_t = T_rel[:3, 3] - Rc_t @ dp
+        R_rel = Rc_t @ self.R
+        r_R = so3_log(R_rel.T @ T_rel[:3, :3])
+        H = np.zeros((6, self.n))
+        H[:3, _P] = Rc_t
+        H[:3, _CP] = -Rc_t
+        H[:3, _CT] = Rc_t @ _skew(dp)
+        R1t = self.R.T
+        H[3:, _TH] = R1t
+        H[3:, _CT] = -R1t
+        noise = np.diag(np.r_[np.full(3, sigma_pos_m**2), np.full(3, sigma_rot_rad**2)])
+        self.update(np.r_[r_t, r_R], H, noise)
+
+
+def boxminus(a: tuple[np.ndarray, ...], b: tuple[np.ndarray, ...], n: int) -> np.ndarray:
+    """Error state ``dx`` with ``a = b (+) dx`` (attitude errors in the level frame)."""
+    dx = np.zeros(n)
+    dx[_P], dx[_V] = a[0] - b[0], a[1] - b[1]
+    dx[_TH] = so3_log(a[2] @ b[2].T)
+    dx[_BA], dx[_BG], dx[_MT] = a[3] - b[3], a[4] - b[4], a[5] - b[5]
+    if n == N_CLONE:
+        dx[_CP], dx[_CT] = a[6] - b[6], so3_log(a[7] @ b[7].T)
+    return dx
+
+
+def boxplus(x: tuple[np.ndarray, ...], dx: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Nominal state ``x (+) dx`` (the injection of an update)."""
+    out = [x[0] + dx[_P], x[1] + dx[_V], so3_exp(dx[_TH]) @ x[2], x[3] + dx[_BA],
+           x[4] + dx[_BG], x[5] + dx[_MT], x[6], x[7]]
+    if len(dx) == N_CLONE:
+        out[6], out[7] = x[6] + dx[_CP], so3_exp(dx[_CT]) @ x[7]
+    return tuple(out)

@@ -1,0 +1,147 @@
+"""Checks made when a run starts, before any step runs: errors before work, not after it.
+
+1. Every active step's settings are built into the library's parameter dataclasses (the
+   ``params`` of each step in ``pipelines/odometry.yaml``), so ``fusion.particles=0`` or
+   ``gps.sigma_m=-1`` fails before the first step, not after gps, imu and vo have run and
+   been cached.
+2. The sensor set is checked against what the dataset's folders hold (nothing is read):
+   IMU/GPS on a KITTI odometry sequence without ``dataset.raw_root``, or vision on an
+   OXTS-only raw drive, fail naming the key and the sensors.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+from odofuse.errors import ConfigError, OdofuseError
+from odofuse.pipeline.dag import Dag
+from odofuse.pipeline.runner import select
+from odofuse.pipeline.schema import to_params
+
+__all__ = ["preflight", "validate_settings", "check_dataset", "dataset_contents"]
+
+_NEEDS = {"vision": "images", "imu": "imu_gps", "gps": "imu_gps"}
+_WHAT = {"images": "stereo images", "imu_gps": "IMU and GPS (OXTS)",
+         "ground_truth": "ground truth"}
+
+
+def validate_settings(dag: Dag, cfg: Mapping[str, Any], steps: Iterable[str]) -> None:
+    """Build every declared parameter dataclass of ``steps``; a bad value is a ConfigError.
+
+    Raises
+    ------
+    ConfigError
+        Naming the config key (``fusion.particles: must be >= 1, got 0``).
+    """
+    for name in steps:
+        for key, cls in dag.steps[name].param_classes():
+            try:
+                if isinstance(cls, type):
+                    to_params(cls, select(cfg, key))
+                else:
+                    cls(select(cfg, key))
+            except ConfigError:
+                raise
+            except OdofuseError as exc:
+                raise ConfigError(f"{key}: {exc}") from exc
+            except (TypeError, ValueError, KeyError) as exc:
+                raise ConfigError(f"{key}: invalid settings: {exc}") from exc
+
+
+def dataset_contents(ds: Mapping[str, Any]) -> Any:
+    """:class:`odofuse.data.loaders.DatasetContents` of the configured drive (no reading).
+
+    Raises
+    ------
+    ConfigError
+        When a key the dataset kind needs is unset (``dataset.root``, ``dataset.sequence``,
+        ``dataset.date``/``dataset.drive``) or ``dataset.name`` is unknown.
+    """
+    from odofuse.data.loaders import DatasetContents, odometry_contents, raw_contents
+    from odofuse.pipeline.steps import raw_drive
+
+    name = ds["name"]
+    if name == "synthetic":
+        return DatasetContents(True, True, True)
+    if name not in ("kitti_odometry", "kitti_raw"):
+        raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, "
+                          "kitti_odometry or kitti_raw")
+    if not ds["root"]:
+        raise ConfigError(f"dataset.root: dataset {name} needs the folder of the data")
+    root = Path(ds["root"])
+    if not root.is_dir():
+        raise ConfigError(f"dataset.root: {root} is not a folder")
+    if name == "kitti_odometry":
+        if not ds["sequence"]:
+            raise ConfigError("dataset.sequence: required for kitti_odometry (e.g. '06')")
+        raw = Path(ds["raw_root"]) if ds["raw_root"] else None
+        return odometry_contents(root, str(ds["sequence"]), raw)
+    return raw_contents(root, *raw_drive(ds))
+
+
+def check_dataset(cfg: Mapping[str, Any], sensors: Iterable[str], fused: bool) -> None:
+    """Fail when the sensor set needs data the configured dataset does not have.
+
+    Parameters
+    ----------
+    sensors : the run's sensor set (``sensors.use``).
+    fused : whether the run fuses sensors (then ``sigma=ground_truth`` needs ground truth,
+        unless ``calibration.sequences`` calibrates on other drives).
+    """
+    ds = cfg["dataset"]
+    contents = dataset_contents(ds)
+    sensors = list(sensors)
+    label = f"sensors={cfg['sensors']['name']} ({', '.join(sensors)})"
+    where = _where(ds)
+    for kind in dict.fromkeys(_NEEDS[s] for s in sensors if s in _NEEDS):
+        if not getattr(contents, kind):
+            users = [s for s in sensors if _NEEDS.get(s) == kind]
+            hint = ("set dataset.raw_root to the KITTI raw root" if
+                    ds["name"] == "kitti_odometry" and kind == "imu_gps" else
+                    "choose a sensor set without " + "/".join(users))
+            verb = "needs" if len(users) == 1 else "need"
+            raise ConfigError(f"{label}: {'/'.join(users)} {verb} {_WHAT[kind]}, but {where} "
+                              f"has none: {contents.missing.get(kind, 'absent')}; {hint}")
+    others = cfg.get("calibration", {}).get("sequences") or []
+    if (fused and cfg["sigma"]["source"] == "ground_truth" and not others
+            and not contents.ground_truth):
+        raise ConfigError(f"sigma.source=ground_truth: {label} fuses sensors with sigmas "
+                          f"measured against ground truth, but {where} has none "
+                          f"({contents.missing.get('ground_truth', 'absent')}); use "
+                          "sigma=manufacturer or calibration.sequences=[...]")
+
+
+def _where(ds: Mapping[str, Any]) -> str:
+    if ds["name"] == "kitti_odometry":
+        return f"kitti_odometry sequence {ds['sequence']} ({ds['root']})"
+    if ds["name"] == "kitti_raw":
+        from odofuse.pipeline.steps import raw_drive
+
+        date, drive = raw_drive(ds)
+        return f"kitti_raw drive {date}_drive_{drive} ({ds['root']})"
+    return f"dataset {ds['name']}"
+
+
+def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
+              wanted: Iterable[str]) -> list[str]:
+    """All checks of a run that will compute; returns the active steps in run order."""
+    from odofuse.pipeline.steps import fused_models
+
+    sensors = list(sensors)
+    known = ("vision", "imu", "gps")
+    bad = [s for s in sensors if s not in known]
+    if bad or not sensors:
+        raise ConfigError(f"sensors.use: {sensors} must be a non-empty subset of "
+                          f"{', '.join(known)} (unknown: {bad})")
+    ds = cfg["dataset"]
+    first, last, step = ds["first"], ds["last"], ds["step"]
+    if first < 0 or step < 1 or (last is not None and last < first):
+        raise ConfigError(f"dataset.first/last/step: bad frame selection first={first} "
+                          f"last={last} step={step} (need first >= 0, step >= 1, "
+                          "last >= first or null)")
+    active = dag.active(sensors, wanted)
+    validate_settings(dag, cfg, active)
+    check_dataset(cfg, sensors, fused=bool(fused_models(sensors)))
+    return active

@@ -1,0 +1,82 @@
+"""Cache keys follow the code: a step's key covers the odofuse code it runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from odofuse.errors import CacheError
+from odofuse.pipeline.cache import canonical_json, step_key
+from odofuse.pipeline.codehash import library_versions, module_closure, step_code_fingerprint
+from odofuse.pipeline.dag import load_dag
+from tests.pipeline.conftest import TINY
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_closures_follow_imports() -> None:
+    fusion = module_closure("odofuse.fusion")
+    assert {"odofuse.fusion.joint", "odofuse.fusion.cascade", "odofuse.core.geometry"} <= fusion
+    assert "odofuse.fusion.joint" not in module_closure("odofuse.core.gnss")
+    assert "cv2" in library_versions(module_closure("odofuse.vision.vo"))
+    assert "cv2" not in library_versions(module_closure("odofuse.fusion"))
+    assert "filterpy" in library_versions(module_closure("odofuse.fusion"))
+
+
+def test_fingerprints_are_per_step_and_stable() -> None:
+    dag = load_dag()
+    prints = {n: step_code_fingerprint(s.fn) for n, s in dag.steps.items()}
+    assert len(set(prints.values())) == len(prints)  # every step's code differs
+    step_code_fingerprint.cache_clear()
+    assert prints == {n: step_code_fingerprint(s.fn) for n, s in dag.steps.items()}
+
+
+def test_key_covers_code_and_refuses_unknown_objects() -> None:
+    a = step_key("vo", 1, {"vo": {}}, {}, "fp", "code-a")
+    assert a != step_key("vo", 1, {"vo": {}}, {}, "fp", "code-b")
+    with pytest.raises(CacheError, match="Path"):
+        canonical_json({"root": Path("/tmp")})
+    with pytest.raises(CacheError, match="set"):
+        canonical_json({"sensors": {"imu"}})
+    with pytest.raises(CacheError):
+        canonical_json({"x": float("nan")})
+
+
+def _run(copy: Path, run_dir: Path, cache: Path) -> dict[str, str]:
+    env = {**os.environ, "PYTHONPATH": str(copy), "CI": "1"}
+    res = subprocess.run(
+        [sys.executable, "-m", "odofuse", *TINY, "sensors=imu_gps", f"hydra.run.dir={run_dir}",
+         f"paths.cache_dir={cache}"], cwd=copy, env=env, capture_output=True, text=True,
+        timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    return {r["step"]: r["cache"] for r in json.loads((run_dir / "steps.json").read_text())}
+
+
+def test_editing_a_module_reruns_its_step_and_dependants_only(tmp_path: Path) -> None:
+    copy = tmp_path / "src"
+    for name in ("odofuse", "conf", "pipelines"):
+        shutil.copytree(REPO / name, copy / name,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    where = subprocess.run([sys.executable, "-c", "import odofuse; print(odofuse.__file__)"],
+                           env={**os.environ, "PYTHONPATH": str(copy)}, cwd=copy,
+                           capture_output=True, text=True, check=True).stdout.strip()
+    assert Path(where).is_relative_to(copy), where
+    cache = tmp_path / "cache"
+    first = _run(copy, tmp_path / "r1", cache)
+    assert first["fusion"] == "miss"
+    again = _run(copy, tmp_path / "r2", cache)
+    assert {s: c for s, c in again.items() if c != "uncached"} == {
+        s: "hit" for s, c in again.items() if c != "uncached"}
+    joint = copy / "odofuse" / "fusion" / "joint.py"
+    joint.write_text(joint.read_text() + "\n_EDITED_FOR_A_TEST = 1\n")
+    edited = _run(copy, tmp_path / "r3", cache)
+    assert {s: edited[s] for s in ("gps", "imu", "calibration")} == dict.fromkeys(
+        ("gps", "imu", "calibration"), "hit")
+    assert {s: edited[s] for s in ("fusion", "metrics", "report")} == dict.fromkeys(
+        ("fusion", "metrics", "report"), "miss")
