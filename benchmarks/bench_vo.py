@@ -12,8 +12,8 @@ is the better estimate of the time on an idle core), the position RMSE against g
 (no alignment, both start at the first pose), end-point drift (% of the path), the KITTI
 devkit's t_err (% over 100-800 m segments, NaN on drives shorter than 100 m), and the ATE
 after an SE(3) alignment; then the ratio of each preset's CPU time to the thesis recipe's in
-the same run, and a per-stage CPU breakdown of the default preset (``--stages-preset``) on
-KITTI 06.
+the same run, and a per-stage CPU breakdown of the default and the proposed default
+(``--stages-preset``) on KITTI 06.
 """
 
 from __future__ import annotations
@@ -37,7 +37,8 @@ from odofuse.vision.depth import DepthParams
 from odofuse.vision.vo import VoParams, run_vo
 
 PRESETS: dict[str, tuple[VoParams, DepthParams]] = {
-    "klt (KLT+LK)": (VoParams.klt(), DepthParams.lk()),
+    "klt (KLT+NCC)": (VoParams.klt(), DepthParams.ncc()),
+    "klt+lk (KLT+LK)": (VoParams.klt(), DepthParams.lk()),
     "sift (SIFT+SGBM)": (VoParams(), DepthParams()),
     "fast (ORB+sparse)": (VoParams.fast(), DepthParams.fast()),
     "thesis recipe": (VoParams.thesis(), DepthParams()),
@@ -45,6 +46,8 @@ PRESETS: dict[str, tuple[VoParams, DepthParams]] = {
 YARDSTICK = "thesis recipe"
 DEFAULT = "sift (SIFT+SGBM)"
 """The pipeline's default (``vo=sift depth=sgbm`` in ``conf/config.yaml``)."""
+PROPOSED = "klt (KLT+NCC)"
+"""The proposed default (``vo=klt depth=ncc``): >= 10 Hz with the default's accuracy."""
 
 
 def load_drive(name: str, data: Path, synthetic_cache: Path) -> Sequence:
@@ -121,8 +124,10 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--presets", nargs="*", default=list(PRESETS))
     ap.add_argument("--no-stages", action="store_true")
-    ap.add_argument("--stages-preset", default=DEFAULT, choices=list(PRESETS),
-                    help="preset of the per-stage breakdown (default: the pipeline default)")
+    ap.add_argument("--stages-preset", nargs="*", default=[DEFAULT, PROPOSED],
+                    choices=list(PRESETS),
+                    help="presets of the per-stage breakdown (default: the pipeline default "
+                         "and the proposed one)")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     print(f"cv2.setNumThreads(1), best of {args.repeat}; RMSE without alignment, ATE after "
@@ -152,13 +157,13 @@ def main() -> None:
             ratios = ", ".join(f"{k} {v / cpu_of[YARDSTICK]:.2f}" for k, v in cpu_of.items())
             print(f"CPU time / {YARDSTICK}: {ratios}")
     if not args.no_stages:
-        name = args.stages_preset
-        vo, depth = PRESETS[name]
         seq = load_drive("06", args.data, args.synthetic_cache)
-        print(f"\n{name} on KITTI 06, CPU ms per frame by stage:")
-        for stage, s in stage_times_s(seq.require_frames(), seq.require_calib(), vo,
-                                      depth).items():
-            print(f"  {stage:<22}{1000 * s:>7.1f}")
+        for name in args.stages_preset:
+            vo, depth = PRESETS[name]
+            print(f"\n{name} on KITTI 06, CPU ms per frame by stage:")
+            for stage, s in stage_times_s(seq.require_frames(), seq.require_calib(), vo,
+                                          depth).items():
+                print(f"  {stage:<22}{1000 * s:>7.1f}")
 
 
 if __name__ == "__main__":

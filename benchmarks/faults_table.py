@@ -31,11 +31,11 @@ from omegaconf import OmegaConf
 
 from odofuse.__main__ import CONF_DIR
 from odofuse.core.faults import FaultParams
+from odofuse.core.faults import window_errors as _window_errors
 from odofuse.core.metrics import associate_by_time
 from odofuse.pipeline.app import execute
 from odofuse.pipeline.config import register_configs
 from odofuse.pipeline.schema import to_params
-from odofuse.pipeline.steps import _window_errors
 
 RAW = Path(os.environ.get("ODOFUSE_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared"
                         / "data")) / "kitti" / "raw"

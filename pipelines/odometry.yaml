@@ -18,9 +18,10 @@ steps:
   dataset:
     fn: odofuse.pipeline.steps:load_dataset
     inputs: []
-    config: [dataset]
+    config: [dataset, paths.cache_dir]
     params:
       dataset.synthetic: odofuse.data.synthetic:SyntheticParams
+    key: odofuse.pipeline.steps:dataset_key_config  # the cache folder is no content
     version: 2
     cache: false
   depth:
@@ -64,6 +65,11 @@ steps:
     inputs: [dataset, vo, imu, gps]
     optional: [vo, imu, gps]
     config: [sigma, calibration, sensors]
+    variants:  # calibration.sequences: the same upstream steps on each of those drives
+      others:
+        over: calibration.sequences
+        steps: [dataset, vo, imu, gps]
+        config: odofuse.pipeline.variants:variant_config
     version: 4
   fusion:
     fn: odofuse.pipeline.steps:fusion_step
@@ -81,6 +87,7 @@ steps:
     config: [sensors, metrics, faults, gps.outages_s]
     params:
       faults: odofuse.core.faults:FaultParams
+      metrics: odofuse.core.metrics:MetricsParams
     version: 5
   report:
     fn: odofuse.pipeline.steps:report_step

@@ -27,6 +27,8 @@ __all__ = [
     "apply_imu_faults",
     "vision_fault_frames",
     "window_errors",
+    "fault_record",
+    "FRAME_CODES",
 ]
 
 Windows = tuple[tuple[float, float], ...]
@@ -250,3 +252,29 @@ def window_errors(est: Trajectory, ref: Trajectory, faults: FaultParams,
             out[f"{name}_during_max_pct"] = (100.0 * out[f"{name}_during_max_m"] / dist
                                              if dist > 0 else nan)
     return out
+
+
+FRAME_CODES = {"ok": 0, "fault": 1, "skipped": 2}
+"""Per-frame codes of the VO track: frame read as is, inside a blackout, skipped unreadable."""
+
+
+def fault_record(faults: FaultParams, n_fixes_in: int, fixes: GpsFixes | None,
+                 jumped: np.ndarray | None, frame_codes: np.ndarray | None) -> dict[str, Any]:
+    """What was injected (``metrics.json`` ``info.faults``) and what it hit.
+
+    Parameters
+    ----------
+    n_fixes_in : fixes the dataset had. fixes, jumped : the GPS step's fixes and (M,) jump
+        flags (None without GPS). frame_codes : (N,) :data:`FRAME_CODES` of the VO frames.
+    """
+    doc = faults.record()
+    if fixes is not None:
+        doc["gps_fixes"] = int(len(fixes))
+        doc["gps_fixes_removed"] = int(n_fixes_in - len(fixes)) if n_fixes_in else 0
+        doc["gps_jumps"] = int(np.sum(jumped)) if jumped is not None else 0
+    if frame_codes is not None:
+        codes = np.asarray(frame_codes)
+        doc["vision_fault_frames"] = int(np.sum(codes == FRAME_CODES["fault"]))
+        doc["vision_skipped_frames"] = [int(i) for i in
+                                        np.flatnonzero(codes == FRAME_CODES["skipped"])]
+    return doc

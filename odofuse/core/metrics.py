@@ -45,6 +45,7 @@ __all__ = [
     "standard_metrics",
     "thesis_metrics",
     "truth_quality",
+    "MetricsParams",
 ]
 
 AlignMode = Literal["none", "origin", "se3", "sim3"]
@@ -514,16 +515,19 @@ def thesis_metrics(
 
 # --------------------------------------------------------------------------- all together
 def standard_metrics(
-    est: Trajectory, ref: Trajectory, vertical_axis: int | None = None
+    est: Trajectory, ref: Trajectory, vertical_axis: int | None = None,
+    rpe_delta_frames: int = 1,
+    kitti_lengths_m: tuple[float, ...] = KITTI_SEGMENT_LENGTHS_M,
 ) -> dict[str, float]:
     """Every headline metric of one index-associated pair, keys with units.
 
     Keys: ``ate_rmse_m`` (no alignment: both in the same world), ``ate_mean_m``,
     ``ate_median_m``, ``ate_max_m``; ``ate_se3_*``, ``ate_sim3_*`` (Umeyama),
     ``ate_origin_rmse_m``; ``ate_rmse_2d_m`` / ``ate_se3_rmse_2d_m`` (ground plane);
-    ``rpe_trans_rmse_m``, ``rpe_rot_rmse_deg`` (delta = 1 frame, evo's RPE);
-    ``kitti_t_err_pct``, ``kitti_r_err_deg_per_100m`` (NaN when the reference path is
-    shorter than 100 m); ``drift_pct``; ``path_length_m``; ``n_poses``; and
+    ``rpe_trans_rmse_m``, ``rpe_rot_rmse_deg`` (delta = ``rpe_delta_frames`` frames, evo's
+    RPE); ``kitti_t_err_pct``, ``kitti_r_err_deg_per_100m`` over segments of
+    ``kitti_lengths_m`` (the devkit's 100-800 m; NaN when the reference path is shorter than
+    the shortest); ``drift_pct``; ``path_length_m``; ``n_poses``; and
     :func:`thesis_metrics`. Alignments that are impossible (< 3 poses, collinear) give NaN.
     """
     _check_pair(est, ref)
@@ -547,18 +551,36 @@ def standard_metrics(
             for k in ("rot_rmse_deg", "scale", "rmse_2d_m"):
                 res[f"ate_{mode}_{k}"] = float("nan")
         out.update(res)
-    if len(est) > 1:
-        r = rpe(est, ref, 1, "frames")
+    if len(est) > rpe_delta_frames:
+        r = rpe(est, ref, int(rpe_delta_frames), "frames")
         out["rpe_trans_rmse_m"] = float(np.sqrt(np.mean(r["trans_m"] ** 2)))
         out["rpe_rot_rmse_deg"] = float(np.degrees(np.sqrt(np.mean(r["rot_rad"] ** 2))))
     else:
         out["rpe_trans_rmse_m"] = out["rpe_rot_rmse_deg"] = float("nan")
-    seg = kitti_segment_errors(est, ref)
+    seg = kitti_segment_errors(est, ref, tuple(float(x) for x in kitti_lengths_m))
     out["kitti_t_err_pct"] = seg.t_err_pct
     out["kitti_r_err_deg_per_100m"] = seg.r_err_deg_per_100m
     out["drift_pct"] = drift_pct(est, ref)
     out.update(thesis_metrics(est, ref, v_axis))
     return out
+
+
+@dataclass(frozen=True)
+class MetricsParams:
+    """Evaluation settings: the RPE frame delta and the KITTI segment lengths (m)."""
+
+    rpe_delta_frames: int = 1
+    kitti_lengths_m: tuple[float, ...] = KITTI_SEGMENT_LENGTHS_M
+
+    def __post_init__(self) -> None:
+        if int(self.rpe_delta_frames) < 1:
+            raise OdofuseError(f"metrics.rpe_delta_frames: must be >= 1, got "
+                               f"{self.rpe_delta_frames}")
+        lengths = tuple(float(x) for x in self.kitti_lengths_m)
+        if not lengths or not all(np.isfinite(x) and x > 0 for x in lengths):
+            raise OdofuseError(f"metrics.kitti_lengths_m: positive lengths needed, got "
+                               f"{list(self.kitti_lengths_m)}")
+        object.__setattr__(self, "kitti_lengths_m", lengths)
 
 
 def truth_quality(pos_accuracy_m: np.ndarray | None, poor_m: float = 1.0) -> dict[str, float]:

@@ -29,8 +29,9 @@ compares with the thesis's Euler-angle figures (thesis: vision 0.0427, IMU 0.012
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -44,6 +45,8 @@ __all__ = [
     "SensorSigma",
     "match_times",
     "tracks_vs_truth",
+    "calibrate_on_drives",
+    "manufacturer_sigmas",
     "step_errors",
     "sigma_from_ground_truth",
     "calibrate",
@@ -348,3 +351,39 @@ def tracks_vs_truth(
             track = gps.slice(~gps_jumped)
         out["gps"] = (*match_times(track, truth_level), "absolute")
     return out
+
+
+def calibrate_on_drives(
+    tracks: Mapping[str, Mapping[str, tuple[Trajectory, Trajectory, str]]], evaluated: str,
+    keep: Iterable[str] | None = None,
+) -> dict[str, SensorSigma]:
+    """Sigmas calibrated on other drives: ``{drive: {sensor: (track, truth, kind)}}``.
+
+    Pools each sensor's errors over the drives (:func:`calibrate`, which refuses the
+    evaluated drive itself as leakage); ``keep`` limits the sensors returned.
+    """
+    pairs: dict[str, list[tuple[Trajectory, Trajectory]]] = {}
+    kinds: dict[str, str] = {}
+    for per_sensor in tracks.values():
+        for sensor, (est, ref, kind) in per_sensor.items():
+            pairs.setdefault(sensor, []).append((est, ref))
+            kinds[sensor] = kind
+    keep = None if keep is None else set(keep)
+    return {s: calibrate(p, kinds[s], names=list(tracks), evaluated=evaluated)
+            for s, p in pairs.items() if keep is None or s in keep}
+
+
+def manufacturer_sigmas(sig: Mapping[str, Any], gps_sigma_m: float | None,
+                        gps_detail: str = "") -> dict[str, SensorSigma]:
+    """Sigmas from datasheet figures (``sigma=manufacturer``): the ``sigma`` settings
+    ``{vision,imu}_position_m`` (quoted in ``*_position_unit``) and ``*_orientation_rad``;
+    GPS from its own per-axis sigma (m), when there is one."""
+    sigmas = {
+        "vision": sigma_from_manufacturer(sig["vision_position_m"], sig["vision_position_unit"],
+                                          sig["vision_orientation_rad"], "vision datasheet"),
+        "imu": sigma_from_manufacturer(sig["imu_position_m"], sig["imu_position_unit"],
+                                       sig["imu_orientation_rad"], "imu datasheet"),
+    }
+    if gps_sigma_m is not None:
+        sigmas["gps"] = SensorSigma(float(gps_sigma_m), None, "manufacturer", gps_detail)
+    return sigmas

@@ -114,47 +114,9 @@ def execute(
     sensors = plain["sensors"]["use"]
     if compute:
         preflight(dag, plain, sensors, wanted)  # errors before work: nothing runs or caches
-    ctx = StepContext(progress=make_progress(bool(plain["runtime"]["progress"])),
-                      cache_dir=cache.root)
-
-    def run_variants(names: tuple[str, ...]) -> dict[str, dict[str, Any]]:
-        """The sensor tracks of other drives (``calibration.sequences``), through the cache."""
-        out = {}
-        for name in names:
-            variant = variant_config(plain, name)
-            wanted_here = [s for s in ("dataset", "gps", "vo", "imu") if dag.allowed(s, sensors)]
-            arts, _ = run_dag(dag, variant, cache, sensors, wanted_here, ctx=ctx,
-                              compute=compute, on_call=on_call)
-            out[arts["dataset"].name] = arts
-        return out
-
-    ctx.run_variants = run_variants
+    ctx = StepContext(progress=make_progress(bool(plain["runtime"]["progress"])))
     return run_dag(dag, plain, cache, sensors, wanted, ctx=ctx, compute=compute,
                    on_call=on_call)
-
-
-def variant_config(plain: Mapping[str, Any], name: str) -> dict[str, Any]:
-    """The config of another drive of the same dataset kind (for calibration)."""
-    import copy
-
-    variant = copy.deepcopy(dict(plain))
-    ds = variant["dataset"]
-    kind = ds["name"]
-    if kind == "synthetic":
-        try:
-            ds["seed"] = int(name)
-        except ValueError as exc:
-            raise ConfigError(f"calibration.sequences: synthetic drives are named by seed, "
-                              f"got {name!r}") from exc
-    elif kind == "kitti_odometry":
-        ds["sequence"] = name
-    elif kind == "kitti_raw":
-        date, _, drive = name.rpartition("/")
-        ds["drive"] = drive
-        ds["date"] = date or ds["date"]
-    ds["first"], ds["last"], ds["step"] = 0, None, 1
-    variant["calibration"] = {"sequences": []}
-    return variant
 
 
 def run_and_write(plain: Mapping[str, Any], run_dir: Path,
@@ -301,7 +263,7 @@ def rebuild_report(plain: Mapping[str, Any]) -> list[Path]:
     Reads the resolved ``config.yaml`` of each run, fetches every artefact from the cache
     (computing nothing: a missing entry is an error) and rewrites the report files.
     """
-    from odofuse.pipeline.steps import render_report
+    from odofuse.report.run_report import render_report
 
     run_dir = plain["report"]["run_dir"]
     if not run_dir:
@@ -316,7 +278,8 @@ def rebuild_report(plain: Mapping[str, Any]) -> list[Path]:
         job["runtime"] = dict(plain["runtime"])
         results, records = execute(job, wanted=("metrics", "calibration", "dataset"),
                                    compute=False)
-        report = render_report(results["dataset"], results["metrics"], results["calibration"],
+        report = render_report(results["dataset"].name, results["metrics"],
+                               results["calibration"].sigmas,
                                {k: job[k] for k in ("report", "sensors", "experiment")})
         write_run_folder(run, job, results["metrics"], report, records)
     if len(runs) > 1 or root not in runs:

@@ -50,20 +50,11 @@ class CalibrationConf:
     sequences: List[str] = field(default_factory=list)  # noqa: UP006
 
 
-@dataclass
-class MetricsConf:
-    """Evaluation settings (alignment of the headline ATE, RPE deltas, segment lengths)."""
-
-    ate_align: str = "se3"
-    rpe_delta_frames: int = 1
-    kitti_lengths_m: List[float] = field(  # noqa: UP006
-        default_factory=lambda: [100.0, 200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0])
-
-
 def _build_base() -> type:
     from odofuse.core.faults import FaultParams
     from odofuse.core.gnss import GpsParams
     from odofuse.core.imu import ImuParams
+    from odofuse.core.metrics import MetricsParams
     from odofuse.data.synthetic import SyntheticParams
     from odofuse.vision.depth import DepthParams
     from odofuse.vision.vo import VoParams
@@ -93,7 +84,7 @@ def _build_base() -> type:
         ("imu", schema_of(ImuParams)),
         ("gps", schema_of(GpsParams)),
         ("faults", schema_of(FaultParams)),
-        ("metrics", MetricsConf),
+        ("metrics", schema_of(MetricsParams)),
         ("paths", PathsConf),
         ("experiment", ExperimentConf),
         ("report", ReportConf),

@@ -17,9 +17,25 @@ import yaml
 from odofuse._resources import pipelines_dir
 from odofuse.errors import ConfigError
 
-__all__ = ["StepSpec", "Dag", "load_dag", "PIPELINES_DIR"]
+__all__ = ["StepSpec", "Variant", "Dag", "load_dag", "import_target", "PIPELINES_DIR"]
 
 PIPELINES_DIR = pipelines_dir()
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A declared input made of upstream steps run on other drives.
+
+    For each name in the config list at ``over`` (``calibration.sequences``), ``config``
+    (``"module:function"``, ``(run config, name) -> config``) makes that drive's config and
+    the runner runs ``steps`` on it (through the cache, pruned by the sensor set). The step
+    receives ``{drive name: {step: artefact}}`` as input ``name``.
+    """
+
+    name: str
+    over: str
+    steps: tuple[str, ...]
+    config: str
 
 
 @dataclass(frozen=True)
@@ -37,6 +53,7 @@ class StepSpec:
     compress: bool = False
     params: tuple[tuple[str, str], ...] = ()  # (config key, "module:ParamsClass|function")
     key: str | None = None  # "module:function": config -> what the cache key covers
+    variants: tuple[Variant, ...] = ()  # inputs made of the same steps on other drives
 
     def function(self) -> Callable[..., Any]:
         module, _, attr = self.fn.partition(":")
@@ -55,12 +72,16 @@ class StepSpec:
         return self._import(self.key, "key")(sub) if self.key else sub
 
     def _import(self, target: str, what: str) -> Any:
-        module, _, attr = target.partition(":")
-        try:
-            return getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as exc:
-            raise ConfigError(f"step {self.name}: {what}: cannot import {target}: "
-                              f"{exc}") from exc
+        return import_target(target, f"step {self.name}: {what}")
+
+
+def import_target(target: str, what: str) -> Any:
+    """The object at ``"module:attr"``; ConfigError naming ``what`` when it cannot import."""
+    module, _, attr = target.partition(":")
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as exc:
+        raise ConfigError(f"{what}: cannot import {target}: {exc}") from exc
 
 
 @dataclass(frozen=True)
@@ -122,6 +143,18 @@ class Dag:
         return [n for n in self.order() if n in needed]
 
 
+def _variants(path: Path, step: str, raw: Any, config: list[str]) -> tuple[Variant, ...]:
+    out = []
+    for name, v in (raw or {}).items():
+        if not isinstance(v, dict) or set(v) != {"over", "steps", "config"} or not any(
+                v["over"] == c or str(v["over"]).startswith(c + ".") for c in config):
+            raise ConfigError(f"{path}: step {step}: variants.{name} needs over (one of its "
+                              "config keys), steps and config")
+        out.append(Variant(str(name), str(v["over"]), tuple(map(str, v["steps"])),
+                           str(v["config"])))
+    return tuple(out)
+
+
 def load_dag(path: Path | None = None) -> Dag:
     """Read a pipeline declaration; malformed entries raise ConfigError naming the step."""
     path = path or PIPELINES_DIR / "odometry.yaml"
@@ -131,7 +164,7 @@ def load_dag(path: Path | None = None) -> Dag:
         raise ConfigError(f"{path}: cannot read the pipeline declaration: {exc}") from exc
     steps: dict[str, StepSpec] = {}
     known = {"fn", "inputs", "optional", "config", "version", "requires", "cache", "compress",
-             "params", "key"}
+             "params", "key", "variants"}
     for name, raw in (doc or {}).get("steps", {}).items():
         unknown = set(raw) - known
         if unknown or "fn" not in raw or "version" not in raw:
@@ -160,6 +193,7 @@ def load_dag(path: Path | None = None) -> Dag:
             compress=bool(raw.get("compress", False)),
             params=tuple((str(k), str(v)) for k, v in params.items()),
             key=str(raw["key"]) if raw.get("key") else None,
+            variants=_variants(path, name, raw.get("variants") or {}, config),
         )
     for spec in steps.values():
         for dep in spec.inputs:

@@ -60,7 +60,7 @@ def dataset_contents(ds: Mapping[str, Any]) -> Any:
         ``dataset.date``/``dataset.drive``) or ``dataset.name`` is unknown.
     """
     from odofuse.data.loaders import DatasetContents, odometry_contents, raw_contents
-    from odofuse.pipeline.steps import raw_drive
+    from odofuse.data.open import raw_drive
 
     name = ds["name"]
     if name == "synthetic":
@@ -117,7 +117,7 @@ def _where(ds: Mapping[str, Any]) -> str:
     if ds["name"] == "kitti_odometry":
         return f"kitti_odometry sequence {ds['sequence']} ({ds['root']})"
     if ds["name"] == "kitti_raw":
-        from odofuse.pipeline.steps import raw_drive
+        from odofuse.data.open import raw_drive
 
         date, drive = raw_drive(ds)
         return f"kitti_raw drive {date}_drive_{drive} ({ds['root']})"
@@ -127,7 +127,7 @@ def _where(ds: Mapping[str, Any]) -> str:
 def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
               wanted: Iterable[str]) -> list[str]:
     """All checks of a run that will compute; returns the active steps in run order."""
-    from odofuse.pipeline.steps import fused_models
+    from odofuse.fusion.models import fused_models
 
     sensors = list(sensors)
     known = ("vision", "imu", "gps")

@@ -10,13 +10,12 @@ import logging
 import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 from odofuse.errors import CacheError
 from odofuse.pipeline.cache import Cache, step_key
 from odofuse.pipeline.codehash import step_code_fingerprint
-from odofuse.pipeline.dag import Dag
+from odofuse.pipeline.dag import Dag, import_target
 
 __all__ = ["StepRecord", "StepContext", "run_dag", "select"]
 
@@ -43,8 +42,6 @@ class StepContext:
 
     progress: Callable[..., Any] = field(default=lambda desc, total, unit="frame": _NullBar())
     log: logging.Logger = field(default=log)
-    run_variants: Callable[[tuple[str, ...]], dict[str, dict[str, Any]]] | None = None
-    cache_dir: Path | None = None  # where generated datasets live (not part of any key)
 
 
 class _NullBar:
@@ -64,6 +61,28 @@ def select(cfg: Mapping[str, Any], dotted: str) -> Any:
     for part in dotted.split("."):
         node = node[part]
     return node
+
+
+def _run_variant(dag: Dag, var: Any, cfg: Mapping[str, Any], sub: Mapping[str, Any],
+                 cache: Cache, ctx: StepContext, compute: bool,
+                 on_call: Callable[[str], None] | None
+                 ) -> tuple[dict[str, dict[str, Any]], str]:
+    """``({drive name: {step: artefact}}, key)`` of a declared variant input."""
+    import hashlib
+
+    from odofuse.pipeline.cache import canonical_json
+
+    make = import_target(var.config, f"variants.{var.name}")
+    sensors = cfg["sensors"]["use"]
+    out, parts = {}, []
+    for name in select(sub, var.over):  # the drive list is part of the step's config
+        vcfg = make(cfg, str(name))
+        wanted = [s for s in var.steps if dag.allowed(s, sensors)]
+        arts, recs = run_dag(dag, vcfg, cache, sensors, wanted, ctx=ctx, compute=compute,
+                             on_call=on_call)
+        out[arts["dataset"].name] = arts
+        parts.append([str(name), {r.step: r.key for r in recs}])
+    return out, hashlib.sha256(canonical_json(parts).encode()).hexdigest()
 
 
 def _subtree(cfg: Mapping[str, Any], keys: Iterable[str]) -> dict[str, Any]:
@@ -119,6 +138,9 @@ def _run_steps(dag: Dag, cfg: Mapping[str, Any], cache: Cache, active: list[str]
         sub = _subtree(cfg, spec.config)
         key_sub = spec.key_config(sub)
         inputs = {dep: results.get(dep) for dep in spec.inputs}
+        for var in spec.variants:
+            inputs[var.name], keys[var.name] = _run_variant(dag, var, cfg, sub, cache, ctx,
+                                                            compute, on_call)
         t0 = time.perf_counter()
         code = step_code_fingerprint(spec.fn)
         if not spec.cache:
@@ -133,8 +155,9 @@ def _run_steps(dag: Dag, cfg: Mapping[str, Any], cache: Cache, active: list[str]
                                       spec.version))
             bar.update(1)
             continue
-        key = step_key(name, spec.version, key_sub,
-                       {d: keys[d] for d in spec.inputs if d in keys}, fingerprint, code)
+        input_keys = {d: keys[d] for d in (*spec.inputs, *(v.name for v in spec.variants))
+                      if d in keys}
+        key = step_key(name, spec.version, key_sub, input_keys, fingerprint, code)
         keys[name] = key
         hit = cache.load(name, key)
         if hit is None and not compute:
@@ -149,8 +172,8 @@ def _run_steps(dag: Dag, cfg: Mapping[str, Any], cache: Cache, active: list[str]
                     log.info("running step %s", name)
                     artefact = spec.function()(**inputs, cfg=sub, ctx=ctx)
                     cache.store(name, key, artefact, compress=spec.compress, meta={
-                        "version": spec.version, "code": code, "config": key_sub, "inputs": {
-                            d: keys[d] for d in spec.inputs if d in keys},
+                        "version": spec.version, "code": code, "config": key_sub,
+                        "inputs": input_keys,
                         "data_fingerprint": fingerprint,
                         "seconds": time.perf_counter() - t0})
                     results[name] = artefact

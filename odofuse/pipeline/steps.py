@@ -17,34 +17,38 @@ from typing import Any
 import numpy as np
 
 from odofuse.core.faults import (
+    FRAME_CODES,
     FaultParams,
     GpsFaults,
     ImuFaults,
     VisionFaults,
     apply_gps_faults,
     apply_imu_faults,
+    fault_record,
     vision_fault_frames,
-    window_errors,
 )
 from odofuse.core.frames import level_truth, register_truths, to_output_frame
 from odofuse.core.gnss import GpsParams, drop_fixes_at, gps_trajectory, simulate_gps
 from odofuse.core.imu import ImuParams, hold_filled_samples, run_dead_reckoning
-from odofuse.core.metrics import associate_by_time, common_frame_rms, standard_metrics
+from odofuse.core.metrics import MetricsParams, truth_quality
+from odofuse.core.scoring import score_models
 from odofuse.core.sigma import (
-    SensorSigma,
-    calibrate,
+    calibrate_on_drives,
+    manufacturer_sigmas,
     sigma_from_ground_truth,
-    sigma_from_manufacturer,
     tracks_vs_truth,
 )
 from odofuse.core.types import Trajectory
+from odofuse.data.open import open_dataset
 from odofuse.data.sequence import Sequence
-from odofuse.errors import ConfigError, DataFormatError, MissingDataError, OdofuseError
+from odofuse.errors import ConfigError, MissingDataError
+from odofuse.fusion.models import fused_models
 from odofuse.pipeline.artefacts import Calibration, GpsTrack, ImuTrack, VoTrack
 from odofuse.pipeline.codehash import module_fingerprint
 from odofuse.pipeline.fusion_params import fusion_params
 from odofuse.pipeline.runner import StepContext
 from odofuse.pipeline.schema import to_params
+from odofuse.report.run_report import render_report
 from odofuse.vision.source import StereoFeatureSource
 
 __all__ = [
@@ -57,8 +61,6 @@ __all__ = [
     "fusion_step",
     "metrics_step",
     "report_step",
-    "render_report",
-    "fused_models",
 ]
 
 log = logging.getLogger("odofuse")
@@ -66,8 +68,9 @@ log = logging.getLogger("odofuse")
 # Independent random streams per step, all derived from the config's ``seed``.
 _STREAM = {"gps": 11, "gps_faults": 12, "imu_faults": 21, "fusion": 31}
 
-# Codes of ``VoTrack.fault_frames`` (uint8 per frame).
-FRAME_OK, FRAME_FAULT, FRAME_SKIPPED = 0, 1, 2
+# Codes of ``VoTrack.fault_frames`` (uint8 per frame; core.faults.fault_record reads them).
+FRAME_OK, FRAME_FAULT, FRAME_SKIPPED = FRAME_CODES["ok"], FRAME_CODES["fault"], \
+    FRAME_CODES["skipped"]
 
 
 def _rng(seed: int, stream: str) -> np.random.Generator:
@@ -75,91 +78,19 @@ def _rng(seed: int, stream: str) -> np.random.Generator:
 
 
 # ---------------------------------------------------------------------------- dataset
-def _cache_dir(ctx: StepContext) -> Path:
-    if ctx.cache_dir is None:
-        raise ConfigError("paths.cache_dir: the runner gave no cache folder for generated data")
-    return Path(ctx.cache_dir)
-
-
 def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
     """``dataset``: read (or, for ``synthetic``, generate once and read) the drive."""
-    from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
     from odofuse.data.synthetic import SyntheticParams
 
     ds = cfg["dataset"]
-    name = ds["name"]
-    if name == "synthetic":
-        params = to_params(SyntheticParams, ds["synthetic"])
-        seq = load_synthetic(_cache_dir(ctx), params, seed=int(ds["seed"]),
-                             code=module_fingerprint("odofuse.data.synthetic"))
-        if ds["first"] or ds["last"] is not None or ds["step"] != 1:
-            ranged = load_kitti_raw(Path(seq.source), params.date, params.drive, ds["first"],
-                                    ds["last"], ds["step"])
-            seq = dataclasses.replace(ranged, name=seq.name, source=seq.source)
-        return _check_nonempty(seq)
-    if not ds["root"]:
-        raise ConfigError(f"dataset.root: dataset {name} needs the folder of the data")
-    root = Path(ds["root"])
-    if name == "kitti_odometry":
-        if not ds["sequence"]:
-            raise ConfigError("dataset.sequence: required for kitti_odometry (e.g. '06')")
-        raw = Path(ds["raw_root"]) if ds["raw_root"] else None
-        seq_dir = root / "sequences" / str(ds["sequence"])
-        return _check_nonempty(_reading(seq_dir, lambda: load_kitti_odometry(
-            root, str(ds["sequence"]), ds["first"], ds["last"], ds["step"], raw_root=raw)))
-    if name == "kitti_raw":
-        date, drive = raw_drive(ds)
-        return _check_nonempty(_reading(root / date, lambda: load_kitti_raw(
-            root, date, drive, ds["first"], ds["last"], ds["step"])))
-    raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, kitti_odometry "
-                      "or kitti_raw")
+    return open_dataset(ds, Path(cfg["paths.cache_dir"]),
+                        to_params(SyntheticParams, ds["synthetic"]),
+                        code=module_fingerprint("odofuse.data.synthetic"))
 
 
-def raw_date(value: Any) -> str:
-    """A KITTI raw date folder name ``YYYY_MM_DD``.
-
-    YAML 1.1 (and so Hydra's override parser) reads ``dataset.date=2011_09_30`` as the
-    integer 20110930; an 8-digit value is put back into ``YYYY_MM_DD``.
-    """
-    text = str(value)
-    if len(text) == 8 and text.isdigit():
-        return f"{text[:4]}_{text[4:6]}_{text[6:]}"
-    return text
-
-
-def raw_drive(ds: Mapping[str, Any]) -> tuple[str, str]:
-    """``(date, drive)`` of a ``kitti_raw`` dataset config.
-
-    ``dataset.drive`` is a drive number (``0020``, with ``dataset.date``) or
-    ``DATE/DRIVE`` (``2011_09_28/0016``), the form a sweep over every drive uses.
-    """
-    drive = str(ds["drive"] or "")
-    date = ds["date"]
-    if "/" in drive:
-        date, _, drive = drive.rpartition("/")
-    if not date or not drive:
-        raise ConfigError("dataset.date and dataset.drive: required for kitti_raw "
-                          "(or dataset.drive=DATE/DRIVE)")
-    return raw_date(date), drive
-
-
-def _reading(where: Path, read: Any) -> Sequence:
-    """``read()``; a bare validation error of the data types (a calibration with a zero
-    baseline, say) becomes a :class:`DataFormatError` naming the folder being read."""
-    try:
-        return read()
-    except (DataFormatError, MissingDataError, ConfigError):
-        raise
-    except OdofuseError as exc:
-        raise DataFormatError(f"invalid data: {exc}", where) from exc
-
-
-def _check_nonempty(seq: Sequence) -> Sequence:
-    """The sequence, or :class:`MissingDataError` naming its source when it has < 2 frames."""
-    if len(seq) < 2:
-        raise MissingDataError(f"dataset {seq.name} ({seq.source}): {len(seq)} frame(s); "
-                               "odometry needs at least 2")
-    return seq
+def dataset_key_config(sub: Mapping[str, Any]) -> dict[str, Any]:
+    """The dataset step's key covers ``dataset`` only: where the cache lives is no content."""
+    return {"dataset": sub["dataset"]}
 
 
 # ------------------------------------------------------------------------------ vision
@@ -280,14 +211,15 @@ def _tracks_vs_truth(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
 
 
 def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
-                     gps: GpsTrack | None, cfg: Mapping[str, Any],
-                     ctx: StepContext) -> Calibration:
+                     gps: GpsTrack | None, others: dict[str, dict[str, Any]],
+                     cfg: Mapping[str, Any], ctx: StepContext) -> Calibration:
     """``calibration``: a sigma per sensor, from ground truth or from datasheet figures.
 
     With ``sigma=ground_truth`` each sensor is run alone and the std of its error against
     ground truth is taken (thesis 3.4/4.3/5.1): per-step increment errors for VO and IMU
-    dead reckoning, absolute errors for GPS. ``calibration.sequences`` names other drives to
-    calibrate on (no leakage); their tracks come from the same cached steps.
+    dead reckoning, absolute errors for GPS. ``others`` holds the upstream artefacts of the
+    drives named by ``calibration.sequences`` (a declared input of the DAG): calibrating on
+    them leaks no ground truth of the evaluated drive.
     """
     sensors = set(cfg["sensors"]["use"])
     source = cfg["sigma"]["source"]
@@ -296,53 +228,23 @@ def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
         return Calibration({}, "none", (), leakage=False,
                            detail={"note": "no ground truth: no sigma measured"})
     if source == "manufacturer":
-        return _manufacturer_sigmas(cfg["sigma"], gps, sensors)
+        sigmas = manufacturer_sigmas(cfg["sigma"], None if gps is None else float(
+            gps.sigma_enu_m[0]), gps.detail if gps is not None else "")
+        return Calibration(sigmas, "manufacturer", (), leakage=False)
     if source != "ground_truth":
         raise ConfigError(f"sigma.source: {source!r} is not ground_truth or manufacturer")
-    others = tuple(str(s) for s in cfg["calibration"]["sequences"])
     if others:
-        runs = ctx.run_variants(others)
-        pairs: dict[str, list[tuple[Trajectory, Trajectory]]] = {}
-        kinds: dict[str, str] = {}
-        for arts in runs.values():
-            for sensor, (est, ref, kind) in _tracks_vs_truth(
-                    arts["dataset"], arts.get("vo"), arts.get("imu"), arts.get("gps")).items():
-                pairs.setdefault(sensor, []).append((est, ref))
-                kinds[sensor] = kind
-        sigmas = {s: calibrate(p, kinds[s], names=list(runs), evaluated=dataset.name)
-                  for s, p in pairs.items() if s in sensors or s == "gps"}
-        return Calibration(sigmas, "ground_truth", tuple(runs), leakage=False)
+        tracks = {name: _tracks_vs_truth(a["dataset"], a.get("vo"), a.get("imu"), a.get("gps"))
+                  for name, a in others.items()}
+        sigmas = calibrate_on_drives(tracks, dataset.name, keep=sensors | {"gps"})
+        return Calibration(sigmas, "ground_truth", tuple(others), leakage=False)
     sigmas = {s: sigma_from_ground_truth(est, ref, kind)
               for s, (est, ref, kind) in _tracks_vs_truth(dataset, vo, imu, gps).items()}
     return Calibration(sigmas, "ground_truth", (dataset.name,), leakage=True,
                        detail={"note": "calibrated on the evaluated drive (thesis practice)"})
 
 
-def _manufacturer_sigmas(sig: Mapping[str, Any], gps: GpsTrack | None,
-                         sensors: set[str]) -> Calibration:
-    sigmas = {
-        "vision": sigma_from_manufacturer(sig["vision_position_m"], sig["vision_position_unit"],
-                                          sig["vision_orientation_rad"], "vision datasheet"),
-        "imu": sigma_from_manufacturer(sig["imu_position_m"], sig["imu_position_unit"],
-                                       sig["imu_orientation_rad"], "imu datasheet"),
-    }
-    if gps is not None:
-        sigmas["gps"] = SensorSigma(float(gps.sigma_enu_m[0]), None, "manufacturer", gps.detail)
-    return Calibration(sigmas, "manufacturer", (), leakage=False)
-
-
 # ------------------------------------------------------------------------------ fusion
-def fused_models(sensors: list[str]) -> list[str]:
-    """Fused sensor models of a run: the full set, and vision_imu inside vision_imu_gps."""
-    order = [s for s in ("vision", "imu", "gps") if s in sensors]
-    models = []
-    if {"vision", "imu", "gps"} <= set(order):
-        models.append("vision_imu")
-    if len(order) > 1:
-        models.append("_".join(order))
-    return models
-
-
 def _fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                    gps: GpsTrack | None, calibration: Calibration) -> Any:
     from odofuse.core.imu import ImuParams, initial_state
@@ -397,22 +299,6 @@ def _to_output(traj: Trajectory, dataset: Sequence, frame: str, T_c0f_level: Any
     return to_output_frame(traj, frame, T_cam0_imu, T_c0f_level, absolute)
 
 
-def _fault_info(faults: FaultParams, vo: VoTrack | None, gps: GpsTrack | None,
-                dataset: Sequence) -> dict[str, Any]:
-    """What was injected (``metrics.json`` ``info.faults``) and what it hit."""
-    doc = faults.record()
-    if gps is not None:
-        doc["gps_fixes"] = int(len(gps.fixes))
-        n_gps_in = len(dataset.gps) if dataset.gps is not None else 0
-        doc["gps_fixes_removed"] = int(n_gps_in - len(gps.fixes)) if n_gps_in else 0
-        doc["gps_jumps"] = int(np.sum(gps.jumped))
-    if vo is not None:
-        codes = np.asarray(vo.fault_frames)
-        doc["vision_fault_frames"] = int(np.sum(codes == FRAME_FAULT))
-        doc["vision_skipped_frames"] = [int(i) for i in np.flatnonzero(codes == FRAME_SKIPPED)]
-    return doc
-
-
 def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                  gps: GpsTrack | None, fusion: dict, calibration: Calibration,
                  cfg: Mapping[str, Any], ctx: StepContext) -> dict:
@@ -442,40 +328,30 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
     outages = tuple((float(a), float(b)) for a, b in cfg["gps.outages_s"])
     windows = dataclasses.replace(faults, gps=dataclasses.replace(
         faults.gps, outages_s=faults.gps.outages_s + outages))
-    models: dict[str, dict[str, float]] = {}
-    pairs = {}
-    from odofuse.core.metrics import truth_quality
-
     # the reference's own accuracy (OXTS pos_accuracy, where the dataset carries it)
     acc = getattr(dataset.oxts, "pos_accuracy_m", None) if dataset.oxts is not None else None
     if acc is not None and filled.any() and len(acc) == len(filled):
         acc = np.where(filled, np.nan, np.asarray(acc, dtype=float))
-    truth_figures = truth_quality(acc) if acc is not None else {}
-    for model, traj in tracks.items():
-        figures: dict[str, float] = dict(truth_figures)
-        if gt is not None:
-            est, ref = associate_by_time(traj, gt, max_diff_s=0.02)
-            pairs[model] = (est, ref)
-            figures.update(standard_metrics(est, ref))
-            figures.update(window_errors(est, ref, windows, float(dataset.t_s[0])))
-        if model == "vision":
-            figures["vo_failed_pairs"] = float(vo.result.n_failed)
-            figures["vo_skipped_frames"] = float(np.sum(np.asarray(vo.fault_frames)
-                                                        == FRAME_SKIPPED))
-            figures["vo_inliers_mean"] = float(np.mean(vo.result.n_inliers))
-            figures["vo_reproj_rms_px"] = float(np.nanmean(vo.result.reproj_rms_px))
-        if model in fusion:
-            figures["gps_rejected"] = float(fusion[model].n_gps_rejected)
-        models[model] = figures
-    # the thesis table compares models: over the frames that every model has a pose for
-    common, n_common = common_frame_rms(pairs)
-    for model, rms in common.items():
-        models[model]["position_rms_common_m"] = rms
-        models[model]["n_common_frames"] = float(n_common)
+    mp = to_params(MetricsParams, cfg["metrics"])
+    models = score_models(tracks, gt, windows, float(dataset.t_s[0]),
+                          truth_quality(acc) if acc is not None else {},
+                          rpe_delta_frames=mp.rpe_delta_frames,
+                          kitti_lengths_m=mp.kitti_lengths_m)
+    if "vision" in models:
+        models["vision"].update(
+            vo_failed_pairs=float(vo.result.n_failed),
+            vo_skipped_frames=float(np.sum(np.asarray(vo.fault_frames) == FRAME_SKIPPED)),
+            vo_inliers_mean=float(np.mean(vo.result.n_inliers)),
+            vo_reproj_rms_px=float(np.nanmean(vo.result.reproj_rms_px)))
+    for model, res in fusion.items():
+        models[model]["gps_rejected"] = float(res.n_gps_rejected)
     return {"frame": frame, "frame_t_s": np.asarray(dataset.t_s, dtype=float),
             "trajectories": tracks, "ground_truth": gt, "models": models,
             "spreads": spreads, "faults": faults.name,
-            "info": {"faults": _fault_info(faults, vo, gps, dataset),
+            "info": {"faults": fault_record(
+                faults, len(dataset.gps) if dataset.gps is not None else 0,
+                None if gps is None else gps.fixes, None if gps is None else gps.jumped,
+                None if vo is None else vo.fault_frames),
                      "evaluation": _evaluation_note(dataset, gt)},
             "sigmas": {s: dataclasses.asdict(v) for s, v in calibration.sigmas.items()},
             "calibration": {"source": calibration.source, "sequences": calibration.sequences,
@@ -491,22 +367,7 @@ def _evaluation_note(dataset: Sequence, gt: Trajectory | None) -> str:
 
 
 # ------------------------------------------------------------------------------ report
-def render_report(dataset: Sequence, metrics: Mapping[str, Any], calibration: Calibration,
-                  cfg: Mapping[str, Any]) -> dict[str, bytes]:
-    """Report files (Markdown, HTML, PNG plots) of a run, as bytes (deterministic)."""
-    from odofuse.report import render_run_report
-
-    sigmas = {s: {"position_m": v.position_m, "orientation_rad": v.orientation_rad}
-              for s, v in calibration.sigmas.items()}
-    title = (f"odofuse: {dataset.name}, sensors {cfg['sensors']['name']}, "
-             f"experiment {cfg['experiment']['name']}")
-    note = None if metrics["ground_truth"] is not None else \
-        metrics.get("info", {}).get("evaluation", "no ground truth")
-    return render_run_report(metrics["trajectories"], metrics["ground_truth"], metrics["models"],
-                             metrics["spreads"], sigmas, title, thesis_tables=True, note=note)
-
-
 def report_step(dataset: Sequence, metrics: dict, calibration: Calibration,
                 cfg: Mapping[str, Any], ctx: StepContext) -> dict[str, bytes]:
     """``report``: the run's report files (the runner copies them into the run folder)."""
-    return render_report(dataset, metrics, calibration, cfg)
+    return render_report(dataset.name, metrics, calibration.sigmas, cfg)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import html
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -180,6 +181,7 @@ def render_run_report(
     title: str,
     thesis_tables: bool = True,
     note: str | None = None,
+    plots: bool = True,
 ) -> dict[str, bytes]:
     """Render the run report: ``{"report.md", "report.html", "plots/<name>.png": bytes}``.
 
@@ -194,8 +196,9 @@ def render_run_report(
         ..}`` standard deviations fed to the filter, or None.
     title : page title. thesis_tables : include Tables 4-7 beside the thesis's figures.
     note : a paragraph under the title (e.g. "no ground truth: ..."), or None.
+    plots : draw the plots (False: tables only).
     """
-    plots = _plots(trajectories, ground_truth, spreads)
+    plots = _plots(trajectories, ground_truth, spreads) if plots else {}
     tables = [sigma_table(sigmas), rms_table(metrics)] if thesis_tables else []
     tables += [standard_table(metrics)] if metrics else []
 
@@ -257,3 +260,31 @@ def write_run_report(
         trajectories, ground_truth, metrics, spreads, sigmas, title, thesis_tables
     )
     return write_files(out_dir, files)
+
+
+def render_report(dataset_name: str, metrics: Mapping[str, Any], sigmas: Mapping[str, Any],
+                  cfg: Mapping[str, Any]) -> dict[str, bytes]:
+    """The report files of a run from its ``metrics`` artefact (deterministic bytes).
+
+    Parameters
+    ----------
+    dataset_name : e.g. ``"kitti_raw/2011_09_30_drive_0020"``.
+    metrics : the metrics step's artefact (trajectories, ground truth, models, spreads).
+    sigmas : sensor -> :class:`odofuse.core.sigma.SensorSigma` fed to the filters.
+    cfg : ``report``, ``sensors`` and ``experiment`` settings (``report.plots=false``
+        leaves the plots out, ``report.html=false`` the HTML page).
+    """
+    table = {s: {"position_m": v.position_m, "orientation_rad": v.orientation_rad}
+             for s, v in sigmas.items()}
+    title = (f"odofuse: {dataset_name}, sensors {cfg['sensors']['name']}, "
+             f"experiment {cfg['experiment']['name']}")
+    note = None if metrics["ground_truth"] is not None else \
+        metrics.get("info", {}).get("evaluation", "no ground truth")
+    rep = cfg.get("report", {})
+    files = render_run_report(metrics["trajectories"], metrics["ground_truth"],
+                              metrics["models"], metrics["spreads"], table, title,
+                              thesis_tables=True, note=note,
+                              plots=bool(rep.get("plots", True)))
+    if not rep.get("html", True):
+        files.pop("report.html", None)
+    return files

@@ -1,6 +1,6 @@
 """Stereo disparity and depth on rectified grayscale pairs (OpenCV).
 
-Four methods, chosen by :class:`DepthParams.method`:
+Five methods, chosen by :class:`DepthParams.method`:
 
 - ``"sgbm"`` (default, the thesis's choice): dense semi-global block matching
   (``cv2.StereoSGBM``), the disparity of a keypoint is read from the dense map;
@@ -12,7 +12,13 @@ Four methods, chosen by :class:`DepthParams.method`:
 - ``"lk"``: no dense map either. Each left keypoint is tracked into the right image by
   pyramidal Lucas-Kanade (``cv2.calcOpticalFlowPyrLK``, sub-pixel by construction) and back
   again; a match must return to within ``lk_fb_max_px``, stay on its row (``row_band_px``)
-  and fall in the disparity range (VINS-Fusion's stereo matching; the KLT VO preset).
+  and fall in the disparity range (VINS-Fusion's stereo matching);
+- ``"ncc"``: no dense map. Each left keypoint gets the exhaustive NCC row search of
+  ``"sparse"`` (:func:`row_search_disparity_px`) whatever the detector, no descriptors
+  needed; with a 7 x 7 patch (:meth:`DepthParams.ncc`) it is the KLT VO preset's stereo. On
+  KITTI it keeps about 1.4x (06) to 3x (0039) more keypoints than ``"lk"``, whose 2-D search
+  drifts off the row, and its disparities agree with SGBM's to a median 0.00-0.03 px where
+  ``"lk"`` reads 0.05-0.07 px low (a +0.5 % scale error of the VO on 06).
 
 Disparities are in pixels, ``NaN`` where invalid; depth is ``fx * baseline / disparity``
 (metres, along the optical axis of cam0).
@@ -56,7 +62,7 @@ class DepthParams:
 
     Attributes
     ----------
-    method : ``"sgbm"`` (default), ``"bm"``, ``"sparse"`` or ``"lk"``.
+    method : ``"sgbm"`` (default), ``"bm"``, ``"sparse"``, ``"lk"`` or ``"ncc"``.
     num_disparities : disparity search range (px), a positive multiple of 16.
     min_disparity : smallest disparity searched (px).
     block_size : matching block side (px), odd; BM needs >= 5.
@@ -73,8 +79,8 @@ class DepthParams:
         values in the ``(2r+1)^2`` window around the rounded position (0: that pixel only).
     sample_max_spread_px : reject a keypoint whose window disparities spread (max - min) more
         than this (depth discontinuity); ``inf`` disables.
-    patch_radius_px : sparse method: half side of the matched patch (px).
-    min_ncc : sparse method: smallest normalised cross-correlation accepted.
+    patch_radius_px : sparse and ncc methods: half side of the matched patch (px).
+    min_ncc : sparse and ncc methods: smallest normalised cross-correlation accepted.
     sparse_uniqueness : row search: the second best cost ``1 - ncc`` (more than 1 px away
         from the best) must exceed the best by this fraction.
     row_band_px : row matching: right keypoints within this many rows are candidates.
@@ -86,7 +92,7 @@ class DepthParams:
     lk_fb_max_px : ``"lk"``: largest left-right-left error of a kept match (px).
     """
 
-    method: Literal["sgbm", "bm", "sparse", "lk"] = "sgbm"
+    method: Literal["sgbm", "bm", "sparse", "lk", "ncc"] = "sgbm"
     num_disparities: int = 128
     min_disparity: int = 0
     block_size: int = 5
@@ -111,8 +117,9 @@ class DepthParams:
     lk_fb_max_px: float = 0.5
 
     def __post_init__(self) -> None:
-        if self.method not in ("sgbm", "bm", "sparse", "lk"):
-            raise ConfigError(f"depth.method: unknown {self.method!r} (sgbm, bm, sparse, lk)")
+        if self.method not in ("sgbm", "bm", "sparse", "lk", "ncc"):
+            raise ConfigError(f"depth.method: unknown {self.method!r} "
+                              "(sgbm, bm, sparse, lk, ncc)")
         if self.lk_win_px < 3 or self.lk_levels < 0 or not self.lk_fb_max_px > 0:
             raise ConfigError(f"depth.lk_*: need lk_win_px >= 3, lk_levels >= 0, "
                               f"lk_fb_max_px > 0, got {self.lk_win_px}, {self.lk_levels}, "
@@ -144,6 +151,13 @@ class DepthParams:
         """Stereo by Lucas-Kanade at the keypoints (pair with :meth:`VoParams.klt`): 11 px
         window (a 21 px one smooths across depth edges), 5 pyramid levels."""
         return cls(method="lk", lk_win_px=11, lk_levels=5)
+
+    @classmethod
+    def ncc(cls) -> DepthParams:
+        """NCC row search at the keypoints with a 7 x 7 patch (pair with
+        :meth:`VoParams.klt`, the KLT preset's stereo); the sparse method's 11 x 11 patch
+        and a 9 x 9 one did worse on the synthetic drive or on KITTI 06."""
+        return cls(method="ncc", patch_radius_px=3)
 
     def with_(self, **changes: object) -> DepthParams:
         """A copy with some fields changed (validated)."""
@@ -196,7 +210,7 @@ def disparity_px(left: np.ndarray, right: np.ndarray, params: DepthParams) -> np
     -------
     (H, W) float32 disparity (px, sub-pixel to 1/16), NaN where invalid.
     """
-    if params.method in ("sparse", "lk"):
+    if params.method in ("sparse", "lk", "ncc"):
         raise ConfigError(f"depth.method: {params.method!r} has no dense disparity map "
                           "(use keypoint_disparity_px)")
     _check_pair(left, right)
@@ -532,7 +546,8 @@ def keypoint_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray
     Dense methods compute the full map then read it with :func:`sample_disparity_px`; the
     sparse method matches only the keypoints (:func:`sparse_disparity_px`, by descriptors
     when the right image's keypoints and descriptors are given); ``"lk"`` tracks them into
-    the right image (:func:`lk_disparity_px`).
+    the right image (:func:`lk_disparity_px`); ``"ncc"`` searches each keypoint's row
+    (:func:`row_search_disparity_px`).
 
     Returns
     -------
@@ -540,6 +555,8 @@ def keypoint_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray
     """
     if params.method == "lk":
         return lk_disparity_px(left, right, uv_px, params)
+    if params.method == "ncc":
+        return row_search_disparity_px(left, right, uv_px, params)
     if params.method == "sparse":
         return sparse_disparity_px(left, right, uv_px, params, desc, right_uv_px, right_desc)
     disp = disparity_px(left, right, params)

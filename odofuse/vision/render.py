@@ -127,37 +127,45 @@ def _sample(pyr: TexturePyramid, u_m: np.ndarray, v_m: np.ndarray, lod: np.ndarr
     return out
 
 
-def _box_rect(world: BoxWorld, k: int, R_cw: np.ndarray, t_cw: np.ndarray, K: np.ndarray,
-              size: tuple[int, int]) -> tuple[int, int, int, int] | None:
-    """Pixel rectangle ``(u0, u1, v0, v1)`` (exclusive ends) covering box ``k``, or None."""
-    c, s = np.cos(world.yaw_rad[k]), np.sin(world.yaw_rad[k])
-    hx, hy = world.half_xy_m[k]
-    lx = np.array([-hx, hx, hx, -hx] * 2)
-    ly = np.array([-hy, -hy, hy, hy] * 2)
+def _box_rects(world: BoxWorld, R_cw: np.ndarray, t_cw: np.ndarray, K: np.ndarray,
+               size: tuple[int, int]) -> list[tuple[int, int, int, int, int]]:
+    """Pixel rectangles ``(k, u0, u1, v0, v1)`` (exclusive ends) covering each visible box.
+
+    All boxes at once: the 8 corners of every box in the camera, plus the points where the
+    12 edges cross the near plane, projected; boxes wholly behind the near plane or off the
+    image are left out.
+    """
+    c, s = np.cos(world.yaw_rad)[:, None], np.sin(world.yaw_rad)[:, None]
+    hx, hy = world.half_xy_m[:, :1], world.half_xy_m[:, 1:]
+    lx = np.array([-1.0, 1.0, 1.0, -1.0] * 2)[None, :] * hx
+    ly = np.array([-1.0, -1.0, 1.0, 1.0] * 2)[None, :] * hy
     z0 = world.ground_z_m
-    zz = np.array([z0] * 4 + [z0 + world.height_m[k]] * 4)
-    X = np.stack([world.center_xy_m[k, 0] + c * lx - s * ly,
-                  world.center_xy_m[k, 1] + s * lx + c * ly, zz], axis=1)
+    zz = np.where(np.arange(8) < 4, z0, 0.0)[None, :] + \
+        np.where(np.arange(8) < 4, 0.0, z0 + world.height_m[:, None])
+    X = np.stack([world.center_xy_m[:, :1] + c * lx - s * ly,
+                  world.center_xy_m[:, 1:] + s * lx + c * ly, zz], axis=2)  # (M, 8, 3)
     P = X @ R_cw.T + t_cw
-    front = P[:, 2] > _NEAR_M
-    if not front.any():
-        return None
-    pts = [P[front]]
-    edges = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4),
-             (0, 4), (1, 5), (2, 6), (3, 7)]
-    for a, b in edges:
-        if front[a] != front[b]:
-            lam = (_NEAR_M - P[a, 2]) / (P[b, 2] - P[a, 2])
-            pts.append((P[a] + lam * (P[b] - P[a]))[None])
-    Q = np.concatenate(pts)
-    uv = Q[:, :2] / Q[:, 2:3] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    edges = np.array([(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4),
+                      (0, 4), (1, 5), (2, 6), (3, 7)])
+    Pa, Pb = P[:, edges[:, 0]], P[:, edges[:, 1]]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam = (_NEAR_M - Pa[..., 2]) / (Pb[..., 2] - Pa[..., 2])
+    cross = (Pa[..., 2] > _NEAR_M) != (Pb[..., 2] > _NEAR_M)
+    Q = np.concatenate([P, Pa + lam[..., None] * (Pb - Pa)], axis=1)  # (M, 20, 3)
+    use = np.concatenate([P[..., 2] > _NEAR_M, cross], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = Q[..., :2] / Q[..., 2:3] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    lo = np.where(use[..., None], uv, np.inf).min(axis=1)
+    hi = np.where(use[..., None], uv, -np.inf).max(axis=1)
     w, h = size
-    u0, v0 = np.floor(uv.min(axis=0)).astype(int)
-    u1, v1 = np.ceil(uv.max(axis=0)).astype(int) + 1
-    u0, u1, v0, v1 = max(u0, 0), min(u1, w), max(v0, 0), min(v1, h)
-    if u0 >= u1 or v0 >= v1:
-        return None
-    return u0, u1, v0, v1
+    out = []
+    for k in np.flatnonzero(use.any(axis=1)):
+        u0, v0 = np.floor(lo[k]).astype(int)
+        u1, v1 = np.ceil(hi[k]).astype(int) + 1
+        u0, u1, v0, v1 = max(u0, 0), min(u1, w), max(v0, 0), min(v1, h)
+        if u0 < u1 and v0 < v1:
+            out.append((int(k), u0, u1, v0, v1))
+    return out
 
 
 def _hit_boxes(world: BoxWorld, o: np.ndarray, d: np.ndarray, T_cam_world: np.ndarray,
@@ -170,12 +178,10 @@ def _hit_boxes(world: BoxWorld, o: np.ndarray, d: np.ndarray, T_cam_world: np.nd
     R_cw, t_cw = T_cam_world[:3, :3], T_cam_world[:3, 3]
     z0 = world.ground_z_m
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for k in range(len(world.yaw_rad)):
-            rect = _box_rect(world, k, R_cw, t_cw, K, size)
-            if rect is None:
-                continue
-            u0, u1, v0, v1 = rect
-            dx, dy, dz = (a[v0:v1, u0:u1] for a in d)
+        inv_dz = np.float32(1.0) / d[2]
+        for k, u0, u1, v0, v1 in _box_rects(world, R_cw, t_cw, K, size):
+            dx, dy = (a[v0:v1, u0:u1] for a in d[:2])
+            idz = inv_dz[v0:v1, u0:u1]
             c, s = np.float32(np.cos(world.yaw_rad[k])), np.float32(np.sin(world.yaw_rad[k]))
             ox, oy = (float(v) for v in o[:2] - world.center_xy_m[k])
             olx, oly = float(c * ox + s * oy), float(-s * ox + c * oy)
@@ -184,7 +190,7 @@ def _hit_boxes(world: BoxWorld, o: np.ndarray, d: np.ndarray, T_cam_world: np.nd
             oz, top = float(z0 - o[2]), float(z0 + world.height_m[k] - o[2])
             ax, bx = (-hx - olx) / dlx, (hx - olx) / dlx
             ay, by = (-hy - oly) / dly, (hy - oly) / dly
-            az, bz = oz / dz, top / dz
+            az, bz = np.float32(oz) * idz, np.float32(top) * idz
             nx, ny, nz = np.minimum(ax, bx), np.minimum(ay, by), np.minimum(az, bz)
             t_near = np.maximum(np.maximum(nx, ny), nz)
             t_far = np.minimum(np.minimum(np.maximum(ax, bx), np.maximum(ay, by)),

@@ -4,7 +4,7 @@ For each frame ``t`` the left image's keypoints are detected and described once 
 ``VoParams()``, ORB for the fast preset), or tracked from ``t-1`` by pyramidal Lucas-Kanade
 with re-detection of Shi-Tomasi corners (``detector="klt"``, the KLT preset, as VISO2 and
 VINS-Fusion), and given a disparity (dense SGBM map, sparse row matching for the fast
-preset, Lucas-Kanade into the right image for the KLT preset), hence a 3-D point in cam0 at
+preset, an NCC search along the row for the KLT preset), hence a 3-D point in cam0 at
 ``t``. For each pair ``(t, t+1)``:
 
 1. match the descriptors of the keypoints at ``t`` that have a usable 3-D point to those at
@@ -73,7 +73,7 @@ class VoParams:
     ----------
     detector : ``"sift"`` (default), ``"orb"`` or ``"klt"`` (Lucas-Kanade tracking with
         Shi-Tomasi re-detection, :class:`odofuse.vision._features.KltTracker`; pair with
-        ``depth.method="lk"``).
+        ``depth.method="ncc"`` or ``"lk"``).
     n_features : most keypoints kept per image (0: all, SIFT only).
     ratio : Lowe's ratio test threshold (best / second-best distance).
     mutual : keep a match only when it is also the best match backwards.
@@ -198,7 +198,7 @@ class VoParams:
 
     @classmethod
     def klt(cls) -> VoParams:
-        """The KLT preset (pair with :meth:`DepthParams.lk`): up to 1500 keypoints 15 px
+        """The KLT preset (pair with :meth:`DepthParams.ncc`): up to 1500 keypoints 15 px
         apart tracked by Lucas-Kanade (11 px window) with Shi-Tomasi re-detection, matched by
         track id, P3P-RANSAC, LM refinement (on KITTI 06 LM beat the stereo BA here)."""
         return cls(detector="klt", n_features=1500, klt_min_distance_px=15.0, klt_win_px=11,
@@ -290,7 +290,7 @@ def frame_features(left: np.ndarray, right: np.ndarray, calib: StereoCalib, vo: 
 
     With sparse depth the right image's keypoints are detected too and matched along the row
     (KLT keypoints, which have no descriptors, by the NCC row search). With ``"lk"`` depth the
-    left keypoints are tracked into the right image.
+    left keypoints are tracked into the right image, with ``"ncc"`` their rows are searched.
     """
     det = detector if detector is not None else vo.make_detector()
     feats = detect(left, det, vo.detector, vo.bucket_cell_px, vo.bucket_per_cell)

@@ -112,3 +112,20 @@ def test_lk_disparity_recovers_shift_and_rejects_out_of_range() -> None:
         DepthParams(lk_fb_max_px=0.0)
     with pytest.raises(ConfigError):
         disparity_px(left, right, DepthParams.lk())
+
+
+def test_ncc_method_searches_rows_at_keypoints() -> None:
+    from odofuse.vision.depth import keypoint_disparity_px
+
+    left, right = _textured_pair(13, seed=6)
+    rng = np.random.default_rng(7)
+    uv = np.column_stack([rng.uniform(40, 350, 40), rng.uniform(20, 100, 40)])
+    d = keypoint_disparity_px(left, right, uv, DepthParams.ncc())
+    ok = np.isfinite(d)
+    assert ok.mean() > 0.8
+    np.testing.assert_allclose(d[ok], 13.0, atol=0.15)
+    np.testing.assert_array_equal(d, row_search_disparity_px(left, right, uv, DepthParams.ncc()))
+    with pytest.raises(ConfigError):
+        disparity_px(left, right, DepthParams.ncc())
+    with pytest.raises(ConfigError):
+        DepthParams(method="zncc")

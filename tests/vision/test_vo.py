@@ -196,12 +196,13 @@ def test_klt_params_validation() -> None:
     with pytest.raises(ConfigError):
         VoParams(detector="klt", n_features=0)
     assert VoParams.klt().detector == "klt" and DepthParams.lk().method == "lk"
+    assert DepthParams.ncc().method == "ncc" and DepthParams.ncc().patch_radius_px == 3
 
 
 @pytest.mark.kitti
-def test_klt_vo_on_kitti06(kitti_root: Path) -> None:
-    """The KLT preset on KITTI 06 frames 0-50; bounds about 1.25x what it measured (RMSE
-    0.259 m, end drift 0.59 %)."""
+def test_klt_lk_vo_on_kitti06(kitti_root: Path) -> None:
+    """KLT tracking with LK stereo on KITTI 06 frames 0-50; bounds about 1.25x what it
+    measured (RMSE 0.259 m, end drift 0.59 %)."""
     import cv2
 
     cv2.setNumThreads(2)
@@ -211,3 +212,38 @@ def test_klt_vo_on_kitti06(kitti_root: Path) -> None:
     assert res.n_failed == 0
     assert rmse_m <= 0.33, rmse_m
     assert drift <= 0.0074, drift
+
+
+@pytest.mark.kitti
+def test_klt_preset_vo_on_kitti06(kitti_root: Path) -> None:
+    """The KLT preset (KLT tracking, NCC row stereo) on KITTI 06 frames 0-50; bounds about
+    1.25x what it measured (RMSE 0.223 m, end drift 0.42 %)."""
+    import cv2
+
+    cv2.setNumThreads(2)
+    frames, calib, T_gt = _kitti_frames(kitti_root, 50)
+    res = run_vo(frames, calib, VoParams.klt(), DepthParams.ncc())
+    rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
+    assert res.n_failed == 0
+    assert rmse_m <= 0.28, rmse_m
+    assert drift <= 0.0053, drift
+
+
+@pytest.mark.kitti
+def test_klt_preset_vo_on_drive_0039(kitti_root: Path) -> None:
+    """The KLT preset on raw drive 0039 (160 frames, 137 m); bounds about 1.25x what it
+    measured (KITTI t_err 0.44 %, ATE after SE(3) alignment 0.205 m)."""
+    import cv2
+
+    from odofuse.core.metrics import ate, kitti_segment_errors
+    from odofuse.data.loaders import load_kitti_raw
+
+    cv2.setNumThreads(2)
+    seq = load_kitti_raw(kitti_root / "raw", "2011_09_26", "0039")
+    res = run_vo(seq.require_frames(), seq.require_calib(), VoParams.klt(), DepthParams.ncc())
+    gt = seq.require_ground_truth()
+    est = type(gt)(gt.t_s, res.T_first_cam0(), gt.world, gt.body)
+    t_err = float(np.mean(kitti_segment_errors(est, gt).t_err_per_m))
+    assert res.n_failed == 0
+    assert t_err <= 0.0055, t_err
+    assert ate(est, gt, "se3")["ate_se3_rmse_m"] <= 0.26

@@ -1,0 +1,84 @@
+"""Every config key a step is given is read by some step (no dead keys)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+import odofuse.pipeline.runner as runner
+from odofuse.pipeline.app import execute
+from tests.pipeline.conftest import compose_plain
+from tests.pipeline.test_preflight import _odometry_from_raw
+
+DATE, DRIVE = "2030_01_01", "0001"
+# keys no step reads by design: where outputs go, how fast, and the other modes' settings
+NOT_STEP_KEYS = ("mode", "paths.output_dir", "runtime.", "eval.", "report.run_dir",
+                 "experiment.description", "hydra")
+
+
+class _Recording(dict):
+    """A dict that records which (dotted) keys are read through it."""
+
+    def __init__(self, data: dict, prefix: str, seen: set[str]) -> None:
+        super().__init__({k: _wrap(v, f"{prefix}{k}.", seen) for k, v in data.items()})
+        self._prefix, self._seen = prefix, seen
+
+    def __getitem__(self, key: str) -> Any:
+        self._seen.add(f"{self._prefix}{key}")
+        return super().__getitem__(key)
+
+    def get(self, key: str, default: Any = None) -> Any:
+        if key in self:
+            return self[key]
+        return default
+
+
+def _wrap(value: Any, prefix: str, seen: set[str]) -> Any:
+    return _Recording(value, prefix, seen) if isinstance(value, dict) else value
+
+
+def _leaves(d: dict, prefix: str = "") -> set[str]:
+    out: set[str] = set()
+    for k, v in d.items():
+        if isinstance(v, dict) and v:
+            out |= _leaves(v, f"{prefix}{k}.")
+        else:
+            out.add(f"{prefix}{k}")
+    return out
+
+
+@pytest.fixture(scope="module")
+def tiny_raw(shared_cache: Path) -> Path:
+    results, _ = execute(compose_plain(shared_cache, ["sensors=imu_gps"]), wanted=("dataset",))
+    return Path(results["dataset"].source)
+
+
+def test_every_schema_key_is_read_by_a_step(tiny_raw: Path, tmp_path: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    seen: set[str] = set()
+    subtree = runner._subtree
+    monkeypatch.setattr(runner, "_subtree", lambda cfg, keys: _Recording(
+        subtree(cfg, keys), "", seen))
+    raw = tmp_path / "raw"
+    shutil.copytree(tiny_raw, raw)
+    odo = _odometry_from_raw(tiny_raw, tmp_path / "odo", "07", poses=True)
+    runs = [
+        [],  # the default: synthetic, vision+IMU+GPS, joint filter
+        ["fusion=cascade", "sigma=manufacturer", "sensors=imu_gps"],
+        ["fusion=ekf", "sensors=imu_gps", "calibration=other_sequences",
+         "calibration.sequences=[1]"],
+        ["dataset=kitti_raw", f"dataset.root={raw}", f"dataset.date={DATE}",
+         f"dataset.drive={DRIVE}", "sensors=imu_gps"],
+        ["dataset=kitti_odometry", f"dataset.root={odo}", "dataset.sequence=07",
+         "sensors=vision"],
+    ]
+    keys: set[str] = set()
+    for overrides in runs:
+        plain = compose_plain(tmp_path / "out", overrides)
+        keys |= {k for k in _leaves(plain) if not k.startswith(NOT_STEP_KEYS)}
+        execute(plain)
+    unread = sorted(k for k in keys if k not in seen)
+    assert unread == []
