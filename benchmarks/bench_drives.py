@@ -15,8 +15,10 @@ own position accuracy (m); a large value means the "ground truth" itself is poor
     python benchmarks/bench_drives.py --root R --jobs 2 --only 2011_09_26
     python benchmarks/bench_drives.py --extra imu.level_window_s=3   # same override everywhere
 
-Every run gets a fresh cache folder unless ``--cache-dir`` is given (the step cache keys
-do not see code edits, so a shared cache would hide them while developing).
+Every run gets a fresh cache folder unless ``--cache-dir`` is given (the step keys follow
+the code, so a shared cache recomputes what an edit changed). The same sweep through the
+CLI, with the per-drive summary ``drives.md``:
+``odofuse-drives dataset.root=../shared/data/kitti/raw sensors=imu_gps gps.sigma_m=1.5``.
 """
 
 from __future__ import annotations

@@ -44,10 +44,10 @@ PRESETS: dict[str, tuple[VoParams, DepthParams]] = {
     "thesis recipe": (VoParams.thesis(), DepthParams()),
 }
 YARDSTICK = "thesis recipe"
-DEFAULT = "sift (SIFT+SGBM)"
-"""The pipeline's default (``vo=sift depth=sgbm`` in ``conf/config.yaml``)."""
-PROPOSED = "klt (KLT+NCC)"
-"""The proposed default (``vo=klt depth=ncc``): >= 10 Hz with the default's accuracy."""
+DEFAULT = "klt (KLT+NCC)"
+"""The pipeline's default (``vo=klt depth=ncc`` in ``conf/config.yaml``)."""
+PROPOSED = "sift (SIFT+SGBM)"
+"""The previous default (``vo=sift depth=sgbm``), kept for comparison."""
 
 
 def load_drive(name: str, data: Path, synthetic_cache: Path) -> Sequence:

@@ -7,8 +7,8 @@ defaults:
   - sigma: ground_truth
   - calibration: same_sequence
   - fusion: joint
-  - depth: sgbm
-  - vo: sift
+  - depth: ncc
+  - vo: klt
   - imu: default
   - gps: sps
   - faults: none

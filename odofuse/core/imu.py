@@ -333,12 +333,13 @@ def hold_filled_samples(imu: ImuSamples, filled: np.ndarray) -> ImuSamples:
     """
     filled = np.asarray(filled, dtype=bool)
     if filled.shape != (len(imu),):
-        raise ValueError(f"hold_filled_samples: filled has shape {filled.shape}, expected "
-                         f"({len(imu)},)")
+        raise FusionError(f"hold_filled_samples: filled has shape {filled.shape}, expected "
+                          f"({len(imu)},)")
     if not filled.any():
         return imu
     if filled.all():
-        raise ValueError("hold_filled_samples: every IMU record is filled in (no real sample)")
+        raise MissingDataError("hold_filled_samples: every IMU record is filled in by the "
+                               "logger (no real sample)")
     idx = np.where(filled, -1, np.arange(len(imu)))
     prev = np.maximum.accumulate(idx)
     first_real = int(np.argmax(~filled))

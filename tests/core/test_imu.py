@@ -320,9 +320,9 @@ def test_hold_filled_samples() -> None:
     np.testing.assert_array_equal(out.gyro_radps, gyr[src])
     np.testing.assert_array_equal(out.t_s, t)
     assert hold_filled_samples(imu, np.zeros(8, bool)) is imu
-    with pytest.raises(ValueError, match="every IMU record is filled"):
+    with pytest.raises(MissingDataError, match="every IMU record is filled"):
         hold_filled_samples(imu, np.ones(8, bool))
-    with pytest.raises(ValueError, match="shape"):
+    with pytest.raises(FusionError, match="shape"):
         hold_filled_samples(imu, np.zeros(7, bool))
 
 
