@@ -18,7 +18,7 @@ steps:
   dataset:
     fn: odofuse.pipeline.steps:load_dataset
     inputs: []
-    config: [dataset, paths.cache_dir]
+    config: [dataset, paths.cache_dir, runtime.threads]
     params:
       dataset.synthetic: odofuse.data.synthetic:SyntheticParams
     key: odofuse.pipeline.steps:dataset_key_config  # the cache folder is no content

@@ -408,7 +408,7 @@ def synthetic_key(params: SyntheticParams, seed: int, code: str = "") -> str:
 
 
 def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
-                   code: str = "") -> Sequence:
+                   code: str = "", n_jobs: int = 1) -> Sequence:
     """Generate (once) and load the synthetic drive of ``params`` and ``seed``.
 
     The drive lives in ``cache_dir/synthetic/<synthetic_key>/`` in KITTI raw layout. It is
@@ -422,7 +422,7 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
         parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name[:12]}.", dir=parent))
         try:
-            generate_drive(tmp, params, np.random.default_rng(seed))
+            generate_drive(tmp, params, np.random.default_rng(seed), n_jobs=n_jobs)
             doc = {"params": dataclasses.asdict(params), "seed": int(seed),
                    "version": GENERATOR_VERSION}
             (tmp / "manifest.json").write_text(json.dumps(doc, sort_keys=True, indent=1))

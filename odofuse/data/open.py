@@ -22,19 +22,22 @@ __all__ = ["open_dataset", "raw_date", "raw_drive"]
 
 
 def open_dataset(ds: Mapping[str, Any], cache_dir: Path,
-                 synthetic: SyntheticParams | None = None, code: str = "") -> Sequence:
+                 synthetic: SyntheticParams | None = None, code: str = "",
+                 n_jobs: int = 1) -> Sequence:
     """The drive of dataset config ``ds``.
 
     Parameters
     ----------
     ds : the ``dataset`` mapping. cache_dir : where a synthetic drive is generated (once).
     synthetic : its parameters (``dataset.synthetic``). code : a fingerprint of the
-        generator's code, part of the synthetic drive's key.
+        generator's code, part of the synthetic drive's key. n_jobs : processes that render
+        a synthetic drive (the files do not depend on it).
     """
     name = ds["name"]
     if name == "synthetic":
         params = synthetic or SyntheticParams()
-        seq = load_synthetic(Path(cache_dir), params, seed=int(ds["seed"]), code=code)
+        seq = load_synthetic(Path(cache_dir), params, seed=int(ds["seed"]), code=code,
+                             n_jobs=n_jobs)
         if ds["first"] or ds["last"] is not None or ds["step"] != 1:
             ranged = load_kitti_raw(Path(seq.source), params.date, params.drive, ds["first"],
                                     ds["last"], ds["step"])

@@ -339,10 +339,35 @@ def _write_calib(date_dir: Path, params: SyntheticParams, T_cam0_imu: np.ndarray
     kitti.write_rigid_calib(date_dir / "calib_velo_to_cam.txt", T_cam0_imu @ inv_T(T_velo_imu))
 
 
-def generate_drive(out_dir: Path, params: SyntheticParams, rng: np.random.Generator) -> None:
+def _render_frames(scene: SyntheticScene, frames: np.ndarray) -> list[tuple[np.ndarray, ...]]:
+    """Noise-free ``(left, right)`` of each frame in ``frames`` (a worker's share)."""
+    return [render_stereo(scene, int(k))[:2] for k in frames]
+
+
+def _rendered(scene: SyntheticScene, n_frames: int, n_jobs: int):  # noqa: ANN202 - generator
+    """Noise-free stereo pairs of frames 0..n-1 in order, rendered by ``n_jobs`` processes.
+
+    Rendering is deterministic, so the worker count does not change the images; the noise
+    is drawn afterwards, in frame order, from the scene's own stream.
+    """
+    if n_jobs <= 1 or n_frames < 8:
+        for k in range(n_frames):
+            yield render_stereo(scene, k)[:2]
+        return
+    from joblib import Parallel, delayed
+
+    chunks = np.array_split(np.arange(n_frames), 4 * n_jobs)
+    with Parallel(n_jobs=n_jobs, return_as="generator") as parallel:
+        for pairs in parallel(delayed(_render_frames)(scene, ks) for ks in chunks):
+            yield from pairs
+
+
+def generate_drive(out_dir: Path, params: SyntheticParams, rng: np.random.Generator,
+                   n_jobs: int = 1) -> None:
     """Write a complete KITTI-raw drive (calibration, OXTS, stereo images) under ``out_dir``.
 
-    The same ``params`` and seed of ``rng`` give byte-identical files.
+    The same ``params`` and seed of ``rng`` give byte-identical files, whatever ``n_jobs``
+    (processes that render the images).
     """
     scene = synthetic_scene(params, rng)
     date_dir = Path(out_dir) / params.date
@@ -359,8 +384,7 @@ def generate_drive(out_dir: Path, params: SyntheticParams, rng: np.random.Genera
     for d in dirs:
         (d / "data").mkdir(parents=True, exist_ok=True)
         kitti.write_raw_timestamps(d / "timestamps.txt", t_ns)
-    for k in range(params.n_frames):
-        left, right, _ = render_stereo(scene, k)
+    for k, (left, right) in enumerate(_rendered(scene, params.n_frames, n_jobs)):
         for d, img in zip(dirs, (left, right)):
             write_gray_png(d / "data" / f"{k:010d}.png",
                            _to_u8(img, params.image_noise_std, scene.noise_rng))

@@ -85,11 +85,13 @@ def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
     ds = cfg["dataset"]
     return open_dataset(ds, Path(cfg["paths.cache_dir"]),
                         to_params(SyntheticParams, ds["synthetic"]),
-                        code=module_fingerprint("odofuse.data.synthetic"))
+                        code=module_fingerprint("odofuse.data.synthetic"),
+                        n_jobs=int(cfg["runtime.threads"] or 1))
 
 
 def dataset_key_config(sub: Mapping[str, Any]) -> dict[str, Any]:
-    """The dataset step's key covers ``dataset`` only: where the cache lives is no content."""
+    """The dataset step's key covers ``dataset`` only: where the cache lives and how many
+    processes render a synthetic drive change no content."""
     return {"dataset": sub["dataset"]}
 
 

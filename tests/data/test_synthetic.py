@@ -45,6 +45,13 @@ def test_same_seed_gives_identical_bytes(tmp_path: Path) -> None:
     assert a[png] != c[png]
 
 
+def test_parallel_rendering_gives_identical_bytes(tmp_path: Path) -> None:
+    small = dataclasses.replace(TINY, n_frames=12)
+    generate_drive(tmp_path / "one", small, np.random.default_rng(5))
+    generate_drive(tmp_path / "two", small, np.random.default_rng(5), n_jobs=2)
+    assert _files(tmp_path / "one") == _files(tmp_path / "two")
+
+
 def test_reader_ground_truth_is_generator_trajectory(tiny_seq: Sequence) -> None:
     scene = synthetic_scene(TINY, np.random.default_rng(TINY_SEED))
     T = scene.T_level_cam0

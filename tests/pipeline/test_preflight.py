@@ -131,6 +131,11 @@ def test_vision_on_an_oxts_only_drive_fails_before_any_step(tiny_raw: Path,
     ("gps.sigma_m=-1", "gps.sigma_m"),
     ("gps.outages_s=[[5,2]]", "gps.outages_s"),
     ("imu.bias=nowhere", "imu.bias"),
+    ("sensors.use=[lidar]", "sensors.use"),
+    ("sensors.use=[]", "sensors.use"),
+    ("dataset.first=-1", "dataset.first"),
+    ("dataset.step=0", "dataset.first/last/step"),
+    ("dataset.name=foo", "dataset.name"),
 ])
 def test_bad_setting_fails_before_the_first_step(tmp_path: Path, override: str,
                                                  key: str) -> None:
@@ -154,19 +159,3 @@ def test_sigma_from_ground_truth_needs_ground_truth_to_fuse(tiny_raw: Path,
     with pytest.raises(ConfigError, match="sigma.source=ground_truth"):
         check_dataset(plain, ["vision"], fused=True)
     check_dataset(plain, ["vision"], fused=False)
-
-
-@pytest.mark.parametrize(("override", "key"), [
-    ("sensors.use=[lidar]", "sensors.use"),
-    ("sensors.use=[]", "sensors.use"),
-    ("dataset.first=-1", "dataset.first"),
-    ("dataset.step=0", "dataset.first/last/step"),
-    ("dataset.name=foo", "dataset.name"),
-])
-def test_bad_run_settings_fail_before_the_first_step(tmp_path: Path, override: str,
-                                                     key: str) -> None:
-    calls: list[str] = []
-    plain = compose_plain(tmp_path / "out", ["sensors=imu_gps", override])
-    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
-        run_and_write(plain, tmp_path / "run", on_call=calls.append)
-    assert calls == [] and _no_cache_entries(tmp_path / "out" / "cache")

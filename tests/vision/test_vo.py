@@ -200,33 +200,24 @@ def test_klt_params_validation() -> None:
 
 
 @pytest.mark.kitti
-def test_klt_lk_vo_on_kitti06(kitti_root: Path) -> None:
-    """KLT tracking with LK stereo on KITTI 06 frames 0-50; bounds about 1.25x what it
-    measured (RMSE 0.259 m, end drift 0.59 %)."""
+@pytest.mark.parametrize(("depth", "max_rmse_m", "max_drift"), [
+    # KLT tracking with LK stereo: measured RMSE 0.259 m, end drift 0.59 %
+    ("lk", 0.33, 0.0074),
+    # the KLT preset (KLT tracking, NCC row stereo): measured 0.223 m, 0.42 %
+    ("ncc", 0.28, 0.0053),
+])
+def test_klt_vo_on_kitti06(kitti_root: Path, depth: str, max_rmse_m: float,
+                           max_drift: float) -> None:
+    """KLT VO on KITTI 06 frames 0-50; bounds about 1.25x what each measured."""
     import cv2
 
     cv2.setNumThreads(2)
     frames, calib, T_gt = _kitti_frames(kitti_root, 50)
-    res = run_vo(frames, calib, VoParams.klt(), DepthParams.lk())
+    res = run_vo(frames, calib, VoParams.klt(), getattr(DepthParams, depth)())
     rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
     assert res.n_failed == 0
-    assert rmse_m <= 0.33, rmse_m
-    assert drift <= 0.0074, drift
-
-
-@pytest.mark.kitti
-def test_klt_preset_vo_on_kitti06(kitti_root: Path) -> None:
-    """The KLT preset (KLT tracking, NCC row stereo) on KITTI 06 frames 0-50; bounds about
-    1.25x what it measured (RMSE 0.223 m, end drift 0.42 %)."""
-    import cv2
-
-    cv2.setNumThreads(2)
-    frames, calib, T_gt = _kitti_frames(kitti_root, 50)
-    res = run_vo(frames, calib, VoParams.klt(), DepthParams.ncc())
-    rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
-    assert res.n_failed == 0
-    assert rmse_m <= 0.28, rmse_m
-    assert drift <= 0.0053, drift
+    assert rmse_m <= max_rmse_m, rmse_m
+    assert drift <= max_drift, drift
 
 
 @pytest.mark.kitti
