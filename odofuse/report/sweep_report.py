@@ -268,12 +268,33 @@ def drive_table(table: pd.DataFrame, metric: str = "position_rms_2d_m",
     DataFrame indexed by drive with ``<model>`` (metric) and, when ``reference`` is present,
     ``<model>/<reference>`` (ratio) columns; the last three rows are ``median``, ``worst``
     (largest) and ``worse than <reference>`` (how many drives exceed ``reference``'s figure,
-    for the models and ratios). None when no drive column varies or ``metric`` is absent.
+    for the models and ratios). When other overrides are swept too (``-m fusion=joint,ekf``)
+    there is one such block per setting, named in a first column ``setting``. None when no
+    drive column varies or ``metric`` is absent.
     """
     swept, _ = split_overrides(table)
     key = next((k for k in DRIVE_KEYS if k in swept), None)
     if key is None or "model" not in table.columns or metric not in table.columns:
         return None
+    others = [c for c in swept if c != key]
+    if not others:
+        return _drive_block(table, key, metric, reference)
+    blocks = []
+    labels = table[others].astype(str).agg(", ".join, axis=1) if len(others) > 1 else \
+        table[others[0]].astype(str)
+    names = [f"{c}=" for c in others]
+    for label in dict.fromkeys(labels):
+        block = _drive_block(table[labels == label], key, metric, reference)
+        parts = str(label).split(", ") if len(others) > 1 else [str(label)]
+        block.insert(0, "setting", ", ".join(n + v for n, v in zip(names, parts)))
+        blocks.append(block)
+    out = pd.concat(blocks)
+    out.index.name = key
+    return out
+
+
+def _drive_block(table: pd.DataFrame, key: str, metric: str, reference: str) -> pd.DataFrame:
+    """:func:`drive_table` of jobs that differ by drive only."""
     wide = table.pivot_table(index=key, columns="model", values=metric, aggfunc="first")
     wide = wide[[m for m in dict.fromkeys(table["model"].astype(str)) if m in wide.columns]]
     wide.index = wide.index.astype(str)
@@ -300,10 +321,12 @@ def write_drive_summary(out_dir: Path, table: pd.DataFrame,
     drives = drive_table(table, metric)
     if drives is None:
         return {}
-    n = len(drives) - 3
+    n = len({i for i in drives.index if i not in ("median", "worst")
+             and not str(i).startswith("worse than")})
     cols = [str(drives.index.name), *map(str, drives.columns)]
-    rows = [[str(i), *(fmt_num(v) if pd.notna(v) else "-" for v in r)]
-            for i, r in zip(drives.index, drives.to_numpy())]
+    rows = [[str(i), *(fmt_num(v) if isinstance(v, (int, float, np.floating)) and pd.notna(v)
+                       else ("-" if not isinstance(v, str) else v) for v in r)]
+            for i, r in zip(drives.index, drives.to_numpy(dtype=object))]
     md = (f"# Per drive: `{metric}`\n\n{n} drives; last rows: median, worst, and how many "
           "drives are worse than GPS alone (ratio columns: how many exceed 1).\n\n"
           f"{Table('', cols, rows).to_markdown()}\n")

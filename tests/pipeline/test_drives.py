@@ -96,3 +96,18 @@ def test_drive_table_aggregates() -> None:
     assert t.at["worse than gps", "imu_gps"] == 1.0
     assert t.at["worse than gps", "imu_gps/gps"] == 1.0
     assert drive_table(pd.DataFrame(rows).drop(columns="dataset.drive")) is None
+
+
+def test_drive_table_with_another_swept_key_has_a_block_per_setting() -> None:
+    rows = []
+    for est, f in (("joint", 0.5), ("ekf", 3.0)):
+        for drive in ("a", "b"):
+            rows += [{"job": drive + est, "dataset.drive": drive, "fusion": est,
+                      "model": "gps", "position_rms_2d_m": 2.0},
+                     {"job": drive + est, "dataset.drive": drive, "fusion": est,
+                      "model": "imu_gps", "position_rms_2d_m": f}]
+    t = drive_table(pd.DataFrame(rows))
+    assert list(t["setting"].unique()) == ["fusion=joint", "fusion=ekf"]
+    ekf = t[t["setting"] == "fusion=ekf"]
+    assert ekf.at["worse than gps", "imu_gps"] == 2.0
+    assert t[t["setting"] == "fusion=joint"].at["median", "imu_gps"] == 0.5
