@@ -17,7 +17,14 @@ def main() -> None:
     from odofuse.pipeline.config import register_configs
 
     register_configs()
-    hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(task)()
+    try:
+        hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")(task)()
+    except SystemExit as exc:
+        # Hydra reports a bad override or config (unknown key, wrong type) with exit 1;
+        # odofuse's own user errors exit 2: one code for "the input is wrong"
+        if exc.code == 1:
+            raise SystemExit(2) from exc
+        raise
 
 
 if __name__ == "__main__":

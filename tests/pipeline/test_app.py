@@ -147,10 +147,10 @@ def _cli(args: list[str], cwd: Path, **kw) -> subprocess.CompletedProcess:
 
 def test_misspelt_override_fails_clearly(tmp_path: Path) -> None:
     res = _cli(["vo.detectr=orb"], tmp_path)
-    assert res.returncode != 0
+    assert res.returncode == 2  # a config error exits 2, like odofuse's own input errors
     assert "vo.detectr" in res.stderr
     res = _cli(["gps.service=GALILEO", *TINY, "sensors=imu_gps"], tmp_path)
-    assert res.returncode != 0
+    assert res.returncode == 2
     assert "gps.service" in res.stderr and "SPS" in res.stderr
     res = _cli(["dataset=kitti_raw", f"dataset.root={tmp_path / 'nowhere'}"], tmp_path)
     assert res.returncode != 0 and "nowhere" in res.stderr
