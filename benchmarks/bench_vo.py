@@ -44,10 +44,11 @@ PRESETS: dict[str, tuple[VoParams, DepthParams]] = {
     "thesis recipe": (VoParams.thesis(), DepthParams()),
 }
 YARDSTICK = "thesis recipe"
-DEFAULT = "klt (KLT+NCC)"
-"""The pipeline's default (``vo=klt depth=ncc`` in ``conf/config.yaml``)."""
-PROPOSED = "sift (SIFT+SGBM)"
-"""The previous default (``vo=sift depth=sgbm``), kept for comparison."""
+DEFAULT = "sift (SIFT+SGBM)"
+"""The pipeline's default (``vo=sift depth=sgbm`` in ``conf/config.yaml``)."""
+PROPOSED = "klt (KLT+NCC)"
+"""The fast candidate (``vo=klt depth=ncc``): >= 10 Hz; not the default, because on the
+synthetic drives of seeds 1 and 2 it is 2-4x worse than SIFT+SGBM (see the README)."""
 
 
 def load_drive(name: str, data: Path, synthetic_cache: Path) -> Sequence:

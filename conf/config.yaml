@@ -7,8 +7,8 @@ defaults:
   - sigma: ground_truth
   - calibration: same_sequence
   - fusion: joint
-  - depth: ncc
-  - vo: klt
+  - depth: sgbm
+  - vo: sift
   - imu: default
   - gps: sps
   - faults: none
