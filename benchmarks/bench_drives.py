@@ -36,13 +36,10 @@ sys.path.insert(0, str(REPO))
 
 
 def find_drives(root: Path) -> list[tuple[str, str]]:
-    """(date, drive) of every ``<date>/<date>_drive_<drive>_sync`` with an ``oxts`` folder."""
-    out = []
-    for date_dir in sorted(p for p in Path(root).iterdir() if p.is_dir()):
-        for d in sorted(date_dir.glob(f"{date_dir.name}_drive_*_sync")):
-            if (d / "oxts" / "data").is_dir():
-                out.append((date_dir.name, d.name.split("_drive_")[1].split("_")[0]))
-    return out
+    """(date, drive) of every raw drive with OXTS under ``root`` (``list_raw_drives``)."""
+    from odofuse.data.loaders import list_raw_drives
+
+    return [tuple(d.split("/")) for d in list_raw_drives(root)]
 
 
 def compose(root: Path, date: str, drive: str, cache_dir: Path, out_dir: Path,

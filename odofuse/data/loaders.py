@@ -30,6 +30,7 @@ from odofuse.vision.image_io import png_size_px, read_gray
 __all__ = [
     "ODOMETRY_TO_RAW",
     "DatasetContents",
+    "check_selection",
     "list_odometry_sequences",
     "list_raw_drives",
     "odometry_contents",
@@ -174,10 +175,17 @@ class _Fingerprint:
         return self._h.hexdigest()
 
 
+def check_selection(first: int, last: int | None, step: int) -> None:
+    """ConfigError unless ``first >= 0``, ``step >= 1`` and ``last`` is None or ``>= first``."""
+    if step < 1 or first < 0 or (last is not None and last < first):
+        raise ConfigError(f"dataset.first/last/step: bad frame selection first={first} "
+                          f"last={last} step={step} (need first >= 0, step >= 1, "
+                          "last >= first or null)")
+
+
 def _select(n: int, first: int, last: int | None, step: int, where: str) -> np.ndarray:
     """Frame indices ``first..last`` (inclusive) by ``step`` within ``0..n-1``."""
-    if step < 1 or first < 0 or (last is not None and last < first):
-        raise ConfigError(f"bad frame selection first={first} last={last} step={step}")
+    check_selection(first, last, step)
     last = n - 1 if last is None else last
     if first >= n or last >= n:
         raise MissingDataError(f"frames {first}..{last} requested but {where} has only "

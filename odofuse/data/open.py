@@ -13,12 +13,19 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
+from odofuse.data.loaders import (
+    DatasetContents,
+    load_kitti_odometry,
+    load_kitti_raw,
+    load_synthetic,
+    odometry_contents,
+    raw_contents,
+)
 from odofuse.data.sequence import Sequence
 from odofuse.data.synthetic import SyntheticParams
 from odofuse.errors import ConfigError, DataFormatError, MissingDataError, OdofuseError
 
-__all__ = ["open_dataset", "raw_date", "raw_drive"]
+__all__ = ["open_dataset", "dataset_contents", "raw_date", "raw_drive"]
 
 
 def open_dataset(ds: Mapping[str, Any], cache_dir: Path,
@@ -33,7 +40,7 @@ def open_dataset(ds: Mapping[str, Any], cache_dir: Path,
         generator's code, part of the synthetic drive's key. n_jobs : processes that render
         a synthetic drive (the files do not depend on it).
     """
-    name = ds["name"]
+    name = _check_keys(ds)
     if name == "synthetic":
         params = synthetic or SyntheticParams()
         seq = load_synthetic(Path(cache_dir), params, seed=int(ds["seed"]), code=code,
@@ -43,22 +50,52 @@ def open_dataset(ds: Mapping[str, Any], cache_dir: Path,
                                     ds["last"], ds["step"])
             seq = dataclasses.replace(ranged, name=seq.name, source=seq.source)
         return _check_nonempty(seq)
-    if not ds["root"]:
-        raise ConfigError(f"dataset.root: dataset {name} needs the folder of the data")
     root = Path(ds["root"])
     if name == "kitti_odometry":
-        if not ds["sequence"]:
-            raise ConfigError("dataset.sequence: required for kitti_odometry (e.g. '06')")
         raw = Path(ds["raw_root"]) if ds["raw_root"] else None
         seq_dir = root / "sequences" / str(ds["sequence"])
         return _check_nonempty(_reading(seq_dir, lambda: load_kitti_odometry(
             root, str(ds["sequence"]), ds["first"], ds["last"], ds["step"], raw_root=raw)))
+    date, drive = raw_drive(ds)
+    return _check_nonempty(_reading(root / date, lambda: load_kitti_raw(
+        root, date, drive, ds["first"], ds["last"], ds["step"])))
+
+
+def _check_keys(ds: Mapping[str, Any]) -> str:
+    """``dataset.name``, after checking the keys its kind needs (ConfigError naming them)."""
+    name = ds["name"]
+    if name == "synthetic":
+        return name
+    if name not in ("kitti_odometry", "kitti_raw"):
+        raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, "
+                          "kitti_odometry or kitti_raw")
+    if not ds["root"]:
+        raise ConfigError(f"dataset.root: dataset {name} needs the folder of the data")
+    if name == "kitti_odometry" and not ds["sequence"]:
+        raise ConfigError("dataset.sequence: required for kitti_odometry (e.g. '06')")
     if name == "kitti_raw":
-        date, drive = raw_drive(ds)
-        return _check_nonempty(_reading(root / date, lambda: load_kitti_raw(
-            root, date, drive, ds["first"], ds["last"], ds["step"])))
-    raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, kitti_odometry "
-                      "or kitti_raw")
+        raw_drive(ds)
+    return name
+
+
+def dataset_contents(ds: Mapping[str, Any]) -> DatasetContents:
+    """What the configured drive's folders hold (:class:`DatasetContents`; nothing is read).
+
+    Raises
+    ------
+    ConfigError
+        When a key the dataset kind needs is unset or ``dataset.root`` is no folder.
+    """
+    name = _check_keys(ds)
+    if name == "synthetic":
+        return DatasetContents(True, True, True)
+    root = Path(ds["root"])
+    if not root.is_dir():
+        raise ConfigError(f"dataset.root: {root} is not a folder")
+    if name == "kitti_odometry":
+        raw = Path(ds["raw_root"]) if ds["raw_root"] else None
+        return odometry_contents(root, str(ds["sequence"]), raw)
+    return raw_contents(root, *raw_drive(ds))
 
 
 def raw_date(value: Any) -> str:

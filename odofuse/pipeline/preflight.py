@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from pathlib import Path
 from typing import Any
 
 from odofuse.errors import ConfigError, OdofuseError
@@ -20,7 +19,7 @@ from odofuse.pipeline.dag import Dag
 from odofuse.pipeline.runner import select
 from odofuse.pipeline.schema import to_params
 
-__all__ = ["preflight", "validate_settings", "check_dataset", "dataset_contents"]
+__all__ = ["preflight", "validate_settings", "check_dataset"]
 
 _NEEDS = {"vision": "images", "imu": "imu_gps", "gps": "imu_gps"}
 _WHAT = {"images": "stereo images", "imu_gps": "IMU and GPS (OXTS)",
@@ -50,37 +49,6 @@ def validate_settings(dag: Dag, cfg: Mapping[str, Any], steps: Iterable[str]) ->
                 raise ConfigError(f"{key}: invalid settings: {exc}") from exc
 
 
-def dataset_contents(ds: Mapping[str, Any]) -> Any:
-    """:class:`odofuse.data.loaders.DatasetContents` of the configured drive (no reading).
-
-    Raises
-    ------
-    ConfigError
-        When a key the dataset kind needs is unset (``dataset.root``, ``dataset.sequence``,
-        ``dataset.date``/``dataset.drive``) or ``dataset.name`` is unknown.
-    """
-    from odofuse.data.loaders import DatasetContents, odometry_contents, raw_contents
-    from odofuse.data.open import raw_drive
-
-    name = ds["name"]
-    if name == "synthetic":
-        return DatasetContents(True, True, True)
-    if name not in ("kitti_odometry", "kitti_raw"):
-        raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, "
-                          "kitti_odometry or kitti_raw")
-    if not ds["root"]:
-        raise ConfigError(f"dataset.root: dataset {name} needs the folder of the data")
-    root = Path(ds["root"])
-    if not root.is_dir():
-        raise ConfigError(f"dataset.root: {root} is not a folder")
-    if name == "kitti_odometry":
-        if not ds["sequence"]:
-            raise ConfigError("dataset.sequence: required for kitti_odometry (e.g. '06')")
-        raw = Path(ds["raw_root"]) if ds["raw_root"] else None
-        return odometry_contents(root, str(ds["sequence"]), raw)
-    return raw_contents(root, *raw_drive(ds))
-
-
 def check_dataset(cfg: Mapping[str, Any], sensors: Iterable[str], fused: bool) -> None:
     """Fail when the sensor set needs data the configured dataset does not have.
 
@@ -90,8 +58,10 @@ def check_dataset(cfg: Mapping[str, Any], sensors: Iterable[str], fused: bool) -
     fused : whether the run fuses sensors (then ``sigma=ground_truth`` needs ground truth,
         unless ``calibration.sequences`` calibrates on other drives).
     """
+    from odofuse.data.open import dataset_contents
+
     ds = cfg["dataset"]
-    contents = dataset_contents(ds)
+    contents = dataset_contents(ds)  # also checks the keys the dataset kind needs
     sensors = list(sensors)
     label = f"sensors={cfg['sensors']['name']} ({', '.join(sensors)})"
     where = _where(ds)
@@ -127,6 +97,7 @@ def _where(ds: Mapping[str, Any]) -> str:
 def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
               wanted: Iterable[str]) -> list[str]:
     """All checks of a run that will compute; returns the active steps in run order."""
+    from odofuse.data.loaders import check_selection
     from odofuse.fusion.models import fused_models
 
     sensors = list(sensors)
@@ -136,11 +107,7 @@ def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
         raise ConfigError(f"sensors.use: {sensors} must be a non-empty subset of "
                           f"{', '.join(known)} (unknown: {bad})")
     ds = cfg["dataset"]
-    first, last, step = ds["first"], ds["last"], ds["step"]
-    if first < 0 or step < 1 or (last is not None and last < first):
-        raise ConfigError(f"dataset.first/last/step: bad frame selection first={first} "
-                          f"last={last} step={step} (need first >= 0, step >= 1, "
-                          "last >= first or null)")
+    check_selection(ds["first"], ds["last"], ds["step"])
     active = dag.active(sensors, wanted)
     validate_settings(dag, cfg, active)
     check_dataset(cfg, sensors, fused=bool(fused_models(sensors)))

@@ -7,10 +7,12 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["make_progress"]
+__all__ = ["make_progress", "NullBar"]
 
 
-class _Null:
+class NullBar:
+    """A progress bar that shows nothing."""
+
     def update(self, n: int = 1) -> None:
         pass
 
@@ -20,7 +22,7 @@ class _Null:
     def close(self) -> None:
         pass
 
-    def __enter__(self) -> _Null:
+    def __enter__(self) -> NullBar:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -37,7 +39,7 @@ def make_progress(enabled: bool) -> Callable[..., Any]:
 
     def factory(desc: str, total: int, unit: str = "frame") -> Any:
         if quiet:
-            return _Null()
+            return NullBar()
         from tqdm import tqdm
 
         return tqdm(total=total, desc=desc, unit=unit, leave=False, dynamic_ncols=True)

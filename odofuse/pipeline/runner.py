@@ -16,6 +16,7 @@ from odofuse.errors import CacheError
 from odofuse.pipeline.cache import Cache, step_key
 from odofuse.pipeline.codehash import step_code_fingerprint
 from odofuse.pipeline.dag import Dag, import_target
+from odofuse.pipeline.progress import NullBar
 
 __all__ = ["StepRecord", "StepContext", "run_dag", "select"]
 
@@ -40,19 +41,8 @@ class StepRecord:
 class StepContext:
     """Side channels a step may use; nothing here changes its result."""
 
-    progress: Callable[..., Any] = field(default=lambda desc, total, unit="frame": _NullBar())
+    progress: Callable[..., Any] = field(default=lambda desc, total, unit="frame": NullBar())
     log: logging.Logger = field(default=log)
-
-
-class _NullBar:
-    def update(self, n: int = 1) -> None:
-        pass
-
-    def set_description_str(self, desc: str) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
 
 
 def select(cfg: Mapping[str, Any], dotted: str) -> Any:
@@ -119,7 +109,7 @@ def run_dag(
     fingerprint = ""
     active = dag.active(sensors, wanted)
     # one bar over the steps (every step shows while it runs; vo adds its own frame bar)
-    bar = ctx.progress("odofuse", len(active), unit="step") if compute else _NullBar()
+    bar = ctx.progress("odofuse", len(active), unit="step") if compute else NullBar()
     try:
         _run_steps(dag, cfg, cache, active, ctx, compute, on_call, bar, results, keys,
                    records, fingerprint)
