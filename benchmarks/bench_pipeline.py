@@ -7,11 +7,18 @@ Usage::
 
 Prints seconds, the warm/cold ratio (the target is under 5 %) and the sweep speed-up of
 ``hydra.launcher.n_jobs=2`` over ``n_jobs=1``. Every run uses a fresh output folder.
+
+For each sweep it also splits the wall time into the jobs' own work (the step seconds in each
+job's ``steps.json``; with 2 jobs, the larger of the two workers' sums, i.e. the makespan of
+the order joblib ran them in) and the rest: Hydra's start, worker start and imports, the gaps
+between jobs, the sweep summary and the exit. The speed-up with the 1-job overhead in both
+is what a launcher with no extra cost would reach.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -35,6 +42,26 @@ def odofuse(args: list[str], out: Path) -> float:
     return time.perf_counter() - t0
 
 
+def job_seconds(sweep_out: Path) -> list[tuple[float, float]]:
+    """``(end, steps seconds)`` of each job of the sweep under ``sweep_out`` (end: the
+    modification time of its ``steps.json``, s since the epoch)."""
+    out = []
+    for steps in sorted(sweep_out.glob("multirun/*/*/*/steps.json")):
+        rows = json.loads(steps.read_text())
+        out.append((steps.stat().st_mtime, sum(float(r["seconds"]) for r in rows)))
+    return out
+
+
+def makespan_s(jobs: list[tuple[float, float]], n_workers: int) -> float:
+    """Job work on the critical path: jobs assigned in order of their end times to the
+    worker that frees first (how joblib feeds them)."""
+    free = [0.0] * n_workers
+    for _, sec in sorted(jobs):
+        i = free.index(min(free))
+        free[i] += sec
+    return max(free)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a 60-frame half-size drive")
@@ -48,14 +75,23 @@ def main() -> None:
             warm = odofuse(["sensors=vision_imu_gps", *size], out)
             print(f"default run   cold {cold:8.2f} s   warm {warm:6.2f} s   "
                   f"warm/cold {100 * warm / cold:5.2f} %  (target < 5 %)")
-        times = {}
+        times, work = {}, {}
         for n_jobs in (1, 2):
             sweep_out = Path(tmp) / f"sweep{n_jobs}"
             times[n_jobs] = odofuse(["-m", *QUICK, "dataset.seed=1,2,3,4",
                                      "sensors=vision_imu_gps", "runtime.threads=1",
                                      f"hydra.launcher.n_jobs={n_jobs}"], sweep_out)
+            jobs = job_seconds(sweep_out)
+            work[n_jobs] = makespan_s(jobs, n_jobs)
+            print(f"n_jobs={n_jobs}: {times[n_jobs]:6.2f} s = job work {work[n_jobs]:6.2f} s "
+                  f"(per job {', '.join(f'{sec:.2f}' for _, sec in sorted(jobs))}) "
+                  f"+ the rest {times[n_jobs] - work[n_jobs]:5.2f} s")
         print(f"4-job sweep   n_jobs=1 {times[1]:8.2f} s   n_jobs=2 {times[2]:8.2f} s   "
               f"speed-up {times[1] / times[2]:4.2f}x")
+        rest1 = times[1] - work[1]
+        print(f"with the n_jobs=1 rest ({rest1:.2f} s) in both: "
+              f"{times[1] / (work[2] + rest1):4.2f}x; with no rest at all: "
+              f"{work[1] / work[2]:4.2f}x")
 
 
 if __name__ == "__main__":

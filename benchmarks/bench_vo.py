@@ -2,10 +2,11 @@
 
 Usage: ``taskset -c 1 python benchmarks/bench_vo.py [--data ../shared/data/kitti]
 [--drives synthetic 06 0039] [--presets ...] [--repeat 1] [--no-stages]
-[--synthetic-cache DIR]``.
+[--synthetic-cache DIR] [--klt-variant vo.KEY=VALUE,...]``.
 
 Drives: the synthetic default drive (300 frames, generated once into ``--synthetic-cache``),
-KITTI odometry 06 frames 0-50 and KITTI raw ``2011_09_26_drive_0039_sync`` (160 frames).
+KITTI odometry 06 frames 0-50 and KITTI raw ``2011_09_26_drive_0039_sync`` (160 frames);
+``synthetic:SEED`` is the default drive rendered from another seed (another world).
 For every preset on every drive it prints seconds per frame (image reading included; wall
 clock and process CPU time, the best of ``--repeat`` runs: on a shared machine the CPU time
 is the better estimate of the time on an idle core), the position RMSE against ground truth
@@ -27,7 +28,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from odofuse.core.metrics import ate, drift_pct, kitti_segment_errors
+from odofuse.core.metrics import ate, drift_pct, kitti_segment_errors, rpe
 from odofuse.core.types import StereoCalib
 from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
 from odofuse.data.sequence import Sequence, StereoFrames
@@ -53,24 +54,49 @@ synthetic drives of seeds 1 and 2 it is 2-4x worse than SIFT+SGBM (see the READM
 
 def load_drive(name: str, data: Path, synthetic_cache: Path) -> Sequence:
     """One of the benchmark drives by name (``synthetic``, ``06``, ``0039``)."""
-    if name == "synthetic":
-        return load_synthetic(synthetic_cache, SyntheticParams(), seed=0)
+    if name == "synthetic" or name.startswith("synthetic:"):
+        seed = int(name.partition(":")[2] or 0)
+        return load_synthetic(synthetic_cache, SyntheticParams(), seed=seed)
     if name == "06":
         return load_kitti_odometry(data / "odometry", "06", 0, 50)
     if name == "0039":
         return load_kitti_raw(data / "raw", "2011_09_26", "0039")
-    raise SystemExit(f"unknown drive {name!r} (synthetic, 06, 0039)")
+    raise SystemExit(f"unknown drive {name!r} (synthetic, synthetic:SEED, 06, 0039)")
 
 
 def accuracy(est_T: np.ndarray, seq: Sequence) -> dict[str, float]:
-    """RMSE (m, no alignment), drift (%), KITTI t_err (%) and SE(3) ATE (m)."""
+    """RMSE (m, no alignment), drift (%), KITTI t_err (%), SE(3) ATE (m) and the RMS of the
+    one-frame RPE (translation mm, rotation millidegrees): the per-pair errors, whose sum
+    the trajectory figures are, and which vary far less between drives of the same kind."""
     gt = seq.require_ground_truth()
     est = type(gt)(gt.t_s, est_T, gt.world, gt.body)
     err = np.linalg.norm(est_T[:, :3, 3] - gt.p_world_m, axis=1)
     seg = kitti_segment_errors(est, gt)
     t_err = 100 * float(np.mean(seg.t_err_per_m)) if len(seg.t_err_per_m) else float("nan")
+    r = rpe(est, gt)
     return {"rmse": float(np.sqrt(np.mean(err**2))), "drift": drift_pct(est, gt),
-            "t_err": t_err, "ate": ate(est, gt, "se3")["ate_se3_rmse_m"]}
+            "t_err": t_err, "ate": ate(est, gt, "se3")["ate_se3_rmse_m"],
+            "rpe_mm": 1e3 * float(np.sqrt(np.mean(r["trans_m"] ** 2))),
+            "rpe_mdeg": 1e3 * float(np.degrees(np.sqrt(np.mean(r["rot_rad"] ** 2))))}
+
+
+def klt_variant(spec: str) -> tuple[str, tuple[VoParams, DepthParams]]:
+    """A preset from the KLT one with ``vo.KEY=VALUE`` / ``depth.KEY=VALUE`` changes
+    (comma-separated), e.g. ``vo.klt_err_ratio=3,vo.lm_inlier_ratio=2``."""
+    vo, depth = VoParams.klt(), DepthParams.ncc()
+    for item in spec.split(","):
+        key, _, raw = item.partition("=")
+        group, _, field = key.partition(".")
+        target = vo if group == "vo" else depth if group == "depth" else None
+        if target is None or not hasattr(target, field):
+            raise SystemExit(f"--klt-variant: unknown key {key!r} (vo.FIELD or depth.FIELD)")
+        old = getattr(target, field)
+        value = type(old)(raw) if not isinstance(old, bool) else raw.lower() == "true"
+        if group == "vo":
+            vo = vo.with_(**{field: value})
+        else:
+            depth = depth.with_(**{field: value})
+    return f"klt {spec}", (vo, depth)
 
 
 def stage_times_s(frames: StereoFrames, calib: StereoCalib, vo: VoParams,
@@ -124,12 +150,19 @@ def main() -> None:
     ap.add_argument("--synthetic-cache", type=Path, default=repo / "outputs" / "cache")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--presets", nargs="*", default=list(PRESETS))
+    ap.add_argument("--klt-variant", action="append", default=[],
+                    help="add a preset: the KLT one with comma-separated vo./depth. changes "
+                         "(repeatable), e.g. vo.klt_err_ratio=3,vo.lm_inlier_ratio=2")
     ap.add_argument("--no-stages", action="store_true")
     ap.add_argument("--stages-preset", nargs="*", default=[DEFAULT, PROPOSED],
                     choices=list(PRESETS),
                     help="presets of the per-stage breakdown (default: the pipeline default "
                          "and the proposed one)")
     args = ap.parse_args()
+    for spec in args.klt_variant:
+        name, preset = klt_variant(spec)
+        PRESETS[name] = preset
+        args.presets.append(name)
     cv2.setNumThreads(1)
     print(f"cv2.setNumThreads(1), best of {args.repeat}; RMSE without alignment, ATE after "
           "SE(3) alignment, t_err: KITTI devkit (NaN below 100 m)")
@@ -138,8 +171,10 @@ def main() -> None:
         frames, calib = seq.require_frames(), seq.require_calib()
         path_m = seq.require_ground_truth().path_length_m()
         print(f"\n{drive}: {len(frames)} frames, GT path {path_m:.1f} m")
-        print(f"{'preset':<20}{'wall s/f':>9}{'cpu s/f':>9}{'Hz(cpu)':>8}{'RMSE m':>8}"
-              f"{'drift %':>8}{'t_err %':>8}{'ATE m':>8}{'failed':>7}{'inliers':>8}")
+        w = max(20, *(len(n) + 1 for n in args.presets))
+        print(f"{'preset':<{w}}{'wall s/f':>9}{'cpu s/f':>9}{'Hz(cpu)':>8}{'RMSE m':>8}"
+              f"{'drift %':>8}{'t_err %':>8}{'ATE m':>8}{'RPE mm':>7}{'mdeg':>6}"
+              f"{'failed':>7}{'inliers':>8}")
         cpu_of: dict[str, float] = {}
         for name in args.presets:
             vo, depth = PRESETS[name]
@@ -151,8 +186,9 @@ def main() -> None:
                 cpus.append((time.process_time() - c0) / len(frames))
             cpu_of[name] = min(cpus)
             m = accuracy(res.T_first_cam0(), seq)
-            print(f"{name:<20}{min(walls):>9.3f}{min(cpus):>9.3f}{1 / min(cpus):>8.1f}"
+            print(f"{name:<{w}}{min(walls):>9.3f}{min(cpus):>9.3f}{1 / min(cpus):>8.1f}"
                   f"{m['rmse']:>8.3f}{m['drift']:>8.3f}{m['t_err']:>8.2f}{m['ate']:>8.3f}"
+                  f"{m['rpe_mm']:>7.1f}{m['rpe_mdeg']:>6.1f}"
                   f"{res.n_failed:>7d}{res.n_inliers.mean():>8.0f}", flush=True)
         if YARDSTICK in cpu_of:
             ratios = ", ".join(f"{k} {v / cpu_of[YARDSTICK]:.2f}" for k, v in cpu_of.items())

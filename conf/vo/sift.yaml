@@ -1,3 +1,4 @@
 # Default VO (thesis detector): SIFT, ratio test with a mutual check, P3P inside RANSAC,
-# then a stereo bundle adjustment of the pose on all inliers.
+# then a Levenberg-Marquardt refinement of the pose on all inliers (cv2.solvePnPRefineLM;
+# vo.refine=stereo_ba for the two-frame stereo bundle adjustment).
 detector: sift

@@ -8,7 +8,7 @@ A step's fingerprint (:func:`step_code_fingerprint`) covers
   inside its body), each with the odofuse modules *that* module imports, transitively
   (whole-module granularity: a module's source, all its imports, module-level or local),
 - the installed versions of the numeric libraries anywhere in that closure that shape
-  results (numpy, scipy, OpenCV, filterpy, gtsam).
+  results (numpy, scipy, OpenCV, filterpy, gtsam, numba).
 
 Editing ``odofuse/fusion/joint.py`` therefore changes the fusion step's key (and so its
 dependants' keys) but not the vo step's. Sources are parsed with :mod:`ast`, never
@@ -29,8 +29,10 @@ from pathlib import Path
 __all__ = ["NUMERIC_LIBRARIES", "library_versions", "module_closure", "module_fingerprint",
            "step_code_fingerprint"]
 
-NUMERIC_LIBRARIES = ("numpy", "scipy", "cv2", "filterpy", "gtsam")
-"""Top-level import names whose versions enter a key when the step's code imports them."""
+NUMERIC_LIBRARIES = ("numpy", "scipy", "cv2", "filterpy", "gtsam", "numba")
+"""Top-level import names whose versions enter a key when the step's code imports them
+(numba: the particle filter's compiled kernels, imported lazily by ``odofuse.fusion.pf``;
+``numba==absent`` when it is not installed, so a key also says which backend ran)."""
 
 _PROJECT = ("odofuse",)
 

@@ -63,11 +63,21 @@ class KltTracker:
     win_px : LK window side (px). levels : LK pyramid levels above the image.
     fb_max_px : largest forward-backward error of a kept track (px).
     block_px : Shi-Tomasi block size (px).
+    max_age : > 0 ends every track after this many frames: a point tracked into its
+        ``max_age``-th frame is still returned there (so the last pair matches it) but not
+        tracked further, and new corners take its place; 0 (default) keeps tracks while they
+        pass the checks. Long tracks slide (a corner at a depth discontinuity moves with
+        neither surface), and each step's error stays in the track.
+    err_ratio : > 0 drops a track whose Lucas-Kanade residual (mean absolute intensity
+        difference over the window, OpenCV's ``err``) exceeds this multiple of the frame's
+        median residual: windows straddling an occlusion edge change appearance between
+        frames and have large residuals; 0 (default) keeps them.
     """
 
     def __init__(self, n_features: int = 1500, min_distance_px: float = 10.0,
                  quality: float = 0.001, win_px: int = 21, levels: int = 3,
-                 fb_max_px: float = 0.5, block_px: int = 3) -> None:
+                 fb_max_px: float = 0.5, block_px: int = 3, max_age: int = 0,
+                 err_ratio: float = 0.0) -> None:
         self.n_features = int(n_features)
         self.min_distance_px = float(min_distance_px)
         self.quality = float(quality)
@@ -75,9 +85,12 @@ class KltTracker:
         self.levels = int(levels)
         self.fb_max_px = float(fb_max_px)
         self.block_px = int(block_px)
+        self.max_age = int(max_age)
+        self.err_ratio = float(err_ratio)
         self._img: np.ndarray | None = None
         self._uv = np.zeros((0, 2), np.float32)
         self._ids = np.zeros(0, np.int64)
+        self._age = np.zeros(0, np.int64)
         self._next_id = 0
 
     def reset(self) -> None:
@@ -85,27 +98,37 @@ class KltTracker:
         self._img = None
         self._uv = np.zeros((0, 2), np.float32)
         self._ids = np.zeros(0, np.int64)
+        self._age = np.zeros(0, np.int64)
 
     def _lk(self, img_a: np.ndarray, img_b: np.ndarray,
-            uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            uv: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions in ``img_b``, success flags and residuals of LK from ``img_a``."""
         criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
-        nxt, st, _ = cv2.calcOpticalFlowPyrLK(
+        nxt, st, err = cv2.calcOpticalFlowPyrLK(
             img_a, img_b, uv.reshape(-1, 1, 2), None, winSize=(self.win_px, self.win_px),
             maxLevel=self.levels, criteria=criteria)
-        return nxt.reshape(-1, 2), st.reshape(-1).astype(bool)
+        return nxt.reshape(-1, 2), st.reshape(-1).astype(bool), err.reshape(-1)
 
     def track(self, image: np.ndarray) -> Features:
         """Track into the next (H, W) uint8 image and re-detect; see the class docstring."""
         h, w = image.shape
         uv, ids = np.zeros((0, 2), np.float32), np.zeros(0, np.int64)
+        age = np.zeros(0, np.int64)
         if self._img is not None and len(self._uv):
-            fwd, ok = self._lk(self._img, image, self._uv)
-            back, ok_b = self._lk(image, self._img, fwd)
+            fwd, ok, err = self._lk(self._img, image, self._uv)
+            back, ok_b, _ = self._lk(image, self._img, fwd)
             fb = np.sum((back - self._uv) ** 2, axis=1)
             m = 2.0  # margin (px) from the border
             keep = ok & ok_b & (fb < self.fb_max_px ** 2) & (fwd[:, 0] >= m) & \
                 (fwd[:, 0] < w - 1 - m) & (fwd[:, 1] >= m) & (fwd[:, 1] < h - 1 - m)
-            uv, ids = fwd[keep], self._ids[keep]
+            if self.err_ratio > 0 and keep.any():
+                keep &= err <= self.err_ratio * np.median(err[keep])
+            uv, ids, age = fwd[keep], self._ids[keep], self._age[keep] + 1
+        # tracks in their last frame are returned (the pair into this frame matches them)
+        # but not carried on
+        alive = age < self.max_age if self.max_age > 0 else np.ones(len(uv), bool)
+        ended_uv, ended_ids = uv[~alive], ids[~alive]
+        uv, ids, age = uv[alive], ids[alive], age[alive]
         n_new = self.n_features - len(uv)
         if n_new > 0:
             mask = np.full((h, w), 255, np.uint8)
@@ -118,9 +141,11 @@ class KltTracker:
                 new = new.reshape(-1, 2).astype(np.float32)
                 uv = np.concatenate([uv, new])
                 ids = np.concatenate([ids, self._next_id + np.arange(len(new))])
+                age = np.concatenate([age, np.zeros(len(new), np.int64)])
                 self._next_id += len(new)
-        self._img, self._uv, self._ids = image, uv, ids
-        return Features(uv.astype(float), ids.reshape(-1, 1))
+        self._img, self._uv, self._ids, self._age = image, uv, ids, age
+        return Features(np.concatenate([ended_uv, uv]).astype(float),
+                        np.concatenate([ended_ids, ids]).reshape(-1, 1))
 
 
 def make_detector(detector: str, n_features: int, **klt: float) -> cv2.Feature2D | KltTracker:

@@ -16,7 +16,7 @@ preset, an NCC search along the row for the KLT preset), hence a 3-D point in ca
    2-D keypoints at ``t+1`` go to ``cv2.solvePnPRansac`` with P3P hypotheses (4 points per
    hypothesis) and inliers by reprojection error: this gives ``T_curr_prev``;
 3. **beyond** the thesis, the RANSAC pose is refined on all inliers: ``"lm"`` runs
-   ``cv2.solvePnPRefineLM``; ``"stereo_ba"`` (default) runs a two-frame stereo bundle
+   ``cv2.solvePnPRefineLM`` (default); ``"stereo_ba"`` runs a two-frame stereo bundle
    adjustment (pose and inlier points, reprojection in the left and right images of both
    frames, Huber loss), which also uses the depth measured at ``t+1`` and removes most of the
    bias of noisy stereo depth;
@@ -88,6 +88,10 @@ class VoParams:
     min_inliers : fewer RANSAC inliers than this fails the pair.
     refine : ``"none"`` (RANSAC pose), ``"lm"`` (``cv2.solvePnPRefineLM`` on the inliers,
         default) or ``"stereo_ba"`` (two-frame stereo bundle adjustment on the inliers).
+    lm_inlier_ratio : > 0 (with ``refine="lm"``): after the LM refinement, drop the inliers
+        whose reprojection error exceeds this multiple of the inliers' median and refine
+        again (a pair with fewer than ``2 * min_inliers`` inliers keeps them all); 0
+        (default) refines once.
     huber_px : robust loss scale of ``stereo_ba`` (px).
     ba_max_nfev : evaluation budget of ``stereo_ba``.
     min_depth_m : 3-D points nearer than this are not used (m).
@@ -111,6 +115,9 @@ class VoParams:
     klt_min_distance_px, klt_quality, klt_win_px, klt_levels, klt_fb_max_px : KLT tracker
         settings: smallest distance between keypoints (px), Shi-Tomasi quality level, LK
         window side (px), pyramid levels, largest forward-backward error (px).
+    klt_max_age, klt_err_ratio : opt-in KLT track checks (0: off): end every track after
+        ``klt_max_age`` frames, drop a track whose LK residual exceeds ``klt_err_ratio``
+        times the frame's median (see :class:`odofuse.vision._features.KltTracker`).
     """
 
     detector: Literal["sift", "orb", "klt"] = "sift"
@@ -126,6 +133,7 @@ class VoParams:
     min_matches: int = 12
     min_inliers: int = 10
     refine: Literal["none", "lm", "stereo_ba"] = "lm"
+    lm_inlier_ratio: float = 0.0
     huber_px: float = 1.0
     ba_max_nfev: int = 20
     min_depth_m: float = 1.0
@@ -141,6 +149,8 @@ class VoParams:
     klt_win_px: int = 21
     klt_levels: int = 3
     klt_fb_max_px: float = 0.5
+    klt_max_age: int = 0
+    klt_err_ratio: float = 0.0
 
     def __post_init__(self) -> None:
         if self.detector not in ("sift", "orb", "klt"):
@@ -156,6 +166,12 @@ class VoParams:
             raise ConfigError("vo.klt_*: need klt_win_px >= 3, klt_levels >= 0, "
                               "klt_fb_max_px > 0, 0 < klt_quality < 1, "
                               "klt_min_distance_px >= 1")
+        if not self.lm_inlier_ratio >= 0 or 0 < self.lm_inlier_ratio <= 1:
+            raise ConfigError(f"vo.lm_inlier_ratio: must be 0 (off) or > 1, got "
+                              f"{self.lm_inlier_ratio}")
+        if self.klt_max_age < 0 or not self.klt_err_ratio >= 0:
+            raise ConfigError(f"vo.klt_max_age and vo.klt_err_ratio: must be >= 0 (0: off), "
+                              f"got {self.klt_max_age}, {self.klt_err_ratio}")
         if not 0.0 < self.ratio <= 1.0:
             raise ConfigError(f"vo.ratio: must be in (0, 1], got {self.ratio}")
         if not 0.0 < self.confidence < 1.0:
@@ -208,7 +224,8 @@ class VoParams:
         """Keyword arguments of :class:`odofuse.vision._features.KltTracker`."""
         return {"min_distance_px": self.klt_min_distance_px, "quality": self.klt_quality,
                 "win_px": self.klt_win_px, "levels": self.klt_levels,
-                "fb_max_px": self.klt_fb_max_px}
+                "fb_max_px": self.klt_fb_max_px, "max_age": self.klt_max_age,
+                "err_ratio": self.klt_err_ratio}
 
     def make_detector(self) -> object:
         """A fresh detector (or KLT tracker) for these settings."""
@@ -329,7 +346,9 @@ def estimate_pose_pnp(p_prev_m: np.ndarray, uv_curr_px: np.ndarray, K: np.ndarra
     -------
     ``(T_curr_prev, inliers)``: the (4, 4) pose of cam0 at ``t`` in cam0 at ``t+1`` (None when
     RANSAC fails) and the (K,) indices of the inliers. With ``refine="lm"`` the pose is refined
-    on the inliers by ``cv2.solvePnPRefineLM``.
+    on the inliers by ``cv2.solvePnPRefineLM``; with ``vo.lm_inlier_ratio > 0`` as well, the
+    inliers whose reprojection error exceeds that multiple of their median are dropped and
+    the pose is refined again on the rest (these are the returned inliers).
     """
     obj = np.ascontiguousarray(p_prev_m, dtype=np.float64).reshape(-1, 1, 3)
     img = np.ascontiguousarray(uv_curr_px, dtype=np.float64).reshape(-1, 1, 2)
@@ -346,6 +365,14 @@ def estimate_pose_pnp(p_prev_m: np.ndarray, uv_curr_px: np.ndarray, K: np.ndarra
     inliers = inl.reshape(-1).astype(int)
     if vo.refine == "lm":
         rvec, tvec = cv2.solvePnPRefineLM(obj[inliers], img[inliers], Kc, None, rvec, tvec)
+        if vo.lm_inlier_ratio > 0 and len(inliers) >= 2 * vo.min_inliers:
+            proj, _ = cv2.projectPoints(obj[inliers], rvec, tvec, Kc, None)
+            r_px = np.linalg.norm(proj.reshape(-1, 2) - img[inliers].reshape(-1, 2), axis=1)
+            tight = inliers[r_px <= vo.lm_inlier_ratio * np.median(r_px)]
+            if len(tight) >= vo.min_inliers:
+                inliers = tight
+                rvec, tvec = cv2.solvePnPRefineLM(obj[inliers], img[inliers], Kc, None,
+                                                  rvec, tvec)
     R, _ = cv2.Rodrigues(rvec)
     return make_T(R, tvec.reshape(3)), inliers
 

@@ -27,6 +27,9 @@ def test_closures_follow_imports() -> None:
     assert "cv2" in library_versions(module_closure("odofuse.vision.vo"))
     assert "cv2" not in library_versions(module_closure("odofuse.fusion"))
     assert "filterpy" in library_versions(module_closure("odofuse.fusion"))
+    # the particle filter's lazily imported compiled kernels: their version (or "absent")
+    assert "numba" in library_versions(module_closure("odofuse.fusion.pf"))
+    assert "numba" not in library_versions(module_closure("odofuse.vision.vo"))
 
 
 def test_fingerprints_are_per_step_and_stable() -> None:

@@ -176,6 +176,46 @@ def test_klt_tracker_keeps_ids_of_tracked_points() -> None:
     assert np.intersect1d(trk.track(img1).desc, f1.desc).size == 0
 
 
+def _textured(shift_px: int, width: int = 400) -> np.ndarray:
+    rng = np.random.default_rng(0)
+    base = cv2.GaussianBlur(rng.integers(0, 256, size=(200, 440)).astype(np.float32), (0, 0), 1.5)
+    return base[:, 20 - shift_px:20 - shift_px + width]
+
+
+def test_klt_max_age_ends_tracks_but_matches_their_last_pair() -> None:
+    from odofuse.vision._features import KltTracker, match_ids
+
+    imgs = [np.clip(_textured(3 * k), 0, 255).astype(np.uint8) for k in range(3)]
+    trk = KltTracker(n_features=300, min_distance_px=8.0, win_px=11, levels=2, max_age=1)
+    f = [trk.track(im) for im in imgs]
+    assert len(match_ids(f[0].desc, f[1].desc)) > 0.8 * len(f[0])  # the first pair matches
+    assert len(match_ids(f[0].desc, f[2].desc)) == 0  # ... but those tracks end at frame 1
+    assert len(match_ids(f[1].desc, f[2].desc)) > 100  # frame 1's new corners go on
+    keep = KltTracker(n_features=300, min_distance_px=8.0, win_px=11, levels=2)
+    g = [keep.track(im) for im in imgs]
+    assert len(match_ids(g[0].desc, g[2].desc)) > 0.8 * len(g[0])  # default: no age limit
+
+
+def test_klt_err_ratio_drops_windows_that_change_appearance() -> None:
+    from odofuse.vision._features import KltTracker, match_ids
+
+    img0 = np.clip(_textured(0), 0, 255).astype(np.uint8)
+    moved = _textured(3)
+    moved[:, 200:] = 1.2 * moved[:, 200:] - 10.0  # the right half changes contrast
+    img1 = np.clip(moved, 0, 255).astype(np.uint8)
+    kept = {}
+    for ratio in (0.0, 1.5):
+        trk = KltTracker(n_features=300, min_distance_px=8.0, win_px=11, levels=2,
+                         err_ratio=ratio)
+        f0 = trk.track(img0)
+        ab = match_ids(f0.desc, trk.track(img1).desc)
+        kept[ratio] = f0.uv_px[ab[:, 0], 0]
+    right = (kept[0.0] > 210).sum()
+    assert right > 50  # without the check LK follows the changed half
+    assert (kept[1.5] > 210).sum() < 0.2 * right  # with it those tracks are dropped
+    assert (kept[1.5] < 190).sum() > 0.8 * (kept[0.0] < 190).sum()  # the rest stays
+
+
 def test_match_ids() -> None:
     from odofuse.vision._features import match_ids
 

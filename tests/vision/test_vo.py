@@ -57,6 +57,30 @@ def test_pnp_recovers_known_motion_with_outliers(seed: int, refine: str) -> None
     assert len(inliers) > 180  # of 240 true inliers; RANSAC keeps the best hypothesis
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_lm_inlier_ratio_drops_biased_inliers(seed: int) -> None:
+    # the 60 farthest points on the right err by 0.7-0.9 px in u (windows on an occlusion
+    # edge): inside RANSAC's 1 px, they bias the LM pose; the second pass drops them
+    rng = np.random.default_rng(seed)
+    p_prev, T_prev_curr = _scene(rng)
+    uv = _project(transform_points(inv_T(T_prev_curr), p_prev)) + rng.normal(0, 0.1, (300, 2))
+    right = np.flatnonzero(uv[:, 0] > K[0, 2])
+    biased = right[np.argsort(-p_prev[right, 2])[:60]]
+    uv[biased, 0] += rng.uniform(0.7, 0.9, 60)
+    errs, inl = {}, {}
+    for ratio in (0.0, 2.0):
+        T_cp, inl[ratio] = estimate_pose_pnp(p_prev, uv, K, VoParams(lm_inlier_ratio=ratio,
+                                                                      seed=seed))
+        assert T_cp is not None
+        errs[ratio] = np.linalg.norm(so3_log(inv_T(T_cp)[:3, :3].T @ T_prev_curr[:3, :3]))
+    assert len(np.intersect1d(inl[0.0], biased)) > 40  # one pass keeps most of them
+    assert len(np.intersect1d(inl[2.0], biased)) < 10
+    assert len(inl[2.0]) > 200
+    assert errs[2.0] < 0.5 * errs[0.0], errs
+    with pytest.raises(ConfigError, match="lm_inlier_ratio"):
+        VoParams(lm_inlier_ratio=0.5)
+
+
 def test_stereo_ba_refines_towards_truth() -> None:
     rng = np.random.default_rng(5)
     p_prev, T_prev_curr = _scene(rng, 200)
@@ -195,6 +219,10 @@ def test_klt_params_validation() -> None:
         VoParams(detector="klt", klt_fb_max_px=0.0)
     with pytest.raises(ConfigError):
         VoParams(detector="klt", n_features=0)
+    with pytest.raises(ConfigError, match="klt_max_age"):
+        VoParams(detector="klt", klt_max_age=-1)
+    with pytest.raises(ConfigError, match="klt_err_ratio"):
+        VoParams(detector="klt", klt_err_ratio=float("nan"))
     assert VoParams.klt().detector == "klt" and DepthParams.lk().method == "lk"
     assert DepthParams.ncc().method == "ncc" and DepthParams.ncc().patch_radius_px == 3
 
