@@ -27,6 +27,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+import yaml
 
 from odofuse.core.metrics import ate, drift_pct, kitti_segment_errors, rpe
 from odofuse.core.types import StereoCalib
@@ -83,20 +84,16 @@ def accuracy(est_T: np.ndarray, seq: Sequence) -> dict[str, float]:
 def klt_variant(spec: str) -> tuple[str, tuple[VoParams, DepthParams]]:
     """A preset from the KLT one with ``vo.KEY=VALUE`` / ``depth.KEY=VALUE`` changes
     (comma-separated), e.g. ``vo.klt_err_ratio=3,vo.lm_inlier_ratio=2``."""
-    vo, depth = VoParams.klt(), DepthParams.ncc()
+    changes: dict[str, dict[str, object]] = {"vo": {}, "depth": {}}
+    base = {"vo": VoParams.klt(), "depth": DepthParams.ncc()}
     for item in spec.split(","):
         key, _, raw = item.partition("=")
         group, _, field = key.partition(".")
-        target = vo if group == "vo" else depth if group == "depth" else None
-        if target is None or not hasattr(target, field):
+        if group not in base or not hasattr(base[group], field):
             raise SystemExit(f"--klt-variant: unknown key {key!r} (vo.FIELD or depth.FIELD)")
-        old = getattr(target, field)
-        value = type(old)(raw) if not isinstance(old, bool) else raw.lower() == "true"
-        if group == "vo":
-            vo = vo.with_(**{field: value})
-        else:
-            depth = depth.with_(**{field: value})
-    return f"klt {spec}", (vo, depth)
+        changes[group][field] = yaml.safe_load(raw)  # the value as a YAML override reads
+    return f"klt {spec}", (base["vo"].with_(**changes["vo"]),
+                           base["depth"].with_(**changes["depth"]))
 
 
 def stage_times_s(frames: StereoFrames, calib: StereoCalib, vo: VoParams,

@@ -22,7 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from odofuse.core.geometry import inv_T
+from odofuse.core.geometry import inv_T, transform_points
 from odofuse.data.loaders import load_synthetic
 from odofuse.data.synthetic import SyntheticParams, render_stereo, synthetic_scene
 from odofuse.vision._features import match
@@ -35,7 +35,7 @@ def _truth(uv0: np.ndarray, depth_m: np.ndarray, T_k_km1: np.ndarray, K: np.ndar
     z = depth_m[iv, iu]
     p = np.column_stack([(uv0[:, 0] - K[0, 2]) * z / K[0, 0],
                          (uv0[:, 1] - K[1, 2]) * z / K[1, 1], z])
-    q = p @ T_k_km1[:3, :3].T + T_k_km1[:3, 3]
+    q = transform_points(T_k_km1, p)
     uv = q[:, :2] / q[:, 2:3] * K[0, 0] + K[:2, 2]
     return uv, z, (zmax[iv, iu] - zmin[iv, iu]) / np.maximum(z, 1e-3)
 
