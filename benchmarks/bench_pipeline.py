@@ -4,6 +4,7 @@ Usage::
 
     python benchmarks/bench_pipeline.py            # default run (300-frame synthetic drive)
     python benchmarks/bench_pipeline.py --quick    # a 60-frame drive, for a fast look
+    python benchmarks/bench_pipeline.py --sweep-only --machine   # + the machine's own scaling
 
 Prints seconds, the warm/cold ratio (the target is under 5 %) and the sweep speed-up of
 ``hydra.launcher.n_jobs=2`` over ``n_jobs=1``. Every run uses a fresh output folder.
@@ -62,11 +63,52 @@ def makespan_s(jobs: list[tuple[float, float]], n_workers: int) -> float:
     return max(free)
 
 
+def _python_loop(n: int) -> int:
+    s = 0
+    for i in range(n):
+        s += i * i % 7
+    return s
+
+
+def _numpy_sorts(n: int) -> float:
+    import numpy as np
+
+    a = np.random.default_rng(0).random((400, 400)).astype(np.float32)
+    for _ in range(n):
+        a = np.sort(a, axis=1) + 0.0
+    return float(a[0, 0])
+
+
+def machine_scaling() -> None:
+    """What 2 processes gain over 1 on this machine for CPU-bound work with no overhead of
+    odofuse's: the same loop twice in a row against once in each of 2 processes (the pool's
+    start included, about 0.2 s)."""
+    import multiprocessing as mp
+
+    for fn, n, what in ((_python_loop, 40_000_000, "pure-Python loop"),
+                        (_numpy_sorts, 6000, "numpy sorts of a 400x400 array")):
+        t0 = time.perf_counter()
+        fn(n)
+        fn(n)
+        serial = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        with mp.get_context("spawn").Pool(2) as pool:
+            pool.map(fn, [n, n])
+        parallel = time.perf_counter() - t0
+        print(f"machine: {what}: 2 in a row {serial:5.2f} s, 2 processes {parallel:5.2f} s: "
+              f"{serial / parallel:4.2f}x")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a 60-frame half-size drive")
     ap.add_argument("--sweep-only", action="store_true", help="only the n_jobs=1 vs 2 sweep")
+    ap.add_argument("--machine", action="store_true",
+                    help="also time plain CPU-bound loops in 1 vs 2 processes (the machine's "
+                         "own ceiling for the sweep speed-up)")
     args = ap.parse_args()
+    if args.machine:
+        machine_scaling()
     size = QUICK if args.quick else []
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"

@@ -37,9 +37,10 @@ steps:
   vo:
     fn: odofuse.pipeline.steps:vo_step
     inputs: [dataset, depth]
-    config: [vo, depth, faults.vision]
+    config: [vo, depth, faults.vision, runtime.threads]
     params:
       vo: odofuse.vision.vo:VoParams
+    key: odofuse.pipeline.steps:vo_key_config  # threads change no result
     version: 2
     requires: [vision]
   gps:

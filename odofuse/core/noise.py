@@ -38,6 +38,7 @@ __all__ = [
     "IMU_GRADES",
     "imu_grade",
     "imu_errors",
+    "chi2_quantile",
 ]
 
 STANDARD_GRAVITY_MPS2 = 9.80665
@@ -218,3 +219,18 @@ def imu_errors(t_s: np.ndarray, grade: ImuGrade, bias_tau_s: float,
                         bias_tau_s, r_bias, dims=6)
     err = white + const + bias
     return err[:, :3], err[:, 3:]
+
+
+def chi2_quantile(prob: float, dof: int) -> float:
+    """The ``prob`` quantile of the chi-square distribution with ``dof`` degrees of freedom.
+
+    The gate threshold of a ``dof``-dimensional normalised innovation; equal to
+    ``scipy.stats.chi2.ppf(prob, dof)`` (which computes it the same way,
+    ``2 * gammaincinv(dof / 2, prob)``) without importing ``scipy.stats`` (0.7 s of every
+    process's start on this project's machine).
+    """
+    from scipy.special import gammaincinv
+
+    if not 0.0 < prob < 1.0 or dof < 1:
+        raise ConfigError(f"chi2_quantile: need 0 < prob < 1 and dof >= 1, got {prob}, {dof}")
+    return float(2.0 * gammaincinv(0.5 * dof, prob))

@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2
 
 from odofuse.core.geometry import make_T
+from odofuse.core.noise import chi2_quantile
 from odofuse.core.timing import associate
 from odofuse.core.types import Trajectory
 from odofuse.errors import FusionError
@@ -309,8 +309,8 @@ class JointFilter:
         self.use_imu, self.use_vo, self.use_gps = use_imu, use_vo, use_gps
         self.vo_sigma = (vo_sigma_pos_m, vo_sigma_rot_rad)
         self.vo_noise = None if vo_noise is None else np.asarray(vo_noise, float)
-        self.gate = None if params.gps_gate_prob >= 1.0 else float(chi2.ppf(params.gps_gate_prob,
-                                                                               3))
+        self.gate = None if params.gps_gate_prob >= 1.0 else chi2_quantile(
+            params.gps_gate_prob, 3)
         self.gps_sig = None if gps_sigma_m is None else gps_sigma_m * np.array(
             [1.0, 1.0, params.gps_vertical_factor])
         self.kf = EskfState(init.p_level_m, init.v_level_mps, init.R_level_imu,
@@ -329,7 +329,7 @@ class JointFilter:
         self.n_frames = 0
         self.n_bias_reopened = 0
         self._recent_u: list[np.ndarray] = []
-        self._bias_fault_limit = float(chi2.ppf(params.bias_fault_prob, 3))
+        self._bias_fault_limit = chi2_quantile(params.bias_fault_prob, 3)
 
     def step(self, t_s: float, accel_mps2: np.ndarray | None = None,
              gyro_radps: np.ndarray | None = None, imu_gapfilled: bool = False,

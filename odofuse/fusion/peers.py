@@ -19,14 +19,14 @@ solved in batch with Levenberg-Marquardt (a smoother, not a filter).
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter, MerweScaledSigmaPoints, UnscentedKalmanFilter
-from scipy.stats import chi2
 
 from odofuse.core.geometry import make_T, rot_z, wrap_angle
+from odofuse.core.noise import chi2_quantile
 from odofuse.core.types import Trajectory
 from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion.inputs import FusionInputs, FusionResult, align_gps
@@ -153,15 +153,21 @@ def _H_speed(x: np.ndarray) -> np.ndarray:
     return H
 
 
-class _PlanarEKF(ExtendedKalmanFilter):
-    """filterpy EKF with the nonlinear unicycle prediction."""
+@functools.cache
+def _planar_ekf_class() -> type:
+    """filterpy's EKF with the nonlinear unicycle prediction (filterpy, which imports
+    ``scipy.stats``, is imported on first use, not with the package)."""
+    from filterpy.kalman import ExtendedKalmanFilter
 
-    def __init__(self) -> None:
-        super().__init__(dim_x=5, dim_z=3)
-        self.dt = 0.1
+    class _PlanarEKF(ExtendedKalmanFilter):
+        def __init__(self) -> None:
+            super().__init__(dim_x=5, dim_z=3)
+            self.dt = 0.1
 
-    def predict_x(self, u: np.ndarray = 0) -> None:
-        self.x = _motion(self.x, self.dt, np.asarray(u, float))
+        def predict_x(self, u: np.ndarray = 0) -> None:
+            self.x = _motion(self.x, self.dt, np.asarray(u, float))
+
+    return _PlanarEKF
 
 
 def _x_mean(sigmas: np.ndarray, Wm: np.ndarray) -> np.ndarray:
@@ -213,7 +219,7 @@ def _setup(inputs: FusionInputs, p: PeerParams, sensors: frozenset[str]) -> _Set
         speed[np.asarray(inputs.vo_failed, bool)] = np.nan
         s_vo = float(inputs.sigma("vision").position_m) / float(np.median(np.diff(inputs.t_s)))
         R_vo = np.array([[s_vo**2]])
-    gate = None if p.gps_gate_prob >= 1.0 else float(chi2.ppf(p.gps_gate_prob, 3))
+    gate = None if p.gps_gate_prob >= 1.0 else chi2_quantile(p.gps_gate_prob, 3)
     noise = ((p.accel_noise_mps2, p.yaw_rate_noise_radps) if "imu" in sensors
              else (p.no_imu_accel_noise_mps2,
                    p.yaw_rate_noise_radps if "vision" in sensors
@@ -251,7 +257,7 @@ def run_ekf(
     sensors = inputs.available() if sensors is None else frozenset(sensors)
     t0 = time.perf_counter()
     s = _setup(inputs, p, sensors)
-    kf = _PlanarEKF()
+    kf = _planar_ekf_class()()
     kf.x, kf.P = s.x0.copy(), s.P0.copy()
     X, spread, rejected = np.empty((inputs.n, 5)), np.empty(inputs.n), 0
     for k in range(inputs.n):
@@ -283,6 +289,8 @@ def run_ukf(
     sensors = inputs.available() if sensors is None else frozenset(sensors)
     t0 = time.perf_counter()
     s = _setup(inputs, p, sensors)
+    from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
+
     points = MerweScaledSigmaPoints(5, alpha=p.ukf_alpha, beta=p.ukf_beta, kappa=p.ukf_kappa,
                                     subtract=_x_residual)
     kf = UnscentedKalmanFilter(dim_x=5, dim_z=3, dt=0.1, hx=_h_pos,

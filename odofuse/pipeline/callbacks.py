@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -56,10 +57,28 @@ def write_sweep_summary(sweep_dir: Path) -> dict[str, Path]:
     return paths
 
 
+def end_idle_workers() -> bool:
+    """Kill the joblib launcher's idle worker processes now; True if any were alive.
+
+    Once a sweep's jobs are done, loky keeps its workers for reuse and, at interpreter exit,
+    asks each to shut down and joins it: about a second on 2 cores, after all the work (see
+    ``benchmarks/bench_pipeline.py --sweep-only``). No launcher is called again in this
+    process, so nothing waits for them. Does nothing without a loky executor (a 1-job sweep,
+    the Ray launcher).
+    """
+    mod = sys.modules.get("joblib.externals.loky.reusable_executor")
+    executor = getattr(mod, "_executor", None)
+    if executor is None or not getattr(executor, "_processes", None):
+        return False
+    executor.shutdown(wait=True, kill_workers=True)
+    return True
+
+
 class SweepSummary(Callback):
     """Registered in ``conf/config.yaml`` under ``hydra.callbacks``."""
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        end_idle_workers()
         if config.get("mode", "run") != "run":
             return
         write_sweep_summary(Path(config.hydra.sweep.dir))

@@ -96,6 +96,12 @@ def dataset_key_config(sub: Mapping[str, Any]) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------ vision
+def vo_key_config(sub: Mapping[str, Any]) -> dict[str, Any]:
+    """The vo step's key leaves out ``runtime.threads``: the threads that compute the
+    per-frame features change no result (``run_vo_on_features``)."""
+    return {k: v for k, v in sub.items() if k != "runtime.threads"}
+
+
 def _vision_params(cfg: Mapping[str, Any]) -> tuple[Any, Any]:
     from odofuse.vision.depth import DepthParams
     from odofuse.vision.vo import VoParams
@@ -131,7 +137,8 @@ def vo_step(dataset: Sequence, depth: StereoFeatureSource, cfg: Mapping[str, Any
     bar = ctx.progress("vo", len(source))
     try:
         result = run_vo_on_features(len(source), features, dataset.require_calib(), vo,
-                                    progress=bar.update)
+                                    progress=bar.update,
+                                    n_threads=int(cfg["runtime.threads"] or 1))
     finally:
         bar.close()
     traj = Trajectory(dataset.t_s, result.T_first_cam0(), world="cam0_first", body="cam0")

@@ -30,7 +30,10 @@ so a run is deterministic.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import threading
+from collections import deque
+from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Literal, Protocol
 
@@ -472,7 +475,7 @@ class StereoPairs(Protocol):
 
 
 def run_vo(frames: StereoPairs, calib: StereoCalib, vo: VoParams, depth: DepthParams,
-           progress: Callable[[int], None] | None = None) -> VoResult:
+           progress: Callable[[int], None] | None = None, n_threads: int = 1) -> VoResult:
     """Stereo VO over all frames (see the module docstring).
 
     Parameters
@@ -481,19 +484,20 @@ def run_vo(frames: StereoPairs, calib: StereoCalib, vo: VoParams, depth: DepthPa
     calib : rectified intrinsics and baseline.
     vo, depth : settings.
     progress : called with 1 after each frame is processed (e.g. ``tqdm.update``).
+    n_threads : threads for the per-frame features (see :func:`run_vo_on_features`); the
+        result does not depend on it. ``frames.pair`` must then be safe to call from
+        several threads.
 
     Returns
     -------
     :class:`VoResult` with N-1 relative poses; failed pairs carry the previous motion
     (identity before the first success).
     """
-    det = vo.make_detector()
-
-    def features(i: int, detector: cv2.Feature2D | None = det) -> FrameFeatures:
+    def features(i: int, detector: cv2.Feature2D | None = None) -> FrameFeatures:
         left, right = frames.pair(i)
         return frame_features(left, right, calib, vo, depth, detector)
 
-    return run_vo_on_features(len(frames), features, calib, vo, progress)
+    return run_vo_on_features(len(frames), features, calib, vo, progress, n_threads)
 
 
 def empty_frame_features(detector: str) -> FrameFeatures:
@@ -501,40 +505,122 @@ def empty_frame_features(detector: str) -> FrameFeatures:
     return FrameFeatures(empty_features(detector), np.zeros(0), np.zeros((0, 3)))
 
 
+def _per_thread(vo: VoParams, features: Callable[..., FrameFeatures]
+                ) -> Callable[[int], FrameFeatures]:
+    """``features(i, detector)`` with one detector per calling thread."""
+    local = threading.local()
+
+    def one(i: int) -> FrameFeatures:
+        if not hasattr(local, "det"):
+            local.det = vo.make_detector()
+        return features(i, local.det)
+
+    return one
+
+
+def _pair_estimates(n: int, features: Callable[..., FrameFeatures], calib: StereoCalib,
+                    vo: VoParams, n_threads: int,
+                    progress: Callable[[int], None] | None) -> Iterator[_PairEstimate]:
+    """The estimates of pairs ``(0, 1), ..., (n-2, n-1)``, in order.
+
+    One thread: frame by frame, each pair guided by the previous pair's motion when
+    ``vo.guided_radius_px > 0``. With ``n_threads > 1``, a detector that keeps no state
+    between frames (SIFT, ORB; not KLT, which tracks from the previous frame) and unguided
+    matching (no pair depends on the one before), a thread pool computes the features of
+    up to ``2 * n_threads`` frames ahead and the pairs' poses (OpenCV releases the GIL;
+    RANSAC re-seeds OpenCV's per-thread RNG before each pair), so the result is the same
+    as with one thread; OpenCV's own threads are set to 1 meanwhile. Guided matching with
+    threads computes only the features ahead.
+    """
+    done = progress or (lambda k: None)
+    if n_threads <= 1 or vo.detector == "klt":
+        det = vo.make_detector()
+        yield from _sequential_pairs((features(i, det) for i in range(n)), calib, vo, done)
+        return
+    one = _per_thread(vo, features)
+    ahead = 2 * n_threads
+    cv_threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)  # the frames are the parallel unit; OpenCV's own would oversubscribe
+    with ThreadPoolExecutor(max_workers=n_threads, thread_name_prefix="vo") as pool:
+        queued = deque(pool.submit(one, i) for i in range(min(n, ahead)))
+        pairs: deque = deque()
+        try:
+            if vo.guided_radius_px > 0:
+                yield from _sequential_pairs(_in_order(pool, one, queued, n), calib, vo, done)
+                return
+            prev = None
+            for curr in _in_order(pool, one, queued, n):
+                if prev is None:
+                    done(1)
+                else:
+                    pairs.append(pool.submit(estimate_pair, prev, curr, calib, vo, None))
+                prev = curr
+                while pairs and (pairs[0].done() or len(pairs) > ahead):
+                    yield pairs.popleft().result()
+                    done(1)
+            while pairs:
+                yield pairs.popleft().result()
+                done(1)
+        finally:
+            for fut in (*queued, *pairs):
+                fut.cancel()
+            cv2.setNumThreads(cv_threads)
+
+
+def _in_order(pool: ThreadPoolExecutor, one: Callable[[int], FrameFeatures],
+              queued: deque, n: int) -> Iterator[FrameFeatures]:
+    """The results of ``queued`` (futures of frames 0, 1, ...) in order, topping the queue
+    up with the next frame each time one is taken."""
+    nxt = len(queued)
+    while queued:
+        feats = queued.popleft().result()
+        if nxt < n:
+            queued.append(pool.submit(one, nxt))
+            nxt += 1
+        yield feats
+
+
+def _sequential_pairs(frames: Iterator[FrameFeatures], calib: StereoCalib, vo: VoParams,
+                      done: Callable[[int], None]) -> Iterator[_PairEstimate]:
+    guess: np.ndarray | None = None  # the previous pair's motion, None after a failure
+    prev = None
+    for curr in frames:
+        if prev is not None:
+            est = estimate_pair(prev, curr, calib, vo, guess)
+            guess = est.T_prev_curr
+            yield est
+        done(1)
+        prev = curr
+
+
 def run_vo_on_features(n: int, features: Callable[..., FrameFeatures], calib: StereoCalib,
-                       vo: VoParams, progress: Callable[[int], None] | None = None) -> VoResult:
+                       vo: VoParams, progress: Callable[[int], None] | None = None,
+                       n_threads: int = 1) -> VoResult:
     """The VO loop over a source of per-frame stereo features (see :func:`run_vo`).
 
     Parameters
     ----------
     n : number of frames (>= 2).
     features : ``features(i, detector)`` -> :class:`FrameFeatures` of frame ``i``; each frame
-        is asked for once, in order (the pipeline's ``depth`` step provides it).
+        is asked for once (the pipeline's ``depth`` step provides it). It must be safe to
+        call from several threads when ``n_threads > 1``.
+    n_threads : threads that compute the per-frame features and the pairs' poses (1: all
+        in this thread, in order; see :func:`_pair_estimates`). The result is the same for
+        any value.
     """
     if n < 2:
         raise VisionError(f"run_vo: need at least 2 frames, got {n}")
-    det = vo.make_detector()
     T_rel = np.empty((n - 1, 4, 4))
     n_matches = np.zeros(n - 1, dtype=int)
     n_inliers = np.zeros(n - 1, dtype=int)
     rms = np.full(n - 1, np.nan)
     failed = np.zeros(n - 1, dtype=bool)
     last_motion = np.eye(4)
-    guess: np.ndarray | None = None  # the previous pair's motion, None after a failure
-    prev = None
-    for i in range(n):
-        curr = features(i, det)
-        if prev is not None:
-            est = estimate_pair(prev, curr, calib, vo, guess)
-            k = i - 1
-            n_matches[k], n_inliers[k], rms[k] = est.n_matches, est.n_inliers, est.reproj_rms_px
-            if est.T_prev_curr is None:
-                failed[k] = True
-                T_rel[k] = last_motion
-                guess = None
-            else:
-                T_rel[k] = last_motion = guess = est.T_prev_curr
-        prev = curr
-        if progress is not None:
-            progress(1)
+    for k, est in enumerate(_pair_estimates(n, features, calib, vo, n_threads, progress)):
+        n_matches[k], n_inliers[k], rms[k] = est.n_matches, est.n_inliers, est.reproj_rms_px
+        if est.T_prev_curr is None:
+            failed[k] = True
+            T_rel[k] = last_motion
+        else:
+            T_rel[k] = last_motion = est.T_prev_curr
     return VoResult(T_rel, n_matches, n_inliers, rms, failed)

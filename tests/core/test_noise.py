@@ -7,6 +7,7 @@ import pytest
 
 from odofuse.core.noise import (
     IMU_GRADES,
+    chi2_quantile,
     deg_per_h_to_radps,
     deg_per_sqrt_h_to_rad_per_sqrt_s,
     density_to_sample_std,
@@ -78,3 +79,16 @@ def test_imu_errors_white_part_and_bias_walk() -> None:
     slow = dg.reshape(-1, 100, 3).mean(axis=1)
     drift = slow - slow.mean(axis=0)
     assert 0.3 * g.gyro_bias_instability_radps < drift.std() < 3 * g.gyro_bias_instability_radps
+
+
+def test_chi2_quantile_equals_scipy_stats_and_refuses_bad_arguments() -> None:
+    from scipy.stats import chi2
+
+    from odofuse.errors import ConfigError
+
+    for prob in (0.5, 0.9, 0.99, 0.9999):
+        for dof in (1, 2, 3, 6):
+            assert chi2_quantile(prob, dof) == pytest.approx(chi2.ppf(prob, dof), rel=1e-14)
+    for prob, dof in ((0.0, 3), (1.0, 3), (0.9, 0)):
+        with pytest.raises(ConfigError, match="chi2_quantile"):
+            chi2_quantile(prob, dof)

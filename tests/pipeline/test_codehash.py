@@ -83,3 +83,15 @@ def test_editing_a_module_reruns_its_step_and_dependants_only(tmp_path: Path) ->
         ("gps", "imu", "calibration"), "hit")
     assert {s: edited[s] for s in ("fusion", "metrics", "report")} == dict.fromkeys(
         ("fusion", "metrics", "report"), "miss")
+
+
+def test_thread_counts_are_not_in_the_keys_of_dataset_and_vo() -> None:
+    """How many threads render a drive or compute VO features changes no content."""
+    dag = load_dag()
+    for name, extra in (("dataset", {"paths.cache_dir": "/c"}),
+                        ("vo", {"depth": {"method": "sgbm"}, "faults.vision": {}})):
+        spec = dag.steps[name]
+        assert "runtime.threads" in spec.config
+        subs = [{name: {"x": 1}, **extra, "runtime.threads": n} for n in (1, 2)]
+        assert spec.key_config(subs[0]) == spec.key_config(subs[1])
+        assert spec.key_config(subs[0]) != spec.key_config({**subs[0], name: {"x": 2}})

@@ -266,3 +266,41 @@ def test_klt_preset_vo_on_drive_0039(kitti_root: Path) -> None:
     assert res.n_failed == 0
     assert t_err <= 0.0055, t_err
     assert ate(est, gt, "se3")["ate_se3_rmse_m"] <= 0.26
+
+
+@pytest.mark.parametrize("preset", ["sift", "orb", "klt"])
+def test_feature_threads_change_no_result(tmp_path: Path, preset: str) -> None:
+    """Per-frame features computed ahead by 2 threads give the 1-thread result exactly
+    (KLT tracks from the previous frame and stays in order)."""
+    from odofuse.data.loaders import load_synthetic
+    from tests.data.conftest import TINY, TINY_SEED
+
+    seq = load_synthetic(tmp_path, TINY, TINY_SEED)
+    vo = {"sift": VoParams(), "orb": VoParams.fast(), "klt": VoParams.klt()}[preset]
+    depth = {"sift": DepthParams(num_disparities=32), "orb": DepthParams.fast(),
+             "klt": DepthParams.ncc()}[preset]
+    one, two = (run_vo(seq.require_frames(), seq.require_calib(), vo, depth, n_threads=n)
+                for n in (1, 2))
+    assert one.n_failed < len(one)
+    np.testing.assert_array_equal(one.T_prev_curr, two.T_prev_curr)
+    np.testing.assert_array_equal(one.n_inliers, two.n_inliers)
+
+
+def test_feature_thread_errors_reach_the_caller() -> None:
+    """A frame that cannot be read fails the run with its own error, whatever the threads."""
+    from odofuse.errors import DataFormatError
+    from odofuse.vision.vo import run_vo_on_features
+
+    img = np.zeros((96, 256), np.uint8)
+    calib = StereoCalib(K=K, baseline_m=BASELINE_M, image_size_px=(256, 96))
+
+    def features(i: int, detector: object = None) -> FrameFeatures:
+        if i == 3:
+            raise DataFormatError(f"frame {i}: unreadable")
+        from odofuse.vision.vo import frame_features
+        return frame_features(img, img, calib, VoParams(), DepthParams(num_disparities=16),
+                              detector)
+
+    for n in (1, 2):
+        with pytest.raises(DataFormatError, match="frame 3"):
+            run_vo_on_features(8, features, calib, VoParams(), n_threads=n)
