@@ -4,7 +4,8 @@
 #   inputs:   upstream steps
 #   optional: the inputs that may be pruned by the sensor set (passed as None then)
 #   config:   dotted config keys whose resolved values enter the step's cache key and are
-#             handed to the function (and nothing else of the config)
+#             handed to the function (and nothing else of the config); runtime.* keys
+#             (threads, progress) are handed over but enter no key: they change no result
 #   version:  bump when the function's results change for the same inputs and config
 #   params:   config key -> the library's parameter dataclass (or a function) that validates
 #             it; every active step's settings are built from these when the run starts,
@@ -40,7 +41,6 @@ steps:
     config: [vo, depth, faults.vision, runtime.threads]
     params:
       vo: odofuse.vision.vo:VoParams
-    key: odofuse.pipeline.steps:vo_key_config  # threads change no result
     version: 2
     requires: [vision]
   gps:

@@ -68,7 +68,10 @@ class StepSpec:
         return [(key, self._import(target, f"params {key}")) for key, target in self.params]
 
     def key_config(self, sub: dict[str, Any]) -> Any:
-        """What the step's cache key covers of its config ``sub`` (``key:``, else ``sub``)."""
+        """What the step's cache key covers of its config ``sub`` (``key:``, else ``sub``),
+        never its ``runtime.*`` keys: they say how a step runs (threads, progress bars),
+        and a step must give the same result for any of their values."""
+        sub = {k: v for k, v in sub.items() if not k.startswith("runtime.")}
         return self._import(self.key, "key")(sub) if self.key else sub
 
     def _import(self, target: str, what: str) -> Any:

@@ -90,18 +90,12 @@ def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
 
 
 def dataset_key_config(sub: Mapping[str, Any]) -> dict[str, Any]:
-    """The dataset step's key covers ``dataset`` only: where the cache lives and how many
-    processes render a synthetic drive change no content."""
+    """The dataset step's key covers ``dataset`` only: where the cache lives changes no
+    content (``runtime.threads``, the render processes, is in no step's key)."""
     return {"dataset": sub["dataset"]}
 
 
 # ------------------------------------------------------------------------------ vision
-def vo_key_config(sub: Mapping[str, Any]) -> dict[str, Any]:
-    """The vo step's key leaves out ``runtime.threads``: the threads that compute the
-    per-frame features change no result (``run_vo_on_features``)."""
-    return {k: v for k, v in sub.items() if k != "runtime.threads"}
-
-
 def _vision_params(cfg: Mapping[str, Any]) -> tuple[Any, Any]:
     from odofuse.vision.depth import DepthParams
     from odofuse.vision.vo import VoParams

@@ -484,9 +484,8 @@ def run_vo(frames: StereoPairs, calib: StereoCalib, vo: VoParams, depth: DepthPa
     calib : rectified intrinsics and baseline.
     vo, depth : settings.
     progress : called with 1 after each frame is processed (e.g. ``tqdm.update``).
-    n_threads : threads for the per-frame features (see :func:`run_vo_on_features`); the
-        result does not depend on it. ``frames.pair`` must then be safe to call from
-        several threads.
+    n_threads : threads of the VO (see :func:`run_vo_on_features`); the result does not
+        depend on it. ``frames.pair`` must then be safe to call from several threads.
 
     Returns
     -------
