@@ -2,11 +2,12 @@
 
 Usage: ``taskset -c 1 python benchmarks/bench_vo.py [--data ../shared/data/kitti]
 [--drives synthetic 06 0039] [--presets ...] [--repeat 1] [--no-stages]
-[--synthetic-cache DIR] [--klt-variant vo.KEY=VALUE,...]``.
+[--synthetic-cache DIR] [--klt-variant vo.KEY=VALUE,...] [--hat]``.
 
 Drives: the synthetic default drive (300 frames, generated once into ``--synthetic-cache``),
 KITTI odometry 06 frames 0-50 and KITTI raw ``2011_09_26_drive_0039_sync`` (160 frames);
-``synthetic:SEED`` is the default drive rendered from another seed (another world).
+``synthetic:SEED`` is the default drive rendered from another seed (another world),
+``synthetic:A-B`` the worlds of seeds A to B.
 For every preset on every drive it prints seconds per frame (image reading included; wall
 clock and process CPU time, the best of ``--repeat`` runs: on a shared machine the CPU time
 is the better estimate of the time on an idle core), the position RMSE against ground truth
@@ -15,6 +16,17 @@ devkit's t_err (% over 100-800 m segments, NaN on drives shorter than 100 m), an
 after an SE(3) alignment; then the ratio of each preset's CPU time to the thesis recipe's in
 the same run, and a per-stage CPU breakdown of the default and the proposed default
 (``--stages-preset``) on KITTI 06.
+
+With two or more synthetic worlds it also prints each preset's mean and median over them
+(one 300-frame drive's RMSE and drift are dominated by the slowly varying part of the
+per-pair errors, so they differ 2x between worlds and between presets of the same per-pair
+accuracy). ``--hat`` prints, for each preset on each drive, a ground-truth-free estimate
+of its per-pair error (RMS over the pairs, translation mm and rotation millidegrees):
+the three-cornered hat ``var_X = (v_XA + v_XB - v_AB) / 2`` from the mean squared
+differences ``v`` between its relative poses and those of two reference presets A, B
+(SIFT+SGBM and ORB+sparse, which share no detector or stereo with each other or with
+KLT+NCC; the estimate assumes the three errors independent). On KITTI the one-frame RPE
+against ground truth is dominated by the reference's own noise; this is not.
 """
 
 from __future__ import annotations
@@ -29,7 +41,14 @@ import cv2
 import numpy as np
 import yaml
 
-from odofuse.core.metrics import ate, drift_pct, kitti_segment_errors, rpe
+from odofuse.core.metrics import (
+    ate,
+    drift_pct,
+    kitti_segment_errors,
+    relative_pose_msd,
+    rpe,
+    three_cornered_hat,
+)
 from odofuse.core.types import StereoCalib
 from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
 from odofuse.data.sequence import Sequence, StereoFrames
@@ -63,6 +82,70 @@ def load_drive(name: str, data: Path, synthetic_cache: Path) -> Sequence:
     if name == "0039":
         return load_kitti_raw(data / "raw", "2011_09_26", "0039")
     raise SystemExit(f"unknown drive {name!r} (synthetic, synthetic:SEED, 06, 0039)")
+
+
+def expand_drives(names: list[str]) -> list[str]:
+    """``synthetic:A-B`` -> ``synthetic:A, ..., synthetic:B``; other names unchanged."""
+    out: list[str] = []
+    for name in names:
+        head, _, seeds = name.partition(":")
+        lo, dash, hi = seeds.partition("-")
+        if head == "synthetic" and dash:
+            if not (lo.isdigit() and hi.isdigit() and int(lo) <= int(hi)):
+                raise SystemExit(f"--drives: {name!r} is not synthetic:A-B with A <= B")
+            out += [f"synthetic:{k}" for k in range(int(lo), int(hi) + 1)]
+        else:
+            out.append(name)
+    return out
+
+
+def is_synthetic(name: str) -> bool:
+    return name == "synthetic" or name.startswith("synthetic:")
+
+
+def world_summary(rows: dict[str, dict[str, dict[str, float]]]) -> list[str]:
+    """Lines with each preset's mean and median of RMSE, drift, t_err and the one-frame
+    RPE over the synthetic worlds in ``rows`` (``rows[drive][preset]`` -> metrics)."""
+    worlds = [d for d in rows if is_synthetic(d)]
+    if len(worlds) < 2:
+        return []
+    presets = [p for p in rows[worlds[0]] if all(p in rows[d] for d in worlds)]
+    keys = ("rmse", "drift", "t_err", "rpe_mm", "rpe_mdeg")
+    w = max(20, *(len(n) + 1 for n in presets))
+    lines = [f"\nover the {len(worlds)} synthetic worlds ({', '.join(worlds)}): mean / median",
+             f"{'preset':<{w}}" + "".join(f"{k:>16}" for k in
+                                          ("RMSE m", "drift %", "t_err %", "RPE mm", "mdeg"))]
+    for p in presets:
+        cells = []
+        for k in keys:
+            v = np.array([rows[d][p][k] for d in worlds])
+            cells.append(f"{np.mean(v):>8.3f} / {np.median(v):<6.3f}")
+        lines.append(f"{p:<{w}}" + "".join(cells))
+    return lines
+
+
+def hat_lines(rel: dict[str, np.ndarray], ref_a: str, ref_b: str) -> list[str]:
+    """Three-cornered-hat per-pair errors of every preset in ``rel`` (relative poses
+    ``(N-1, 4, 4)``), against the references ``ref_a`` and ``ref_b`` (see the module
+    docstring); a preset that is a reference is estimated from the other one and the
+    first further preset."""
+    if ref_a not in rel or ref_b not in rel or len(rel) < 3:
+        return [f"  (--hat needs {ref_a!r}, {ref_b!r} and one more preset)"]
+    v = {}
+    for a in rel:
+        for b in rel:
+            if a < b:
+                v[(a, b)] = v[(b, a)] = np.array(relative_pose_msd(rel[a], rel[b]))
+    others = [p for p in rel if p not in (ref_a, ref_b)]
+    lines = []
+    for x in rel:
+        a, b = (ref_a, ref_b) if x in others else \
+            ((ref_b if x == ref_a else ref_a), others[0])
+        t, r = (np.sqrt(three_cornered_hat(v[(x, a)][k], v[(x, b)][k], v[(a, b)][k]))
+                for k in (0, 1))
+        lines.append(f"  {x:<40} {1e3 * t:7.1f} mm {1e3 * np.degrees(r):7.1f} mdeg  "
+                     f"(with {a}, {b})")
+    return lines
 
 
 def accuracy(est_T: np.ndarray, seq: Sequence) -> dict[str, float]:
@@ -151,6 +234,9 @@ def main() -> None:
                     help="add a preset: the KLT one with comma-separated vo./depth. changes "
                          "(repeatable), e.g. vo.klt_err_ratio=3,vo.lm_inlier_ratio=2")
     ap.add_argument("--no-stages", action="store_true")
+    ap.add_argument("--hat", action="store_true",
+                    help="ground-truth-free per-pair errors (three-cornered hat against "
+                         "SIFT+SGBM and ORB+sparse, which are added to the presets)")
     ap.add_argument("--stages-preset", nargs="*", default=[DEFAULT, PROPOSED],
                     choices=list(PRESETS),
                     help="presets of the per-stage breakdown (default: the pipeline default "
@@ -160,6 +246,11 @@ def main() -> None:
         name, preset = klt_variant(spec)
         PRESETS[name] = preset
         args.presets.append(name)
+    hat_refs = (DEFAULT, "fast (ORB+sparse)")
+    if args.hat:
+        args.presets += [p for p in hat_refs if p not in args.presets]
+    args.drives = expand_drives(args.drives)
+    rows: dict[str, dict[str, dict[str, float]]] = {}
     cv2.setNumThreads(1)
     print(f"cv2.setNumThreads(1), best of {args.repeat}; RMSE without alignment, ATE after "
           "SE(3) alignment, t_err: KITTI devkit (NaN below 100 m)")
@@ -173,6 +264,8 @@ def main() -> None:
               f"{'drift %':>8}{'t_err %':>8}{'ATE m':>8}{'RPE mm':>7}{'mdeg':>6}"
               f"{'failed':>7}{'inliers':>8}")
         cpu_of: dict[str, float] = {}
+        rel: dict[str, np.ndarray] = {}
+        rows[drive] = {}
         for name in args.presets:
             vo, depth = PRESETS[name]
             walls, cpus = [], []
@@ -183,6 +276,8 @@ def main() -> None:
                 cpus.append((time.process_time() - c0) / len(frames))
             cpu_of[name] = min(cpus)
             m = accuracy(res.T_first_cam0(), seq)
+            rows[drive][name] = m
+            rel[name] = res.T_prev_curr
             print(f"{name:<{w}}{min(walls):>9.3f}{min(cpus):>9.3f}{1 / min(cpus):>8.1f}"
                   f"{m['rmse']:>8.3f}{m['drift']:>8.3f}{m['t_err']:>8.2f}{m['ate']:>8.3f}"
                   f"{m['rpe_mm']:>7.1f}{m['rpe_mdeg']:>6.1f}"
@@ -190,6 +285,10 @@ def main() -> None:
         if YARDSTICK in cpu_of:
             ratios = ", ".join(f"{k} {v / cpu_of[YARDSTICK]:.2f}" for k, v in cpu_of.items())
             print(f"CPU time / {YARDSTICK}: {ratios}")
+        if args.hat:
+            print(f"{drive}: per-pair error without ground truth (three-cornered hat)")
+            print("\n".join(hat_lines(rel, *hat_refs)))
+    print("\n".join(world_summary(rows)))
     if not args.no_stages:
         seq = load_drive("06", args.data, args.synthetic_cache)
         for name in args.stages_preset:

@@ -221,11 +221,29 @@ def match(desc_a: np.ndarray, desc_b: np.ndarray, binary: bool, ratio: float,
     if not pairs:
         return np.zeros((0, 2), dtype=int)
     ab = np.array(pairs, dtype=int)
-    if mutual:
-        back = bf.match(desc_b[ab[:, 1]], desc_a)
-        best_a = np.array([m.trainIdx for m in back], dtype=int)
-        ab = ab[best_a == ab[:, 0]]
-    return ab
+    return mutual_check(ab, desc_a, desc_b, binary) if mutual else ab
+
+
+def mutual_check(ab: np.ndarray, desc_a: np.ndarray, desc_b: np.ndarray,
+                 binary: bool) -> np.ndarray:
+    """The pairs ``(i_a, i_b)`` of ``ab`` whose ``i_a`` is also the nearest of all of
+    ``desc_a`` to ``desc_b[i_b]`` (OpenCV's brute-force nearest neighbour).
+
+    Parameters
+    ----------
+    ab : (M, 2) int index pairs into ``desc_a`` (all of them, not a subset) and ``desc_b``.
+    desc_a, desc_b : (Na, D), (Nb, D) descriptors. binary : Hamming (ORB) instead of L2.
+
+    Returns
+    -------
+    (K, 2) the kept rows of ``ab``, in order.
+    """
+    if not len(ab):
+        return ab
+    bf = cv2.BFMatcher(cv2.NORM_HAMMING if binary else cv2.NORM_L2)
+    back = bf.match(desc_b[ab[:, 1]], desc_a)
+    best_a = np.array([m.trainIdx for m in back], dtype=int)
+    return ab[best_a == ab[:, 0]]
 
 
 def descriptor_distance(desc_a: np.ndarray, ia: np.ndarray, desc_b: np.ndarray,

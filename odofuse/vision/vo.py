@@ -51,6 +51,7 @@ from odofuse.vision._features import (
     match,
     match_guided,
     match_ids,
+    mutual_check,
 )
 from odofuse.vision._stereo_ba import StereoObs, refine_stereo_ba, triangulate_rectified
 from odofuse.vision.depth import DepthParams, keypoint_disparity_px
@@ -393,8 +394,9 @@ def _match_pair(prev: FrameFeatures, curr: FrameFeatures, usable: np.ndarray,
     """(M, 2) matches ``(i_prev, i_curr)`` whose prev keypoint has a usable 3-D point.
 
     Guided by projection when ``T_prev_curr_guess`` is given, otherwise against all current
-    keypoints (without the mutual check only the usable queries are matched: the ratio test
-    of a query does not depend on the other queries, so this gives the same matches).
+    keypoints. Only the usable queries are matched: the ratio test of a query does not
+    depend on the other queries, and the mutual check looks back over all previous
+    keypoints, so this gives the matches of all queries that have a usable point.
     """
     idx = np.flatnonzero(usable)
     binary = vo.detector == "orb"
@@ -411,11 +413,11 @@ def _match_pair(prev: FrameFeatures, curr: FrameFeatures, usable: np.ndarray,
         ab = match_guided(uv_pred, prev.feats.desc[idx], curr.feats.uv_px, curr.feats.desc,
                           vo.guided_radius_px, vo.ratio, max_d)
         return np.column_stack([idx[ab[:, 0]], ab[:, 1]]) if len(ab) else ab
-    if vo.mutual:
-        ab = match(prev.feats.desc, curr.feats.desc, binary, vo.ratio, True)
-        return ab[usable[ab[:, 0]]] if len(ab) else ab
     ab = match(prev.feats.desc[idx], curr.feats.desc, binary, vo.ratio, False)
-    return np.column_stack([idx[ab[:, 0]], ab[:, 1]]) if len(ab) else ab
+    if not len(ab):
+        return ab
+    ab = np.column_stack([idx[ab[:, 0]], ab[:, 1]])
+    return mutual_check(ab, prev.feats.desc, curr.feats.desc, binary) if vo.mutual else ab
 
 
 def estimate_pair(prev: FrameFeatures, curr: FrameFeatures, calib: StereoCalib,

@@ -6,7 +6,13 @@ import cv2
 import numpy as np
 import pytest
 
-from odofuse.vision._features import descriptor_distance, match, match_guided, ratio_test
+from odofuse.vision._features import (
+    descriptor_distance,
+    match,
+    match_guided,
+    mutual_check,
+    ratio_test,
+)
 from odofuse.vision.depth import DepthParams, _ncc, _row_band_pairs
 
 _POPCOUNT = np.array([bin(i).count("1") for i in range(256)])
@@ -117,6 +123,32 @@ def test_bruteforce_match_on_subset_equals_full_then_filter() -> None:
     idx = np.flatnonzero(keep)
     sub = match(a[idx], b, True, 0.8, False)
     np.testing.assert_array_equal(np.column_stack([idx[sub[:, 0]], sub[:, 1]]), full)
+
+
+@pytest.mark.parametrize(("binary", "seed"), [(True, 7), (False, 8)])
+def test_mutual_match_on_subset_equals_full_then_filter(binary: bool, seed: int) -> None:
+    """With the mutual check, matching only some queries and looking back over all of them
+    gives the matches of the full mutual match among those queries (the VO's usable ones)."""
+    rng = np.random.default_rng(seed)
+    # a holds 150 descriptors and a near copy of each; b a noisier copy of the first 150, so
+    # the nearest of a to b[i] is a[i] or a[i + 150]: a kept query whose twin is not kept
+    # fails the full mutual check, which a look-back over the kept queries alone would miss
+    if binary:
+        a0 = rng.integers(0, 256, (150, 32), dtype=np.uint8)
+        a, b = np.vstack([a0, _flip_bits(a0, rng, 4)]), _flip_bits(a0, rng, 25)
+    else:
+        a0 = rng.uniform(0, 100, (150, 128))
+        a = np.vstack([a0, a0 + rng.normal(0, 2, a0.shape)]).astype(np.float32)
+        b = (a0 + rng.normal(0, 8, a0.shape)).astype(np.float32)
+    keep = rng.random(len(a)) < 0.4
+    full = match(a, b, binary, 0.8, True)
+    full = full[keep[full[:, 0]]]
+    idx = np.flatnonzero(keep)
+    sub = match(a[idx], b, binary, 0.8, False)
+    ab = np.column_stack([idx[sub[:, 0]], sub[:, 1]])
+    got = mutual_check(ab, a, b, binary)
+    assert len(full) > 20 and len(got) < len(ab)  # the check removed some
+    np.testing.assert_array_equal(got, full)
 
 
 @pytest.mark.parametrize("seed", range(4))
