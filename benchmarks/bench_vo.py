@@ -45,11 +45,10 @@ from odofuse.core.metrics import (
     ate,
     drift_pct,
     kitti_segment_errors,
-    relative_pose_msd,
     rpe,
     three_cornered_hat,
 )
-from odofuse.core.types import StereoCalib
+from odofuse.core.types import StereoCalib, Trajectory
 from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
 from odofuse.data.sequence import Sequence, StereoFrames
 from odofuse.data.synthetic import SyntheticParams
@@ -72,9 +71,13 @@ PROPOSED = "klt (KLT+NCC)"
 synthetic drives of seeds 1 and 2 it is 2-4x worse than SIFT+SGBM (see the README)."""
 
 
+def is_synthetic(name: str) -> bool:
+    return name == "synthetic" or name.startswith("synthetic:")
+
+
 def load_drive(name: str, data: Path, synthetic_cache: Path) -> Sequence:
     """One of the benchmark drives by name (``synthetic``, ``06``, ``0039``)."""
-    if name == "synthetic" or name.startswith("synthetic:"):
+    if is_synthetic(name):
         seed = int(name.partition(":")[2] or 0)
         return load_synthetic(synthetic_cache, SyntheticParams(), seed=seed)
     if name == "06":
@@ -99,10 +102,6 @@ def expand_drives(names: list[str]) -> list[str]:
     return out
 
 
-def is_synthetic(name: str) -> bool:
-    return name == "synthetic" or name.startswith("synthetic:")
-
-
 def world_summary(rows: dict[str, dict[str, dict[str, float]]]) -> list[str]:
     """Lines with each preset's mean and median of RMSE, drift, t_err and the one-frame
     RPE over the synthetic worlds in ``rows`` (``rows[drive][preset]`` -> metrics)."""
@@ -124,21 +123,22 @@ def world_summary(rows: dict[str, dict[str, dict[str, float]]]) -> list[str]:
     return lines
 
 
-def hat_lines(rel: dict[str, np.ndarray], ref_a: str, ref_b: str) -> list[str]:
-    """Three-cornered-hat per-pair errors of every preset in ``rel`` (relative poses
-    ``(N-1, 4, 4)``), against the references ``ref_a`` and ``ref_b`` (see the module
-    docstring); a preset that is a reference is estimated from the other one and the
-    first further preset."""
-    if ref_a not in rel or ref_b not in rel or len(rel) < 3:
+def hat_lines(traj: dict[str, Trajectory], ref_a: str, ref_b: str) -> list[str]:
+    """Three-cornered-hat per-pair errors of every preset in ``traj`` (its VO trajectory),
+    against the references ``ref_a`` and ``ref_b`` (see the module docstring); a preset that
+    is a reference is estimated from the other one and the first further preset."""
+    if ref_a not in traj or ref_b not in traj or len(traj) < 3:
         return [f"  (--hat needs {ref_a!r}, {ref_b!r} and one more preset)"]
     v = {}
-    for a in rel:
-        for b in rel:
+    for a in traj:
+        for b in traj:
             if a < b:
-                v[(a, b)] = v[(b, a)] = np.array(relative_pose_msd(rel[a], rel[b]))
-    others = [p for p in rel if p not in (ref_a, ref_b)]
+                r = rpe(traj[a], traj[b])  # one-frame pairs: the relative poses' differences
+                v[(a, b)] = v[(b, a)] = np.array([np.mean(r["trans_m"] ** 2),
+                                                  np.mean(r["rot_rad"] ** 2)])
+    others = [p for p in traj if p not in (ref_a, ref_b)]
     lines = []
-    for x in rel:
+    for x in traj:
         a, b = (ref_a, ref_b) if x in others else \
             ((ref_b if x == ref_a else ref_a), others[0])
         t, r = (np.sqrt(three_cornered_hat(v[(x, a)][k], v[(x, b)][k], v[(a, b)][k]))
@@ -264,7 +264,7 @@ def main() -> None:
               f"{'drift %':>8}{'t_err %':>8}{'ATE m':>8}{'RPE mm':>7}{'mdeg':>6}"
               f"{'failed':>7}{'inliers':>8}")
         cpu_of: dict[str, float] = {}
-        rel: dict[str, np.ndarray] = {}
+        traj: dict[str, Trajectory] = {}
         rows[drive] = {}
         for name in args.presets:
             vo, depth = PRESETS[name]
@@ -277,7 +277,7 @@ def main() -> None:
             cpu_of[name] = min(cpus)
             m = accuracy(res.T_first_cam0(), seq)
             rows[drive][name] = m
-            rel[name] = res.T_prev_curr
+            traj[name] = Trajectory(seq.t_s, res.T_first_cam0(), "cam0_first", "cam0")
             print(f"{name:<{w}}{min(walls):>9.3f}{min(cpus):>9.3f}{1 / min(cpus):>8.1f}"
                   f"{m['rmse']:>8.3f}{m['drift']:>8.3f}{m['t_err']:>8.2f}{m['ate']:>8.3f}"
                   f"{m['rpe_mm']:>7.1f}{m['rpe_mdeg']:>6.1f}"
@@ -287,7 +287,7 @@ def main() -> None:
             print(f"CPU time / {YARDSTICK}: {ratios}")
         if args.hat:
             print(f"{drive}: per-pair error without ground truth (three-cornered hat)")
-            print("\n".join(hat_lines(rel, *hat_refs)))
+            print("\n".join(hat_lines(traj, *hat_refs)))
     print("\n".join(world_summary(rows)))
     if not args.no_stages:
         seq = load_drive("06", args.data, args.synthetic_cache)

@@ -19,10 +19,16 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
+from odofuse.io.kitti import read_poses
+
 
 def positions(path: Path) -> np.ndarray:
-    """(N, 3) positions of a KITTI pose file (12 numbers a line)."""
-    return np.loadtxt(path).reshape(-1, 3, 4)[:, :, 3]
+    """(N, 3) positions of a KITTI pose file."""
+    return read_poses(path)[:, :3, 3]
+
+
+def _rms(r: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum(r.reshape(-1, 3) ** 2, axis=1))))
 
 
 def fit(p: np.ndarray, gt: np.ndarray) -> tuple[float, float, np.ndarray]:
@@ -34,8 +40,7 @@ def fit(p: np.ndarray, gt: np.ndarray) -> tuple[float, float, np.ndarray]:
         return ((1.0 + x[2]) * p0 @ R.T - g0).ravel()
 
     sol = least_squares(res, np.zeros(3))
-    rms = lambda r: float(np.sqrt(np.mean(np.sum(r.reshape(-1, 3) ** 2, axis=1))))  # noqa: E731
-    return rms((p - gt).ravel()), rms(res(sol.x)), sol.x
+    return _rms(p - gt), _rms(res(sol.x)), sol.x
 
 
 def main() -> None:

@@ -41,7 +41,6 @@ __all__ = [
     "kitti_segment_errors",
     "position_error_m",
     "rotation_error_rad",
-    "relative_pose_msd",
     "rpe",
     "standard_metrics",
     "three_cornered_hat",
@@ -618,28 +617,6 @@ def truth_quality(pos_accuracy_m: np.ndarray | None, poor_m: float = 1.0) -> dic
 
 # ------------------------------------------------------- errors without a reference
 
-def relative_pose_msd(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
-    """Mean squared difference of two estimates of the same relative poses.
-
-    Parameters
-    ----------
-    T_a, T_b : (N, 4, 4) relative poses (e.g. VO's ``T_prev_curr``, translation in m) of the
-        same N frame pairs by two estimators.
-
-    Returns
-    -------
-    ``(translation_m2, rotation_rad2)``: the means over the pairs of ``|t|^2`` and of the
-    squared geodesic angle of ``inv(T_a) @ T_b``.
-    """
-    T_a, T_b = np.asarray(T_a, dtype=float), np.asarray(T_b, dtype=float)
-    if T_a.shape != T_b.shape or T_a.ndim != 3 or T_a.shape[1:] != (4, 4) or not len(T_a):
-        raise OdofuseError(f"relative_pose_msd: need two (N, 4, 4) stacks of the same N >= 1, "
-                           f"got {T_a.shape} and {T_b.shape}")
-    D = np.einsum("nji,njk->nik", T_a[:, :3, :3], T_b[:, :3, :3])  # R_a^T R_b
-    t = np.einsum("nji,nj->ni", T_a[:, :3, :3], T_b[:, :3, 3] - T_a[:, :3, 3])
-    return float(np.mean(np.sum(t**2, axis=1))), float(np.mean(_angle_rad(D) ** 2))
-
-
 def three_cornered_hat(msd_xa: float, msd_xb: float, msd_ab: float) -> float:
     """Error variance of estimator X from the mean squared differences of three estimators.
 
@@ -650,7 +627,8 @@ def three_cornered_hat(msd_xa: float, msd_xb: float, msd_ab: float) -> float:
 
     Parameters
     ----------
-    msd_xa, msd_xb, msd_ab : mean squared differences X-A, X-B, A-B (any one unit squared).
+    msd_xa, msd_xb, msd_ab : mean squared differences X-A, X-B, A-B (any one unit squared),
+        e.g. the mean of ``rpe(est_x, est_a)["trans_m"] ** 2`` over one-frame pairs.
 
     Returns
     -------

@@ -13,7 +13,7 @@ import pytest
 
 from odofuse.core import metrics as M
 from odofuse.core._align import umeyama
-from odofuse.core.geometry import make_T, so3_exp
+from odofuse.core.geometry import chain_relative, make_T, so3_exp
 from odofuse.core.types import Trajectory
 from odofuse.errors import OdofuseError
 from odofuse.io.trajectory_files import read_kitti_trajectory
@@ -407,15 +407,10 @@ def _noisy(T: np.ndarray, sigma_m: float, sigma_rad: float,
     return T @ dT
 
 
-def test_relative_pose_msd_is_zero_for_equal_stacks_and_measures_a_known_offset() -> None:
-    rng = np.random.default_rng(3)
-    T = np.stack([make_T(so3_exp(rng.normal(0, 0.1, 3)), rng.normal(0, 1, 3))
-                  for _ in range(20)])
-    assert M.relative_pose_msd(T, T) == pytest.approx((0.0, 0.0), abs=1e-20)
-    off = make_T(so3_exp(np.array([0.0, 0.0, 0.01])), np.array([0.003, -0.004, 0.0]))
-    t2, r2 = M.relative_pose_msd(T, T @ off)
-    assert t2 == pytest.approx(0.005**2, rel=1e-9)
-    assert r2 == pytest.approx(0.01**2, rel=1e-6)
+def _chained(T_rel: np.ndarray) -> Trajectory:
+    """The trajectory whose one-frame relative poses are ``T_rel`` (N, 4, 4)."""
+    T = chain_relative(T_rel)
+    return Trajectory(0.1 * np.arange(len(T)), T, "w", "b")
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -425,15 +420,18 @@ def test_three_cornered_hat_recovers_independent_error_levels(seed: int) -> None
     T = np.stack([make_T(so3_exp(rng.normal(0, 0.02, 3)), np.array([0, 0, 1.0])
                          + rng.normal(0, 0.05, 3)) for _ in range(n)])
     sig = {"x": (0.002, 0.0002), "a": (0.004, 0.0004), "b": (0.008, 0.0001)}
-    est = {k: _noisy(T, s_m, s_r, rng) for k, (s_m, s_r) in sig.items()}
-    msd = {(p, q): M.relative_pose_msd(est[p], est[q]) for p in est for q in est if p != q}
+    est = {k: _chained(_noisy(T, s_m, s_r, rng)) for k, (s_m, s_r) in sig.items()}
+    msd = {}
+    for p in est:
+        for q in est:
+            if p != q:
+                r = M.rpe(est[p], est[q])  # one-frame pairs: the relative poses' differences
+                msd[(p, q)] = (np.mean(r["trans_m"] ** 2), np.mean(r["rot_rad"] ** 2))
     for x, (a, b) in {"x": ("a", "b"), "a": ("x", "b"), "b": ("x", "a")}.items():
         for k in (0, 1):
             var = M.three_cornered_hat(msd[(x, a)][k], msd[(x, b)][k], msd[(a, b)][k])
             assert np.sqrt(var) == pytest.approx(np.sqrt(3) * sig[x][k], rel=0.15)
 
 
-def test_three_cornered_hat_clips_negative_and_msd_rejects_mismatched_stacks() -> None:
+def test_three_cornered_hat_clips_negative() -> None:
     assert M.three_cornered_hat(1.0, 1.0, 5.0) == 0.0
-    with pytest.raises(M.OdofuseError, match="relative_pose_msd"):
-        M.relative_pose_msd(np.tile(np.eye(4), (3, 1, 1)), np.tile(np.eye(4), (2, 1, 1)))
