@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -20,6 +21,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from odofuse._malloc import DEFAULT_TOP_PAD_MIB, HEAP_PAD_MIB, keep_heap_pad
 from odofuse.data.synthetic import SyntheticParams, generate_drive, render_stereo, synthetic_scene
 
 
@@ -35,20 +37,50 @@ def main() -> None:
         _long(args.frames, args.seed)
         return
     params = dataclasses.replace(SyntheticParams(), n_frames=args.frames)
+    padded = keep_heap_pad()  # as in the pipeline (odofuse._malloc)
     with tempfile.TemporaryDirectory() as tmp:
         w0, c0 = time.perf_counter(), time.process_time()
         generate_drive(Path(tmp), params, np.random.default_rng(args.seed))
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     scene = synthetic_scene(params, np.random.default_rng(args.seed))
-    w0, c0 = time.perf_counter(), time.process_time()
-    for k in range(params.n_frames):
-        render_stereo(scene, k)
-    rwall, rcpu = time.perf_counter() - w0, time.process_time() - c0
     n = params.n_frames
     print(f"frames={n} image={params.image_width_px}x{params.image_height_px} "
           f"boxes={len(scene.world.yaw_rad)}")
-    print(f"generate_drive: {wall / n:.3f} s/frame wall, {cpu / n:.3f} s/frame cpu")
-    print(f"render only:    {rwall / n:.3f} s/frame wall, {rcpu / n:.3f} s/frame cpu")
+    print(f"generate_drive: {wall / n:.3f} s/frame wall, {cpu / n:.3f} s/frame cpu "
+          f"(heap pad {'on' if padded else 'off'})")
+    walls = []
+    for pad_mib, name in ((DEFAULT_TOP_PAD_MIB, "off"), (HEAP_PAD_MIB, "on")):
+        keep_heap_pad(pad_mib)
+        t0, c0 = time.perf_counter(), os.times()
+        for k in range(n):
+            render_stereo(scene, k)
+        c1 = os.times()
+        walls.append(time.perf_counter() - t0)
+        print(f"render only, heap pad {name:3s}: {walls[-1] / n:.3f} s/frame wall, "
+              f"{(c1.user - c0.user) / n:.3f} user, {(c1.system - c0.system) / n:.3f} system")
+    print(f"heap pad speed-up of rendering: {walls[0] / walls[1]:.2f}x")
+    _png(scene, params)
+
+
+def _png(scene, params: SyntheticParams) -> None:  # noqa: ANN001 - SyntheticScene
+    """PNG encoding of noisy frames: zlib level 3 with the default strategy (before) vs
+    with run-length matching (``write_gray_png``), same images, same process."""
+    from odofuse.data.synthetic import _to_u8
+
+    rng = np.random.default_rng(1)
+    imgs = [_to_u8(render_stereo(scene, k)[0], params.image_noise_std, rng)
+            for k in range(0, params.n_frames, max(params.n_frames // 5, 1))]
+    rows = []
+    rle = [cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
+    for name, extra in (("level 3", []), ("level 3 + RLE", rle)):
+        t0, size = time.perf_counter(), 0
+        for _ in range(3):
+            for img in imgs:
+                size += len(cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 3, *extra])[1])
+        n = 3 * len(imgs)
+        rows.append(((time.perf_counter() - t0) / n, size / n))
+        print(f"png {name:14s} {rows[-1][0] * 1e3:6.1f} ms/image  {rows[-1][1] / 1024:6.0f} KiB")
+    print(f"png speed-up {rows[0][0] / rows[1][0]:.2f}x, size ratio {rows[1][1] / rows[0][1]:.2f}")
 
 
 def _long(frames: int, seed: int) -> None:

@@ -41,6 +41,7 @@ import cv2
 import numpy as np
 import yaml
 
+from odofuse._malloc import keep_heap_pad
 from odofuse.core.metrics import (
     ate,
     drift_pct,
@@ -234,6 +235,9 @@ def main() -> None:
                     help="add a preset: the KLT one with comma-separated vo./depth. changes "
                          "(repeatable), e.g. vo.klt_err_ratio=3,vo.lm_inlier_ratio=2")
     ap.add_argument("--no-stages", action="store_true")
+    ap.add_argument("--no-heap-pad", action="store_true",
+                    help="leave glibc's heap trimming as it is (the pipeline keeps a pad: "
+                         "odofuse._malloc)")
     ap.add_argument("--hat", action="store_true",
                     help="ground-truth-free per-pair errors (three-cornered hat against "
                          "SIFT+SGBM and ORB+sparse, which are added to the presets)")
@@ -252,7 +256,10 @@ def main() -> None:
     args.drives = expand_drives(args.drives)
     rows: dict[str, dict[str, dict[str, float]]] = {}
     cv2.setNumThreads(1)
-    print(f"cv2.setNumThreads(1), best of {args.repeat}; RMSE without alignment, ATE after "
+    if not args.no_heap_pad:
+        keep_heap_pad()  # as every pipeline job does (app.set_threads)
+    print(f"heap pad {'off' if args.no_heap_pad else 'on'}; "
+          f"cv2.setNumThreads(1), best of {args.repeat}; RMSE without alignment, ATE after "
           "SE(3) alignment, t_err: KITTI devkit (NaN below 100 m)")
     for drive in args.drives:
         seq = load_drive(drive, args.data, args.synthetic_cache)

@@ -11,10 +11,13 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import logging
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -46,6 +49,8 @@ __all__ = [
     "load_synthetic",
     "synthetic_key",
 ]
+
+log = logging.getLogger("odofuse")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -422,7 +427,7 @@ def synthetic_key(params: SyntheticParams, seed: int, code: str = "") -> str:
 
 def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
                    code: str = "", n_jobs: int = 1, first: int = 0, last: int | None = None,
-                   step: int = 1) -> Sequence:
+                   step: int = 1, progress: Callable[[int], Any] | None = None) -> Sequence:
     """Generate (once) and load the synthetic drive of ``params`` and ``seed``.
 
     The drive lives in ``cache_dir/synthetic/<synthetic_key>/`` in KITTI raw layout. It is
@@ -431,14 +436,20 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
     with :func:`load_kitti_raw`, the reader of real data (frames ``first..last`` by
     ``step``). A drive with frame jitter holds its ground truth at the camera times
     (``poses_cam0.txt``): that replaces the OXTS poses (which are at the OXTS times).
+    ``progress(total)``, called only when the drive is generated, makes a bar with
+    ``update(n)`` and ``close()`` for its frames.
     """
     parent = Path(cache_dir) / "synthetic"
     target = parent / synthetic_key(params, seed, code)
     if not target.is_dir():
         parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name[:12]}.", dir=parent))
+        log.info("dataset: generating the synthetic drive (%d stereo frames) in %s",
+                 params.n_frames, target)
+        bar = progress(params.n_frames) if progress is not None else None
         try:
-            generate_drive(tmp, params, np.random.default_rng(seed), n_jobs=n_jobs)
+            generate_drive(tmp, params, np.random.default_rng(seed), n_jobs=n_jobs,
+                           progress=bar.update if bar is not None else None)
             doc = {"params": dataclasses.asdict(params), "seed": int(seed),
                    "version": GENERATOR_VERSION}
             (tmp / "manifest.json").write_text(json.dumps(doc, sort_keys=True, indent=1))
@@ -448,6 +459,8 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
                 shutil.rmtree(tmp, ignore_errors=True)
                 raise
         finally:
+            if bar is not None:
+                bar.close()
             shutil.rmtree(tmp, ignore_errors=True)
     seq = load_kitti_raw(target, params.date, params.drive, first, last, step)
     drive_dir = target / params.date / f"{params.date}_drive_{params.drive}_sync"

@@ -8,7 +8,7 @@ folder being read.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,7 @@ __all__ = ["open_dataset", "dataset_contents", "raw_date", "raw_drive"]
 
 def open_dataset(ds: Mapping[str, Any], cache_dir: Path,
                  synthetic: SyntheticParams | None = None, code: str = "",
-                 n_jobs: int = 1) -> Sequence:
+                 n_jobs: int = 1, progress: Callable[[int], Any] | None = None) -> Sequence:
     """The drive of dataset config ``ds``.
 
     Parameters
@@ -37,14 +37,15 @@ def open_dataset(ds: Mapping[str, Any], cache_dir: Path,
     ds : the ``dataset`` mapping. cache_dir : where a synthetic drive is generated (once).
     synthetic : its parameters (``dataset.synthetic``). code : a fingerprint of the
         generator's code, part of the synthetic drive's key. n_jobs : processes that render
-        a synthetic drive (the files do not depend on it).
+        a synthetic drive (the files do not depend on it). progress : ``total -> bar``
+        for the frames of a synthetic drive being generated (see :func:`load_synthetic`).
     """
     name = _check_keys(ds)
     if name == "synthetic":
         params = synthetic or SyntheticParams()
         seq = load_synthetic(Path(cache_dir), params, seed=int(ds["seed"]), code=code,
                              n_jobs=n_jobs, first=ds["first"], last=ds["last"],
-                             step=ds["step"])
+                             step=ds["step"], progress=progress)
         return _check_nonempty(seq)
     root = Path(ds["root"])
     if name == "kitti_odometry":

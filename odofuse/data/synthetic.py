@@ -55,11 +55,13 @@ switching them on leaves every other draw as it was.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from odofuse._malloc import keep_heap_pad
 from odofuse.core.geodesy import level_m_to_lla
 from odofuse.core.geometry import inv_T, make_T, rot_from_rpy, so3_exp, wrap_angle
 from odofuse.core.noise import IMU_GRADES, imu_errors, imu_grade
@@ -85,10 +87,12 @@ __all__ = [
     "CAMERA_POSES_FILE",
 ]
 
+_CHUNK_FRAMES = 10  # stereo frames per render task (the progress bar's step)
+
 CAMERA_POSES_FILE = "poses_cam0.txt"
 """Ground truth at the camera times of a drive with frame jitter (in the drive folder)."""
 
-GENERATOR_VERSION = "1"
+GENERATOR_VERSION = "2"  # 2: each frame's image noise from its own stream
 """Bump whenever the generator's output for the same parameters and seed changes."""
 
 GRAVITY_MPS2 = 9.81
@@ -508,35 +512,51 @@ def _write_calib(date_dir: Path, params: SyntheticParams, T_cam0_imu: np.ndarray
     kitti.write_rigid_calib(date_dir / "calib_velo_to_cam.txt", T_cam0_imu @ inv_T(T_velo_imu))
 
 
-def _render_frames(scene: SyntheticScene, frames: np.ndarray) -> list[tuple[np.ndarray, ...]]:
-    """Noise-free ``(left, right)`` of each frame in ``frames`` (a worker's share)."""
-    return [render_stereo(scene, int(k))[:2] for k in frames]
+def _write_frames(scene: SyntheticScene, frames: np.ndarray, rngs: list[np.random.Generator],
+                  dirs: list[Path]) -> int:
+    """Render, add sensor noise to and write the stereo PNGs of ``frames`` (a worker's
+    share); ``rngs[i]`` is the noise stream of frame ``frames[i]``."""
+    keep_heap_pad()  # a render worker is a process of its own
+    std = scene.params.image_noise_std
+    for k, rng in zip(frames, rngs):
+        k = int(k)
+        left, right = render_stereo(scene, k)[:2]
+        for d, img in zip(dirs, (left, right)):
+            write_gray_png(d / "data" / f"{k:010d}.png", _to_u8(img, std, rng))
+    return len(frames)
 
 
-def _rendered(scene: SyntheticScene, n_frames: int, n_jobs: int):  # noqa: ANN202 - generator
-    """Noise-free stereo pairs of frames 0..n-1 in order, rendered by ``n_jobs`` processes.
+def _write_images(scene: SyntheticScene, dirs: list[Path], n_jobs: int,
+                  progress: Callable[[int], None] | None) -> None:
+    """Write frames 0..n-1 of both cameras with ``n_jobs`` processes.
 
-    Rendering is deterministic, so the worker count does not change the images; the noise
-    is drawn afterwards, in frame order, from the scene's own stream.
+    Rendering is deterministic and each frame's noise comes from its own child of the
+    scene's noise stream, so the files do not depend on the worker count.
     """
+    n_frames = scene.params.n_frames
+    rngs = scene.noise_rng.spawn(n_frames)
+    chunks = np.array_split(np.arange(n_frames), -(-n_frames // _CHUNK_FRAMES))
+    tell = progress or (lambda n: None)
     if n_jobs <= 1 or n_frames < 8:
-        for k in range(n_frames):
-            yield render_stereo(scene, k)[:2]
+        for ks in chunks:
+            _write_frames(scene, ks, [rngs[k] for k in ks], dirs)
+            tell(len(ks))
         return
     from joblib import Parallel, delayed
 
-    chunks = np.array_split(np.arange(n_frames), 4 * n_jobs)
-    with Parallel(n_jobs=n_jobs, return_as="generator") as parallel:
-        for pairs in parallel(delayed(_render_frames)(scene, ks) for ks in chunks):
-            yield from pairs
+    with Parallel(n_jobs=n_jobs, return_as="generator_unordered") as parallel:
+        for n in parallel(delayed(_write_frames)(scene, ks, [rngs[k] for k in ks], dirs)
+                          for ks in chunks):
+            tell(n)
 
 
 def generate_drive(out_dir: Path, params: SyntheticParams, rng: np.random.Generator,
-                   n_jobs: int = 1) -> None:
+                   n_jobs: int = 1, progress: Callable[[int], None] | None = None) -> None:
     """Write a complete KITTI-raw drive (calibration, OXTS, stereo images) under ``out_dir``.
 
     The same ``params`` and seed of ``rng`` give byte-identical files, whatever ``n_jobs``
-    (processes that render the images).
+    (processes that render the images). ``progress(n)`` is told each time ``n`` more
+    stereo frames are written.
     """
     scene = synthetic_scene(params, rng)
     date_dir = Path(out_dir) / params.date
@@ -557,7 +577,4 @@ def generate_drive(out_dir: Path, params: SyntheticParams, rng: np.random.Genera
     for d in dirs:
         (d / "data").mkdir(parents=True, exist_ok=True)
         kitti.write_raw_timestamps(d / "timestamps.txt", t_ns)
-    for k, (left, right) in enumerate(_rendered(scene, params.n_frames, n_jobs)):
-        for d, img in zip(dirs, (left, right)):
-            write_gray_png(d / "data" / f"{k:010d}.png",
-                           _to_u8(img, params.image_noise_std, scene.noise_rng))
+    _write_images(scene, dirs, n_jobs, progress)

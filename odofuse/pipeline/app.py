@@ -61,8 +61,12 @@ def _parallel_jobs() -> int:
 
 
 def set_threads(n: int) -> None:
-    """Limit OpenCV and BLAS/OpenMP threads of this process (2 sweep jobs share 2 cores)."""
+    """Limit OpenCV and BLAS/OpenMP threads of this process (2 sweep jobs share 2 cores),
+    and keep freed heap memory for reuse (:func:`odofuse._malloc.keep_heap_pad`)."""
+    from odofuse._malloc import keep_heap_pad
     from odofuse.vision import set_opencv_threads
+
+    keep_heap_pad()
 
     set_opencv_threads(n)
     try:

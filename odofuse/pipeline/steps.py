@@ -86,7 +86,8 @@ def load_dataset(cfg: Mapping[str, Any], ctx: StepContext) -> Sequence:
     return open_dataset(ds, Path(cfg["paths.cache_dir"]),
                         to_params(SyntheticParams, ds["synthetic"]),
                         code=module_fingerprint("odofuse.data.synthetic"),
-                        n_jobs=int(cfg["runtime.threads"] or 1))
+                        n_jobs=int(cfg["runtime.threads"] or 1),
+                        progress=lambda total: ctx.progress("dataset: render", total))
 
 
 def dataset_key_config(sub: Mapping[str, Any]) -> dict[str, Any]:

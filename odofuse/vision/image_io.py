@@ -55,7 +55,10 @@ def write_gray_png(path: Path, img: np.ndarray) -> None:
     if img.ndim != 2 or img.dtype != np.uint8:
         raise DataFormatError(f"write_gray_png needs (H, W) uint8, got {img.shape} {img.dtype}",
                               path)
-    ok, buf = cv2.imencode(".png", np.ascontiguousarray(img), [cv2.IMWRITE_PNG_COMPRESSION, 3])
+    # zlib level 3 with run-length matching: on the noisy synthetic frames 2x faster than
+    # the default strategy at level 3, and 13 % smaller (benchmarks/bench_synthetic.py)
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(img), [
+        cv2.IMWRITE_PNG_COMPRESSION, 3, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE])
     if not ok:
         raise DataFormatError("cannot encode PNG", path)
     Path(path).write_bytes(buf.tobytes())

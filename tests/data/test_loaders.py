@@ -240,7 +240,7 @@ def test_fingerprint_follows_content(tiny_cache: Path, tmp_path: Path) -> None:
 
 def test_load_synthetic_failure_leaves_nothing(tmp_path: Path,
                                                monkeypatch: pytest.MonkeyPatch) -> None:
-    def broken(out_dir: Path, params, rng, n_jobs: int = 1) -> None:
+    def broken(out_dir: Path, params, rng, n_jobs: int = 1, progress=None) -> None:
         (Path(out_dir) / "half").mkdir()
         raise RuntimeError("disk full")
 
@@ -255,7 +255,7 @@ def test_load_synthetic_race(tiny_cache: Path, tmp_path: Path,
     """Another process finishes first: ours is discarded and theirs is read."""
     target = tmp_path / "synthetic" / synthetic_key(TINY, TINY_SEED)
 
-    def other_process_wins(out_dir: Path, params, rng, n_jobs: int = 1) -> None:
+    def other_process_wins(out_dir: Path, params, rng, n_jobs: int = 1, progress=None) -> None:
         shutil.copytree(_drive(tiny_cache), target)
         (Path(out_dir) / "ours").mkdir()
 

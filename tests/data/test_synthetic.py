@@ -49,10 +49,16 @@ def test_same_seed_gives_identical_bytes(tmp_path: Path) -> None:
 
 
 def test_parallel_rendering_gives_identical_bytes(tmp_path: Path) -> None:
-    small = dataclasses.replace(TINY, n_frames=12)
-    generate_drive(tmp_path / "one", small, np.random.default_rng(5))
-    generate_drive(tmp_path / "two", small, np.random.default_rng(5), n_jobs=2)
+    small = dataclasses.replace(TINY, n_frames=23)
+    told: dict[str, list[int]] = {"one": [], "two": []}
+    generate_drive(tmp_path / "one", small, np.random.default_rng(5),
+                   progress=told["one"].append)
+    generate_drive(tmp_path / "two", small, np.random.default_rng(5), n_jobs=2,
+                   progress=told["two"].append)
     assert _files(tmp_path / "one") == _files(tmp_path / "two")
+    # the progress callback hears of every frame, a render task (<= 10 frames) at a time
+    for counts in told.values():
+        assert sum(counts) == 23 and len(counts) == 3 and max(counts) <= 10
 
 
 def test_reader_ground_truth_is_generator_trajectory(tiny_seq: Sequence) -> None:

@@ -19,3 +19,7 @@ root:
   level: INFO
   handlers: [console, file]
 disable_existing_loggers: false
+# third-party chatter at INFO (pandas' numexpr announces its thread count) stays out
+loggers:
+  numexpr:
+    level: WARNING
