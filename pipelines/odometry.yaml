@@ -89,7 +89,7 @@ steps:
     params:
       faults: odofuse.core.faults:FaultParams
       metrics: odofuse.core.metrics:MetricsParams
-    version: 5
+    version: 6
   report:
     fn: odofuse.pipeline.steps:report_step
     inputs: [dataset, metrics, calibration]

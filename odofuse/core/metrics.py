@@ -31,6 +31,7 @@ __all__ = [
     "KittiSegmentErrors",
     "Similarity",
     "align_trajectory",
+    "anchor_at_first",
     "associate_by_time",
     "ate",
     "common_frame_rms",
@@ -128,6 +129,32 @@ def associate_by_time(
         )
     i_est, i_ref = (i_short, i_long) if est_short else (i_long, i_short)
     return est.slice(i_est), ref.slice(i_ref)
+
+
+def anchor_at_first(est: Trajectory, ref: Trajectory, max_diff_s: float = 0.02) -> Trajectory:
+    """``est`` moved rigidly so that its pose at the time of ``ref``'s first pose equals it.
+
+    A relative estimate (VO, dead reckoning) starts at the reference's first pose. When the
+    reference's first poses cannot be trusted (records a logger filled in) and are left out
+    of ``ref``, this anchors the estimate where the trusted reference begins instead:
+    ``T' = T_ref[0] @ inv(T_est[k]) @ T_est`` with ``k`` the pose of ``est`` nearest in time
+    to ``ref.t_s[0]``. The relative motion of ``est`` is unchanged.
+
+    Parameters
+    ----------
+    est, ref : trajectories in the same world frame (``T_world_body``, (N, 4, 4)).
+    max_diff_s : the largest time difference (s) accepted between the two poses.
+
+    Raises
+    ------
+    OdofuseError : no pose of ``est`` within ``max_diff_s`` of ``ref``'s first.
+    """
+    k = int(np.argmin(np.abs(est.t_s - ref.t_s[0])))
+    if abs(est.t_s[k] - ref.t_s[0]) > max_diff_s:
+        raise OdofuseError(f"anchor_at_first: no pose within {max_diff_s} s of the "
+                           f"reference's first time {ref.t_s[0]:.3f} s")
+    A = ref.T_world_body[0] @ inv_T(est.T_world_body[k])
+    return Trajectory(est.t_s, A @ est.T_world_body, est.world, est.body)
 
 
 # --------------------------------------------------------------------------- alignment
@@ -568,12 +595,19 @@ def standard_metrics(
 
 @dataclass(frozen=True)
 class MetricsParams:
-    """Evaluation settings: the RPE frame delta and the KITTI segment lengths (m)."""
+    """Evaluation settings: the RPE frame delta, the KITTI segment lengths (m), and what is
+    done with the truth of records a logger filled in (``"drop"``: not scored, a relative
+    model anchored at the first real truth; ``"keep"``: scored as the dataset gives it, the
+    KITTI benchmark's way)."""
 
     rpe_delta_frames: int = 1
     kitti_lengths_m: tuple[float, ...] = KITTI_SEGMENT_LENGTHS_M
+    filled_truth: str = "drop"
 
     def __post_init__(self) -> None:
+        if self.filled_truth not in ("drop", "keep"):
+            raise OdofuseError(f"metrics.filled_truth: 'drop' or 'keep', got "
+                               f"{self.filled_truth!r}")
         if int(self.rpe_delta_frames) < 1:
             raise OdofuseError(f"metrics.rpe_delta_frames: must be >= 1, got "
                                f"{self.rpe_delta_frames}")

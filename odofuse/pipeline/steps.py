@@ -30,7 +30,7 @@ from odofuse.core.faults import (
 from odofuse.core.frames import level_truth, register_truths, to_output_frame
 from odofuse.core.gnss import GpsParams, drop_fixes_at, gps_trajectory, simulate_gps
 from odofuse.core.imu import ImuParams, hold_filled_samples, run_dead_reckoning
-from odofuse.core.metrics import MetricsParams, truth_quality
+from odofuse.core.metrics import MetricsParams, anchor_at_first, truth_quality
 from odofuse.core.scoring import score_models
 from odofuse.core.sigma import (
     calibrate_on_drives,
@@ -310,8 +310,11 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
     sensors = set(cfg["sensors"]["use"])
     frame, T_c0f_level = _output_frame(dataset)
     gt = dataset.ground_truth
+    mp = to_params(MetricsParams, cfg["metrics"])
     filled = _filled(dataset)
-    if gt is not None and frame == "level" and filled.any() and len(gt) == len(filled):
+    truth_filled = (mp.filled_truth == "drop" and gt is not None and filled.any()
+                    and len(gt) == len(filled) and not filled.all())
+    if truth_filled:
         gt = gt.slice(~filled)  # OXTS truth of records the logger filled in is made up
     singles: dict[str, Trajectory] = {}
     if "vision" in sensors and vo is not None:
@@ -320,11 +323,11 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
         singles["imu"] = imu.dead_reckoning.trajectory
     if "gps" in sensors and gps is not None:
         singles["gps"] = gps.trajectory
-    tracks = {m: _to_output(t, dataset, frame, T_c0f_level, "gps" in m.split("_"))
+    tracks = {m: _to_output(t, dataset, frame, T_c0f_level, _is_absolute(m))
               for m, t in singles.items()}
     spreads = {}
     for model, res in fusion.items():
-        absolute = "gps" in model.split("_")
+        absolute = _is_absolute(model)
         tracks[model] = _to_output(res.trajectory, dataset, frame, T_c0f_level, absolute)
         spreads[model] = np.asarray(res.spread_m)
         causal = causal_track(res)
@@ -341,8 +344,13 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
     acc = getattr(dataset.oxts, "pos_accuracy_m", None) if dataset.oxts is not None else None
     if acc is not None and filled.any() and len(acc) == len(filled):
         acc = np.where(filled, np.nan, np.asarray(acc, dtype=float))
-    mp = to_params(MetricsParams, cfg["metrics"])
-    models = score_models(tracks, gt, windows, float(dataset.t_s[0]),
+    scored = tracks
+    if truth_filled and filled[0]:
+        # a relative model starts at the first frame's truth, which is made up here: it is
+        # scored from the first frame with real truth, anchored there (its own track and
+        # file are left as estimated)
+        scored = {m: t if _is_absolute(m) else anchor_at_first(t, gt) for m, t in tracks.items()}
+    models = score_models(scored, gt, windows, float(dataset.t_s[0]),
                           truth_quality(acc) if acc is not None else {},
                           rpe_delta_frames=mp.rpe_delta_frames,
                           kitti_lengths_m=mp.kitti_lengths_m)
@@ -366,18 +374,32 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                 faults, len(dataset.gps) if dataset.gps is not None else 0,
                 None if gps is None else gps.fixes, None if gps is None else gps.jumped,
                 None if vo is None else vo.fault_frames),
-                     "evaluation": _evaluation_note(dataset, gt)},
+                     "evaluation": _evaluation_note(dataset, gt, filled if truth_filled
+                                                    else None)},
             "sigmas": {s: dataclasses.asdict(v) for s, v in calibration.sigmas.items()},
             "calibration": {"source": calibration.source, "sequences": calibration.sequences,
                             "leakage": calibration.leakage}}
 
 
-def _evaluation_note(dataset: Sequence, gt: Trajectory | None) -> str:
+def _is_absolute(model: str) -> bool:
+    """A model with GPS is absolute (its own world position); the others are relative."""
+    return "gps" in model.split(".")[0].split("_")
+
+
+def _evaluation_note(dataset: Sequence, gt: Trajectory | None,
+                     filled: np.ndarray | None = None) -> str:
     """``metrics.json`` ``info.evaluation``: what the figures were scored against."""
     if gt is None:
         return (f"no ground truth: {dataset.name} has none (e.g. KITTI odometry test "
                 "sequences 11-21); trajectories are written, no figure is computed")
-    return f"scored against the ground truth of {dataset.name} ({gt.world}/{gt.body})"
+    note = f"scored against the ground truth of {dataset.name} ({gt.world}/{gt.body})"
+    if filled is not None:
+        note += (f"; the truth of the {int(filled.sum())} frames whose OXTS record the logger "
+                 "filled in is left out")
+        if filled[0]:
+            note += (f", and the relative models are anchored at frame {int(np.argmin(filled))}, "
+                     "the first with real truth")
+    return note
 
 
 # ------------------------------------------------------------------------------ report

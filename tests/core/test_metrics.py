@@ -435,3 +435,39 @@ def test_three_cornered_hat_recovers_independent_error_levels(seed: int) -> None
 
 def test_three_cornered_hat_clips_negative() -> None:
     assert M.three_cornered_hat(1.0, 1.0, 5.0) == 0.0
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_anchor_at_first_moves_the_estimate_rigidly_onto_the_reference(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    truth = _random_traj(rng, 60)
+    est = _perturb(truth, rng)
+    k = int(rng.integers(1, 30))
+    ref = truth.slice(slice(k, None))  # the first k poses of the truth are not trusted
+    anchored = M.anchor_at_first(est, ref)
+    np.testing.assert_allclose(anchored.T_world_body[k], ref.T_world_body[0], atol=1e-12)
+    # the estimate's own relative motion is unchanged
+    rel = np.linalg.inv(est.T_world_body[:-1]) @ est.T_world_body[1:]
+    rel_a = np.linalg.inv(anchored.T_world_body[:-1]) @ anchored.T_world_body[1:]
+    np.testing.assert_allclose(rel_a, rel, atol=1e-9)
+    np.testing.assert_array_equal(anchored.t_s, est.t_s)
+    # an estimate anchored where the truth is offset rigidly from it scores what it drifts,
+    # not the offset
+    offset = make_T(so3_exp(rng.normal(0, 0.3, 3)), rng.normal(0, 5.0, 3))
+    moved = Trajectory(truth.t_s, offset @ truth.T_world_body, truth.world, truth.body)
+    np.testing.assert_allclose(M.anchor_at_first(moved, ref).T_world_body[k:],
+                               ref.T_world_body, atol=1e-9)
+
+
+def test_anchor_at_first_needs_a_pose_at_the_reference_start() -> None:
+    rng = np.random.default_rng(0)
+    truth = _random_traj(rng, 20)
+    late = Trajectory(truth.t_s + 100.0, truth.T_world_body)
+    with pytest.raises(OdofuseError, match="anchor_at_first: no pose within"):
+        M.anchor_at_first(late, truth)
+
+
+def test_metrics_params_name_a_bad_filled_truth_choice() -> None:
+    assert M.MetricsParams().filled_truth == "drop"
+    with pytest.raises(OdofuseError, match="metrics.filled_truth: 'drop' or 'keep'"):
+        M.MetricsParams(filled_truth="ignore")
