@@ -43,6 +43,7 @@ import yaml
 
 from odofuse._malloc import keep_heap_pad
 from odofuse.core.metrics import (
+    anchor_at_first,
     ate,
     drift_pct,
     kitti_segment_errors,
@@ -82,7 +83,8 @@ def load_drive(name: str, data: Path, synthetic_cache: Path) -> Sequence:
         seed = int(name.partition(":")[2] or 0)
         return load_synthetic(synthetic_cache, SyntheticParams(), seed=seed)
     if name == "06":
-        return load_kitti_odometry(data / "odometry", "06", 0, 50)
+        # with the raw OXTS: it flags records 0-11, whose truth is made up (real_truth)
+        return load_kitti_odometry(data / "odometry", "06", 0, 50, raw_root=data / "raw")
     if name == "0039":
         return load_kitti_raw(data / "raw", "2011_09_26", "0039")
     raise SystemExit(f"unknown drive {name!r} (synthetic, synthetic:SEED, 06, 0039)")
@@ -162,7 +164,22 @@ def accuracy(est_T: np.ndarray, seq: Sequence) -> dict[str, float]:
     return {"rmse": float(np.sqrt(np.mean(err**2))), "drift": drift_pct(est, gt),
             "t_err": t_err, "ate": ate(est, gt, "se3")["ate_se3_rmse_m"],
             "rpe_mm": 1e3 * float(np.sqrt(np.mean(r["trans_m"] ** 2))),
-            "rpe_mdeg": 1e3 * float(np.degrees(np.sqrt(np.mean(r["rot_rad"] ** 2))))}
+            "rpe_mdeg": 1e3 * float(np.degrees(np.sqrt(np.mean(r["rot_rad"] ** 2)))),
+            **real_truth(est, seq)}
+
+
+def real_truth(est: Trajectory, seq: Sequence) -> dict[str, float]:
+    """RMSE and drift against the real truth only, as the pipeline scores by default
+    (``metrics.filled_truth=drop``): without the frames whose OXTS record the logger
+    filled in, the estimate anchored at the first real one. Empty when none is filled."""
+    filled = seq.oxts.filled_mask() if seq.oxts is not None else None
+    if filled is None or not filled.any() or len(filled) != len(est):
+        return {}
+    gt = seq.require_ground_truth().slice(~filled)
+    anchored = anchor_at_first(est, gt).slice(~filled)
+    err = np.linalg.norm(anchored.p_world_m - gt.p_world_m, axis=1)
+    return {"rmse_real": float(np.sqrt(np.mean(err**2))), "drift_real": drift_pct(anchored, gt),
+            "first_real": int(np.argmin(filled))}
 
 
 def klt_variant(spec: str) -> tuple[str, tuple[VoParams, DepthParams]]:
@@ -289,6 +306,13 @@ def main() -> None:
                   f"{m['rmse']:>8.3f}{m['drift']:>8.3f}{m['t_err']:>8.2f}{m['ate']:>8.3f}"
                   f"{m['rpe_mm']:>7.1f}{m['rpe_mdeg']:>6.1f}"
                   f"{res.n_failed:>7d}{res.n_inliers.mean():>8.0f}", flush=True)
+        real = {k: m for k, m in rows[drive].items() if "rmse_real" in m}
+        if real:
+            first = next(iter(real.values()))["first_real"]
+            print(f"{drive} against its real truth only (frames {first}-{len(frames) - 1}, "
+                  f"anchored at frame {first}; the pipeline's default scoring): " + ", ".join(
+                      f"{k} RMSE {m['rmse_real']:.3f} m, drift {m['drift_real']:.3f} %"
+                      for k, m in real.items()))
         if YARDSTICK in cpu_of:
             ratios = ", ".join(f"{k} {v / cpu_of[YARDSTICK]:.2f}" for k, v in cpu_of.items())
             print(f"CPU time / {YARDSTICK}: {ratios}")

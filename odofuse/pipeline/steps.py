@@ -375,7 +375,8 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                 None if gps is None else gps.fixes, None if gps is None else gps.jumped,
                 None if vo is None else vo.fault_frames),
                      "evaluation": _evaluation_note(dataset, gt, filled if truth_filled
-                                                    else None)},
+                                                    else None),
+                     "truth_left_out_frames": int(filled.sum()) if truth_filled else 0},
             "sigmas": {s: dataclasses.asdict(v) for s, v in calibration.sigmas.items()},
             "calibration": {"source": calibration.source, "sequences": calibration.sequences,
                             "leakage": calibration.leakage}}

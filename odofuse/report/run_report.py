@@ -278,8 +278,10 @@ def render_report(dataset_name: str, metrics: Mapping[str, Any], sigmas: Mapping
              for s, v in sigmas.items()}
     title = (f"odofuse: {dataset_name}, sensors {cfg['sensors']['name']}, "
              f"experiment {cfg['experiment']['name']}")
-    note = None if metrics["ground_truth"] is not None else \
-        metrics.get("info", {}).get("evaluation", "no ground truth")
+    info = metrics.get("info", {})
+    # the evaluation note: no ground truth, or truth the dataset has but that is not scored
+    note = info.get("evaluation", "no ground truth") if (
+        metrics["ground_truth"] is None or info.get("truth_left_out_frames", 0)) else None
     rep = cfg.get("report", {})
     files = render_run_report(metrics["trajectories"], metrics["ground_truth"],
                               metrics["models"], metrics["spreads"], table, title,

@@ -55,9 +55,11 @@ def test_seq06_scored_against_real_truth_only(kitti_root: Path, seq06_cache: Pat
         "experiment=thesis", "fusion=joint", "sensors=vision_imu", "dataset=kitti_odometry",
         f"dataset.root={kitti_root / 'odometry'}", "dataset.sequence=06",
         f"dataset.raw_root={kitti_root / 'raw'}", "dataset.last=50"])
-    arts, _ = execute(plain, ("metrics",))
+    arts, _ = execute(plain, ("report",))
     metrics = arts["metrics"]
     models = metrics["models"]
+    assert metrics["info"]["truth_left_out_frames"] == 12
+    assert "anchored at frame 12" in arts["report"]["report.md"].decode()  # said in the report
     assert len(metrics["ground_truth"]) == 39 and metrics["ground_truth"].t_s[0] > 1.0
     assert "anchored at frame 12" in metrics["info"]["evaluation"]
     # the written tracks are as estimated: a relative one still starts at the identity
