@@ -14,7 +14,6 @@ Elsewhere (macOS, musl, Windows) nothing is changed.
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import sys
 
 __all__ = ["keep_heap_pad", "HEAP_PAD_MIB", "DEFAULT_TOP_PAD_MIB"]
@@ -39,7 +38,8 @@ def keep_heap_pad(pad_mib: float = HEAP_PAD_MIB) -> bool:
     if not sys.platform.startswith("linux"):
         return False
     try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        # glibc's soname first: find_library may run ldconfig, a subprocess
+        libc = ctypes.CDLL("libc.so.6")
         mallopt = libc.mallopt
     except (OSError, AttributeError):
         return False
