@@ -47,6 +47,7 @@ from odofuse.core.metrics import (
     ate,
     drift_pct,
     kitti_segment_errors,
+    position_error_m,
     rpe,
     three_cornered_hat,
 )
@@ -177,7 +178,7 @@ def real_truth(est: Trajectory, seq: Sequence) -> dict[str, float]:
         return {}
     gt = seq.require_ground_truth().slice(~filled)
     anchored = anchor_at_first(est, gt).slice(~filled)
-    err = np.linalg.norm(anchored.p_world_m - gt.p_world_m, axis=1)
+    err = position_error_m(anchored, gt)
     return {"rmse_real": float(np.sqrt(np.mean(err**2))), "drift_real": drift_pct(anchored, gt),
             "first_real": int(np.argmin(filled))}
 

@@ -446,8 +446,9 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name[:12]}.", dir=parent))
         log.info("dataset: generating the synthetic drive (%d stereo frames) in %s",
                  params.n_frames, target)
-        bar = progress(params.n_frames) if progress is not None else None
+        bar = None
         try:
+            bar = progress(params.n_frames) if progress is not None else None
             generate_drive(tmp, params, np.random.default_rng(seed), n_jobs=n_jobs,
                            progress=bar.update if bar is not None else None)
             doc = {"params": dataclasses.asdict(params), "seed": int(seed),
