@@ -11,6 +11,11 @@ GPS-aided models are absolute), and the aggregate rows: median IMU+GPS RMSE, med
 worst ratio, the number of drives whose ratio exceeds 0.5. ``pos_accuracy`` is the OXTS's
 own position accuracy (m); a large value means the "ground truth" itself is poor there.
 
+The last line is the filter's GPS innovation log-likelihood summed over the drives
+(``info["gps_loglik"]`` of ``run_joint``): it uses no ground truth, so comparing it across
+``--extra`` settings calibrates a noise figure from the sensor data alone (the default
+``fusion.joint.pos_rw_mps`` is its maximum, ``JointParams``).
+
 ``ideal`` is what no GPS-aided estimator beats on average: one that knows the relative
 motion exactly and estimates only the constant offset, the mean of the same drawn GPS
 errors (its 2-D RMSE is the length of that mean; its expectation ``sqrt(2/n) sigma`` for
@@ -114,6 +119,7 @@ def run_drive(root: Path, date: str, drive: str, cache_dir: Path, out_dir: Path,
             "imu_m": models.get("imu", {}).get("ate_rmse_2d_m", float("nan")),
             "pos_acc_m": worst_pos_accuracy_m(root, date, drive),
             "rejected": models["imu_gps"].get("gps_rejected", float("nan")),
+            "loglik": float(arts["fusion"]["imu_gps"].info.get("gps_loglik", float("nan"))),
             "seconds": time.perf_counter() - t0}
 
 
@@ -129,7 +135,7 @@ def summarise(rows: list[dict], limit: float = 0.5) -> dict:
             "median_vs_ideal": float(np.median([r["imu_gps_m"] / r["ideal_m"] for r in rows])),
             "worst_ratio": float(ratio[worst]),
             "worst_drive": rows[worst]["drive"], "over_limit": int(np.sum(ratio > limit)),
-            "limit": limit}
+            "limit": limit, "loglik": float(sum(r.get("loglik", float("nan")) for r in rows))}
 
 
 def print_table(rows: list[dict], agg: dict) -> None:
@@ -146,6 +152,8 @@ def print_table(rows: list[dict], agg: dict) -> None:
           f"{agg['median_ideal_m']:.3f} | {agg['median_vs_ideal']:.2f} |")
     print(f"| **worst ratio** | {agg['worst_drive']} | | | {agg['worst_ratio']:.3f} | | | | | |")
     print(f"| **drives with ratio > {agg['limit']}** | {agg['over_limit']} | | | | | | | | |")
+    print(f"\nGPS innovation log-likelihood of the IMU+GPS filter, summed over the drives: "
+          f"{agg['loglik']:.1f} (no ground truth in it: compare settings by it)")
 
 
 def main(argv: list[str] | None = None) -> int:

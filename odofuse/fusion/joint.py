@@ -67,7 +67,13 @@ class JointParams:
         (KITTI 2011_09_28_drive_0039: 2.5 m in 2 s while standing, pos_accuracy 0.37 ->
         0.03 m); with none, a standing filter averages across the jump (2-D RMSE 1.15 m
         against GPS alone 2.15 m), with 0.05 m/sqrt(s) it follows within ~10 s (0.76 m).
-        Drive 0020 (IMU+GPS, and the 40-60 s outage) is unchanged by it.
+        The default 0.09 is the maximum of the GPS innovation log-likelihood summed over the
+        100 KITTI raw OXTS drives of ``benchmarks/bench_drives.py`` (SPS GPS, seed 0;
+        0.05 / 0.07 / 0.09 / 0.10 / 0.12: -64964.4 / -64957.7 / -64956.5 / -64957.6 /
+        -64962.7), a calibration from the sensor data alone, no ground truth in it. Against
+        0.05 it lowers the mean 2-D RMSE over those drives 0.298 -> 0.296 m and the worst
+        ratio to GPS alone 0.356 -> 0.261; drive 0020's 2-D RMSE goes 0.183 -> 0.185 m
+        (``docs/joint_filter.md``, "The position random walk from the innovations").
     init_vel_sigma_mps, init_rollpitch_sigma_rad, init_yaw_sigma_rad : initial stds.
     init_yaw_from_source, init_yaw_floor_rad : use the initial state's own heading std
         (``InitialState.yaw_sigma_rad``, from the GPS course or the in-motion alignment),
@@ -136,7 +142,7 @@ class JointParams:
     accel_noise_mps2: float = 0.05
     gyro_noise_radps: float = 0.0003
     accel_bias_rw_mps2: float = 0.0
-    pos_rw_mps: float = 0.05
+    pos_rw_mps: float = 0.09
     gyro_bias_rw_radps: float = 0.0
     init_pos_sigma_m: float | None = None
     init_pos_floor_m: float = 1.0
@@ -326,6 +332,9 @@ class JointFilter:
         self.n_rejected, self.n_zupt, self.n_recover = 0, 0, 0
         self._streak, self._n_forced, self._t_streak = 0, 0, None
         self.d2: list[float] = []
+        # log-likelihood of the GPS innovations, rejected fixes included: the evidence
+        # the fixes give for the filter's noise model (JointParams.pos_rw_mps)
+        self.gps_loglik = 0.0
         self.n_frames = 0
         self.n_bias_reopened = 0
         self._recent_u: list[np.ndarray] = []
@@ -404,8 +413,10 @@ class JointFilter:
             self.n_recover += 1
         if prm.bias_fault_window > 0 and not forced:
             self._bias_fault_check(z)
+        logdet_S = float(np.linalg.slogdet(kf.P[POS, POS] + np.diag(self.gps_sig**2))[1])
         ok, d2 = kf.update_position(z, self.gps_sig, None if forced else self.gate)
         self.d2.append(d2)
+        self.gps_loglik += -0.5 * (d2 + logdet_S + 3.0 * np.log(2.0 * np.pi))
         self.n_rejected += int(not ok)
         if not ok and self._streak == 0 and self._n_forced == 0:
             self._t_streak = t_s
@@ -589,6 +600,7 @@ def run_joint(
         "gyro_bias_radps": bg_out,
         "mount_pitch_yaw_rad": mount_out,
         "gps_mahalanobis2": np.asarray(filt.d2),
+        "gps_loglik": float(filt.gps_loglik),
         "n_zupt": filt.n_zupt,
         "n_gate_recoveries": filt.n_recover,
         "n_bias_reopened": filt.n_bias_reopened,

@@ -40,10 +40,11 @@ def test_bias_step_is_detected_and_re_estimated(seed: int) -> None:
     # (a horizontal accelerometer bias trades off against roll/pitch on a level circle, so
     # only the gyro bias is checked; drive 0020's test checks both)
     np.testing.assert_allclose(res.info["gyro_bias_radps"][-1, 2], 0.005, atol=0.001)
-    # measured (seeds 0, 1, 2): clean 0.296 / 0.129 / 0.179 m, with the fault 0.438 / 0.281 /
-    # 0.379 m, without the fault test 2.91 / 2.75 / 2.55 m
-    assert _rmse_2d(res, drive) <= 0.55
-    assert _rmse_2d(res, drive) < 0.2 * _rmse_2d(off, drive)
+    # measured (seeds 0, 1, 2; pos_rw_mps 0.09): clean 0.307 / 0.142 / 0.187 m, with the fault
+    # 0.417 / 0.233 / 0.352 m, without the fault test 2.09 / 1.74 / 1.48 m (ratio 0.20 / 0.13 /
+    # 0.24)
+    assert _rmse_2d(res, drive) <= 0.52
+    assert _rmse_2d(res, drive) < 0.3 * _rmse_2d(off, drive)
 
 
 def test_bias_fault_params_are_checked() -> None:

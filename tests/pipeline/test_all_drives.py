@@ -19,9 +19,11 @@ from tests.pipeline.conftest import compose_plain
 
 pytestmark = pytest.mark.kitti
 
-# measured 2026-12-16 (benchmarks/bench_drives.py): median 0.302 m, worst ratio 0.356
-MEDIAN_BOUND_M = 0.38  # ~1.25 x measured
+# measured 2026-12-21 (benchmarks/bench_drives.py, fusion.joint.pos_rw_mps=0.09): median
+# 0.299 m, worst ratio 0.261 (0.302 m and 0.356 with the earlier 0.05)
+MEDIAN_BOUND_M = 0.37  # ~1.25 x measured
 RATIO_BOUND = 0.5  # the bound, per drive
+WORST_RATIO_BOUND = 0.33  # ~1.25 x measured
 IMU_0039_BOUND_M = 0.95  # ~1.25 x measured 0.753 m (was 39.0 m)
 
 
@@ -61,6 +63,7 @@ def test_imu_gps_at_most_half_of_gps_on_every_drive(kitti_root: Path,
     worst = max(rows, key=lambda r: r[2])
     over = [r for r in rows if r[2] > RATIO_BOUND]
     assert not over, f"IMU+GPS above {RATIO_BOUND} x GPS alone: {over}"
+    assert worst[2] <= WORST_RATIO_BOUND, worst
     median = float(np.median([r[1] for r in rows]))
     assert median <= MEDIAN_BOUND_M, (median, worst)
 
