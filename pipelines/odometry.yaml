@@ -89,7 +89,7 @@ steps:
     params:
       faults: odofuse.core.faults:FaultParams
       metrics: odofuse.core.metrics:MetricsParams
-    version: 6
+    version: 7
   report:
     fn: odofuse.pipeline.steps:report_step
     inputs: [dataset, metrics, calibration]

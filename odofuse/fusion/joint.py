@@ -540,8 +540,10 @@ def run_joint(
     Returns
     -------
     FusionResult with ``T_level_imu`` per frame, ``spread_m = sqrt(trace(P_pos))`` and
-    ``info`` holding the GPS gating statistics, velocities and biases, and the causal
-    track (``T_level_imu_filtered``, ``spread_filtered_m``).
+    ``info`` holding the GPS gating statistics, velocities and biases, the causal
+    track (``T_level_imu_filtered``, ``spread_filtered_m``) and, with GPS, ``gps_loglik``:
+    the Gaussian log-likelihood of the GPS innovations (no ground truth in it; its maximum
+    over a noise figure calibrates that figure, ``JointParams.pos_rw_mps``).
     """
     del rng
     params = params or JointParams()
@@ -600,7 +602,6 @@ def run_joint(
         "gyro_bias_radps": bg_out,
         "mount_pitch_yaw_rad": mount_out,
         "gps_mahalanobis2": np.asarray(filt.d2),
-        "gps_loglik": float(filt.gps_loglik),
         "n_zupt": filt.n_zupt,
         "n_gate_recoveries": filt.n_recover,
         "n_bias_reopened": filt.n_bias_reopened,
@@ -612,5 +613,7 @@ def run_joint(
         "spread_filtered_m": filtered_spread,
         "seconds": time.perf_counter() - t0,
     }
+    if use_gps:
+        info["gps_loglik"] = float(filt.gps_loglik)
     traj = Trajectory(inputs.t_s, T, world="level", body="imu")
     return FusionResult(traj, spread, n_gps_rejected=filt.n_rejected, info=info)

@@ -367,6 +367,11 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
         if model + CAUSAL in models:
             models[model + CAUSAL]["gps_rejected"] = float(res.n_gps_rejected)
             models[model + CAUSAL]["n_smoother_passes"] = 0.0
+        if res.info.get("gps_loglik") is not None:
+            # the (causal) filter's GPS innovation log-likelihood: compare noise settings by it
+            for m in (model, model + CAUSAL):
+                if m in models:
+                    models[m]["gps_loglik"] = float(res.info["gps_loglik"])
     return {"frame": frame, "frame_t_s": np.asarray(dataset.t_s, dtype=float),
             "trajectories": tracks, "ground_truth": gt, "models": models,
             "spreads": spreads, "faults": faults.name,

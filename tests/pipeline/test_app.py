@@ -85,6 +85,10 @@ def test_run_folder_contract(shared_cache: Path, tmp_path: Path) -> None:
     # the joint filter's output is smoothed; its causal estimate stands beside it
     assert doc["models"]["vision_imu_gps"]["n_smoother_passes"] == 1.0
     assert doc["models"]["vision_imu_gps.causal"]["n_smoother_passes"] == 0.0
+    # the GPS-aided filter's innovation log-likelihood, for models that fuse GPS only
+    assert np.isfinite(doc["models"]["vision_imu_gps"]["gps_loglik"])
+    assert doc["models"]["vision_imu_gps"]["gps_loglik"] < 0.0
+    assert "gps_loglik" not in doc["models"]["vision_imu"]
     assert (doc["models"]["vision_imu_gps.causal"]["ate_rmse_m"]
             != doc["models"]["vision_imu_gps"]["ate_rmse_m"])
     assert all(k.endswith(("_m", "_pct", "_rad", "_deg", "_px", "_100m", "_scale"))
