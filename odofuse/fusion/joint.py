@@ -411,9 +411,12 @@ class JointFilter:
             self._as_process_noise(kf.recovery_noise(z, t_s - self._t_streak)
                                    + self._reopen_biases())
             self.n_recover += 1
+        # the innovation covariance of z (a re-opening of the biases leaves P's position
+        # block as it is, so it holds for the fault check and the update alike)
+        S = kf.P[POS, POS] + np.diag(self.gps_sig**2)
         if prm.bias_fault_window > 0 and not forced:
-            self._bias_fault_check(z)
-        logdet_S = float(np.linalg.slogdet(kf.P[POS, POS] + np.diag(self.gps_sig**2))[1])
+            self._bias_fault_check(z, S)
+        logdet_S = float(np.linalg.slogdet(S)[1])
         ok, d2 = kf.update_position(z, self.gps_sig, None if forced else self.gate)
         self.d2.append(d2)
         self.gps_loglik += -0.5 * (d2 + logdet_S + 3.0 * np.log(2.0 * np.pi))
@@ -424,8 +427,9 @@ class JointFilter:
         self._streak = 0 if ok else self._streak + 1
         return ok
 
-    def _bias_fault_check(self, z: np.ndarray) -> None:
-        """IMU bias fault detection on the GPS innovations (before the update of ``z``).
+    def _bias_fault_check(self, z: np.ndarray, S: np.ndarray) -> None:
+        """IMU bias fault detection on the GPS innovations (before the update of ``z``;
+        ``S``: its (3, 3) innovation covariance, m^2).
 
         A filter whose model holds has white innovations: the sum of the last ``w =
         bias_fault_window`` whitened innovations ``u = L^-1 (z - p)`` (``S = L L^T``, the
@@ -437,7 +441,6 @@ class JointFilter:
         (:meth:`_reopen_biases`) and the following fixes re-estimate them.
         """
         prm, kf = self.params, self.kf
-        S = kf.P[POS, POS] + np.diag(self.gps_sig**2)
         u = np.linalg.solve(np.linalg.cholesky(S), z - kf.p)
         if self.gate is not None and float(u @ u) > self.gate:
             return  # an outlier the gate rejects (a GPS jump) is no evidence of a bias
