@@ -70,8 +70,8 @@ YARDSTICK = "thesis recipe"
 DEFAULT = "sift (SIFT+SGBM)"
 """The pipeline's default (``vo=sift depth=sgbm`` in ``conf/config.yaml``)."""
 PROPOSED = "klt (KLT+NCC)"
-"""The fast candidate (``vo=klt depth=ncc``): >= 10 Hz; not the default, because on the
-synthetic drives of seeds 1 and 2 it is 2-4x worse than SIFT+SGBM (see the README)."""
+"""The fast candidate (``vo=klt depth=ncc``): >= 10 Hz; not the default, because its
+per-pair errors are 1.35-1.55x SIFT+SGBM's on the seven synthetic worlds (``docs/vo_klt.md``)."""
 
 
 def is_synthetic(name: str) -> bool:

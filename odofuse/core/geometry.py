@@ -24,6 +24,7 @@ __all__ = [
     "circular_mean",
     "angle_between_rotations",
     "rot_z",
+    "interpolate_poses",
 ]
 
 
@@ -140,3 +141,37 @@ def rot_z(yaw_rad: np.ndarray) -> np.ndarray:
     R = np.zeros(y.shape + (3, 3))
     R[..., 0, 0], R[..., 0, 1], R[..., 1, 0], R[..., 1, 1], R[..., 2, 2] = c, -s, s, c, 1.0
     return R
+
+
+def interpolate_poses(t_s: np.ndarray, T_world_body: np.ndarray,
+                      t_query_s: np.ndarray) -> np.ndarray:
+    """Poses at other times: piecewise constant-velocity interpolation between samples.
+
+    Between the samples ``k`` and ``k+1`` that bracket a query time the position is linear
+    in time and the rotation follows the geodesic (``R_k exp(f log(R_k^T R_k+1))``, ``f``
+    the fraction of the interval); a query before the first or after the last sample
+    extrapolates the first or last interval's motion.
+
+    Parameters
+    ----------
+    t_s : (N,) strictly increasing sample times (s), N >= 2.
+    T_world_body : (N, 4, 4) poses at ``t_s``.
+    t_query_s : (M,) query times (s).
+
+    Returns
+    -------
+    (M, 4, 4) poses of the body in the same world frame at ``t_query_s``.
+    """
+    t = np.asarray(t_s, dtype=float).reshape(-1)
+    T = np.asarray(T_world_body, dtype=float)
+    tq = np.asarray(t_query_s, dtype=float).reshape(-1)
+    if len(t) < 2 or T.shape != (len(t), 4, 4) or not np.all(np.diff(t) > 0):
+        raise ValueError(f"interpolate_poses: need N >= 2 increasing times and (N, 4, 4) "
+                         f"poses, got {t.shape} and {T.shape}")
+    k = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, len(t) - 2)
+    f = (tq - t[k]) / (t[k + 1] - t[k])
+    R_a, R_b = T[k, :3, :3], T[k + 1, :3, :3]
+    dR = so3_log(np.einsum("nji,njk->nik", R_a, R_b))
+    R = R_a @ so3_exp(f[:, None] * dR)
+    p = T[k, :3, 3] + f[:, None] * (T[k + 1, :3, 3] - T[k, :3, 3])
+    return make_T(R, p)

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from odofuse.core.geodesy import lla_to_level_m, oxts_to_T_level_imu
-from odofuse.core.geometry import inv_T
+from odofuse.core.geometry import interpolate_poses, inv_T
 from odofuse.core.types import GpsFixes, ImuSamples, StereoCalib, Trajectory
 from odofuse.data.sequence import OxtsExtra, Sequence, StereoFrames
 from odofuse.data.synthetic import (
@@ -340,7 +340,8 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
     OXTS (``oxts/data``, ``oxts/timestamps.txt``) is required. With ``image_00``/``image_01``
     the drive needs the date's calibration and the image count must equal the OXTS count;
     ``t_s`` then comes from ``image_00/timestamps.txt`` and the ground truth is
-    ``T_cam0first_cam0 = T_cam0_imu @ T_imu0_imuk @ inv(T_cam0_imu)``. Without images,
+    ``T_cam0first_cam0 = T_cam0_imu @ T_imu0_imuk @ inv(T_cam0_imu)``, with the OXTS poses
+    interpolated to the camera's timestamps (:func:`_truth_at_camera_times`). Without images,
     ``frames`` is None, ``t_s`` comes from the OXTS timestamps, ``calib`` is read when the
     calibration files exist (else None, or without ``T_cam0_imu``), and the ground truth is
     ``T_level_imu`` (world ``"level"``, body ``"imu"``) of :func:`oxts_to_T_level_imu` over
@@ -359,6 +360,7 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
         raise DataFormatError(f"{len(t_ns)} timestamps but {len(rec)} records in "
                               f"{oxts_dir / 'data'}", oxts_dir / "timestamps.txt")
     left, right, cam_t_ns = _raw_images(drive_dir, len(rec))
+    oxts_t_ns = t_ns
     if left:
         t_ns = cam_t_ns
         calib = kitti.read_raw_calib(date_dir)
@@ -373,17 +375,37 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
     fp.files([oxts_dir / "data" / f"{i:010d}.txt" for i in idx])
     fp.data({"loader": "kitti_raw", "date": date, "drive": drive, "frames": idx.tolist()})
     t_s = (t_ns[idx] - t_ns[idx[0]]).astype(float) * 1e-9
-    rec = rec[idx]
-    T_level_imu = oxts_to_T_level_imu(rec[:, 0:3], rec[:, 3:6])
     if frames is not None:
         T_c_i = calib.T_cam0_imu
+        T_level_imu = _truth_at_camera_times(rec, oxts_t_ns, t_ns[idx])
+        rec = rec[idx]
         gt = Trajectory(t_s, T_c_i @ _rebase(T_level_imu) @ inv_T(T_c_i), "cam0_first", "cam0")
     else:
+        rec = rec[idx]
+        T_level_imu = oxts_to_T_level_imu(rec[:, 0:3], rec[:, 3:6])
         gt = Trajectory(t_s, T_level_imu, "level", "imu")
     imu, gps, extra = _oxts_sensors(rec, t_s)
     return Sequence(name=f"kitti_raw/{date}_drive_{drive}", t_s=t_s, frames=frames, calib=calib,
                     imu=imu, gps=gps, ground_truth=gt, oxts=extra, fingerprint=fp.hexdigest(),
                     source=f"{drive_dir} frames {idx[0]}..{idx[-1]} step {step}")
+
+
+def _truth_at_camera_times(rec: np.ndarray, oxts_t_ns: np.ndarray,
+                           cam_t_ns: np.ndarray) -> np.ndarray:
+    """(M, 4, 4) ``T_level_imu`` of the OXTS records ``rec`` (all of the drive, at their
+    strictly increasing timestamps ``oxts_t_ns``) at the camera's timestamps ``cam_t_ns``.
+
+    KITTI's synced OXTS gives one 100 Hz record per frame, the nearest one: it is up to
+    5 ms off the camera's timestamp (2011_09_26_drive_0039: 0.0 +- 2.8 ms). At 10 m/s that
+    is 5 cm, more than VO's own per-frame error, so the truth of an image is the OXTS
+    poses interpolated to its time (:func:`odofuse.core.geometry.interpolate_poses`).
+    """
+    T_level_imu = oxts_to_T_level_imu(rec[:, 0:3], rec[:, 3:6])
+    if len(rec) < 2:
+        return T_level_imu
+    t = (oxts_t_ns - oxts_t_ns[0]).astype(float) * 1e-9
+    tq = (cam_t_ns - oxts_t_ns[0]).astype(float) * 1e-9
+    return interpolate_poses(t, T_level_imu, tq)
 
 
 def _raw_images(drive_dir: Path, n_oxts: int) -> tuple[list[Path], list[Path], np.ndarray]:

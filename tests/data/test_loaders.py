@@ -275,3 +275,26 @@ def test_bad_selection(tiny_cache: Path) -> None:
         load_kitti_raw(root, TINY.date, TINY.drive, step=0)
     with pytest.raises(MissingDataError, match="frames 0..19"):
         load_kitti_raw(root, TINY.date, TINY.drive, first=20)
+
+
+def test_truth_is_at_the_camera_timestamps(tiny_cache: Path, tmp_path: Path) -> None:
+    # KITTI's synced OXTS record is the nearest 100 Hz one, up to 5 ms off the image: the
+    # truth of an image is the OXTS motion interpolated to the image's own timestamp
+    root = _copy(tiny_cache, tmp_path)
+    drive = root / TINY.date / f"{TINY.date}_drive_{TINY.drive}_sync"
+    before = load_kitti_raw(root, TINY.date, TINY.drive)
+    stamps = drive / "image_00" / "timestamps.txt"
+    t_ns = kitti.read_raw_timestamps_ns(stamps)
+    shift_s = 0.003
+    t_ns[4] += int(shift_s * 1e9)
+    kitti.write_raw_timestamps(stamps, t_ns)
+    after = load_kitti_raw(root, TINY.date, TINY.drive)
+    assert after.t_s[4] == pytest.approx(before.t_s[4] + shift_s, abs=1e-9)
+    p0, p1 = before.ground_truth.T_world_body[:, :3, 3], after.ground_truth.T_world_body[:, :3, 3]
+    f = shift_s / (before.t_s[5] - before.t_s[4])
+    # linear in the IMU's position; cam0 also swings on its lever arm (tens of microns)
+    np.testing.assert_allclose(p1[4], p0[4] + f * (p0[5] - p0[4]), atol=5e-5)
+    others = np.arange(len(p0)) != 4
+    np.testing.assert_allclose(after.ground_truth.T_world_body[others],
+                               before.ground_truth.T_world_body[others], atol=1e-9)
+    assert np.linalg.norm(p1[4] - p0[4]) > 1e-3  # the tiny drive moves: the shift shows

@@ -358,6 +358,27 @@ def test_frame_jitter_moves_camera_times_only(tmp_path: Path) -> None:
     np.testing.assert_array_equal(a, b)
 
 
+def test_raw_loader_truth_is_at_the_camera_times(tmp_path: Path) -> None:
+    # the raw loader interpolates the OXTS poses to the images' times: on a jittered drive
+    # that is the renderer's own camera-time truth (poses_cam0.txt) to a fraction of a mm,
+    # while the OXTS record of the same frame is mm off
+    p = dataclasses.replace(TINY, n_frames=40, frame_jitter_std_s=0.003)
+    generate_drive(tmp_path, p, np.random.default_rng(7))
+    generate_drive(tmp_path / "plain", dataclasses.replace(p, frame_jitter_std_s=0.0),
+                   np.random.default_rng(7))
+    drive = tmp_path / p.date / f"{p.date}_drive_{p.drive}_sync"
+    exact = kitti.read_poses(drive / CAMERA_POSES_FILE)[:, :3, 3]
+    interp = load_kitti_raw(tmp_path, p.date, p.drive).require_ground_truth()
+    nearest = load_kitti_raw(tmp_path / "plain", p.date, p.drive).require_ground_truth()
+
+    def rms(gt: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(np.sum((gt[:, :3, 3] - exact) ** 2, axis=1))))
+
+    # measured: 0.47 mm against 5.5 mm (0.085x)
+    assert rms(interp.T_world_body) < 0.11 * rms(nearest.T_world_body), (
+        rms(interp.T_world_body), rms(nearest.T_world_body))
+
+
 @pytest.mark.parametrize(("field", "value", "key"), [
     ("imu", "mems9000", "dataset.synthetic.imu"),
     ("max_grade_pct", -1.0, "dataset.synthetic.max_grade_pct"),

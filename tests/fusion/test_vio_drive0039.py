@@ -69,8 +69,21 @@ def test_vision_imu_rotation_beats_vision_on_drive_0039(kitti_root: Path) -> Non
     dr = run_dead_reckoning(seq.imu, ImuParams(), gps=gps)
     sig = sigma_from_ground_truth(vo, gt, "relative")
     assert sig.position_axes_m is not None
-    assert sig.position_axes_m[2] > 2.0 * sig.position_axes_m[0]  # depth axis worst
     T_ci = seq.calib.T_cam0_imu
+    # against the nearest OXTS record (up to 5 ms off the image) instead of the truth at the
+    # image's time, VO's along-track (cam0 z) error looks 4x larger: it is the truth's
+    from odofuse.core.geodesy import oxts_to_T_level_imu
+    from odofuse.io import kitti
+
+    rec = kitti.read_oxts(kitti_root / "raw" / "2011_09_26" / "2011_09_26_drive_0039_sync"
+                          / "oxts")
+    T_li = oxts_to_T_level_imu(rec[:, 0:3], rec[:, 3:6])
+    nearest = Trajectory(gt.t_s, T_ci @ inv_T(T_li[0]) @ T_li @ inv_T(T_ci), gt.world, gt.body)
+    sig_nearest = sigma_from_ground_truth(vo, nearest, "relative")
+    # measured: cam0 z 0.0103 m at the image's time, 0.040 m at the nearest record
+    assert sig.position_axes_m[2] <= 1.25 * 0.0103, sig.position_axes_m
+    assert sig_nearest.position_axes_m[2] > 3.0 * sig.position_axes_m[2], (
+        sig_nearest.position_axes_m, sig.position_axes_m)
     inputs = FusionInputs(seq.t_s, dr.init, {"vision": sig}, imu=seq.imu,
                           vo_T_prev_curr=res.T_prev_curr, vo_failed=res.failed,
                           T_cam0_imu=T_ci)
@@ -90,8 +103,8 @@ def test_vision_imu_rotation_beats_vision_on_drive_0039(kitti_root: Path) -> Non
     old = run_joint(inputs, JointParams(vo_gyro_end_weight=0.5, vo_gyro_noise_radps=3e-4),
                     frozenset({"imu", "vision"}))
     _, r_old = figures(in_cam0(old.trajectory.T_world_body))
-    # measured: VO t_err 0.436 %, RPE rot 0.0495 deg; fused 0.52 %, 0.046 deg;
-    # the former defaults 0.14 deg (the gyro's trapezoid error)
+    # measured against the truth at the images' times: VO t_err 0.424 %, RPE rot 0.0461 deg;
+    # fused 0.490 %, 0.0403 deg; the former defaults 0.140 deg (the gyro's trapezoid error)
     assert r_f < r_vo, (r_f, r_vo)
     assert r_old > 2.0 * r_f, (r_old, r_f)
-    assert t_f <= 1.25 * 0.52, t_f
+    assert t_f <= 1.25 * 0.490, t_f
