@@ -62,6 +62,7 @@ from odofuse.vision.vo import VoParams, run_vo
 PRESETS: dict[str, tuple[VoParams, DepthParams]] = {
     "klt (KLT+NCC)": (VoParams.klt(), DepthParams.ncc()),
     "klt+lk (KLT+LK)": (VoParams.klt(), DepthParams.lk()),
+    "klt_dense (KLT 2000 + sub-pixel NCC)": (VoParams.klt_dense(), DepthParams.ncc_sub()),
     "sift (SIFT+SGBM)": (VoParams(), DepthParams()),
     "fast (ORB+sparse)": (VoParams.fast(), DepthParams.fast()),
     "thesis recipe": (VoParams.thesis(), DepthParams()),

@@ -1,6 +1,9 @@
-# Fast VO preset (pair with depth=sparse, or use experiment=fast): ORB 3000, no mutual check,
+# Fast VO preset (brings depth=sparse; experiment=fast is the same): ORB 3000, no mutual check,
 # t -> t+1 matching guided by the constant-velocity projection (20 px window; falls back to
 # matching against all keypoints on the first pair, after a failure, or below 30 inliers).
+defaults:
+  - override /depth@_global_.depth: sparse
+
 detector: orb
 n_features: 3000
 ratio: 0.8

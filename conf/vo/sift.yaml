@@ -1,4 +1,7 @@
-# Default VO (thesis detector): SIFT, ratio test with a mutual check, P3P inside RANSAC,
+# Default VO (thesis detector; brings depth=sgbm): SIFT, ratio test with a mutual check, P3P inside RANSAC,
 # then a Levenberg-Marquardt refinement of the pose on all inliers (cv2.solvePnPRefineLM;
 # vo.refine=stereo_ba for the two-frame stereo bundle adjustment).
+defaults:
+  - override /depth@_global_.depth: sgbm
+
 detector: sift

@@ -1,4 +1,7 @@
 # The thesis's recipe: SIFT, ratio test, P3P-RANSAC, no refinement, no depth limits.
+defaults:
+  - override /depth@_global_.depth: sgbm
+
 detector: sift
 mutual: false
 refine: none

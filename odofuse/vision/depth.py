@@ -176,6 +176,12 @@ class DepthParams:
         and a 9 x 9 one did worse on the synthetic drive or on KITTI 06."""
         return cls(method="ncc", patch_radius_px=3)
 
+    @classmethod
+    def ncc_sub(cls) -> DepthParams:
+        """:meth:`ncc` with the patches sampled at the keypoint's sub-pixel position (the
+        stereo of :meth:`VoParams.klt_dense`)."""
+        return cls(method="ncc", patch_radius_px=3, ncc_subpixel=True)
+
     def with_(self, **changes: object) -> DepthParams:
         """A copy with some fields changed (validated)."""
         return replace(self, **changes)
@@ -542,17 +548,26 @@ def _row_search_subpixel(left: np.ndarray, right: np.ndarray, uv: np.ndarray,
 
 
 def _pick_disparity(score: np.ndarray, u_minus_clo: int, params: DepthParams) -> float:
-    """Sub-pixel disparity from NCC scores along the row (index j is right column c_lo + j)."""
-    j = int(np.argmax(score))
-    best = float(score[j])
-    if not np.isfinite(best) or best < params.min_ncc or j == 0 or j == len(score) - 1:
+    """Sub-pixel disparity from NCC scores along the row (index j is right column c_lo + j).
+
+    Scalar arithmetic in the scores' own precision (float32 from ``cv2.matchTemplate``): the
+    same values as :func:`_parabola_offset` on one-element arrays, without their cost (it
+    runs once per keypoint).
+    """
+    j = int(score.argmax())
+    n = len(score)
+    best = score[j]
+    if not np.isfinite(best) or float(best) < params.min_ncc or j == 0 or j == n - 1:
         return np.nan
-    far = np.abs(np.arange(len(score)) - j) > 1
-    if far.any():
-        second = float(score[far].max())
-        if (1.0 - second) < (1.0 - best) * (1.0 + params.sparse_uniqueness) + 1e-3:
+    if n > 3:
+        # the best score farther than 1 px from the peak
+        second = max(score[:j - 1].max() if j > 1 else -np.inf,
+                     score[j + 2:].max() if j < n - 2 else -np.inf)
+        if (1.0 - float(second)) < (1.0 - float(best)) * (1.0 + params.sparse_uniqueness) + 1e-3:
             return np.nan  # the best must beat the second best clearly in cost (1 - ncc)
-    off = float(_parabola_offset(score[j - 1:j], score[j:j + 1], score[j + 1:j + 2])[0])
+    c_m, c_p = score[j - 1], score[j + 1]
+    denom = c_m - 2.0 * best + c_p
+    off = float(min(max(0.5 * (c_m - c_p) / denom, -0.5), 0.5)) if abs(denom) > 1e-12 else 0.0
     # disparity = u - (c_lo + j + off); parabola on a score (maximum) uses the same offset formula
     return float(u_minus_clo - (j + off))
 

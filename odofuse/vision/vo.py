@@ -224,6 +224,18 @@ class VoParams:
         return cls(detector="klt", n_features=1500, klt_min_distance_px=15.0, klt_win_px=11,
                    refine="lm")
 
+    @classmethod
+    def klt_dense(cls) -> VoParams:
+        """The dense KLT preset (pair with :meth:`DepthParams.ncc_sub`): up to 2000 keypoints
+        10 px apart tracked by Lucas-Kanade (9 px window), a track dropped when its LK
+        residual exceeds 3x the frame's median, P3P-RANSAC (2 px), LM refinement and a
+        second LM pass without the inliers beyond 2x the median reprojection error. About
+        half SIFT+SGBM's one-frame error on seven synthetic worlds, but a pitch drift on the
+        long synthetic drive (``docs/vo_klt.md``)."""
+        return cls(detector="klt", n_features=2000, klt_min_distance_px=10.0, klt_win_px=9,
+                   klt_err_ratio=3.0, reprojection_error_px=2.0, lm_inlier_ratio=2.0,
+                   refine="lm")
+
     def klt_options(self) -> dict[str, float]:
         """Keyword arguments of :class:`odofuse.vision._features.KltTracker`."""
         return {"min_distance_px": self.klt_min_distance_px, "quality": self.klt_quality,

@@ -82,3 +82,30 @@ def test_every_schema_key_is_read_by_a_step(tiny_raw: Path, tmp_path: Path,
         execute(plain)
     unread = sorted(k for k in keys if k not in seen)
     assert unread == []
+
+
+@pytest.mark.parametrize(("overrides", "detector", "method"), [
+    ([], "sift", "sgbm"),
+    (["vo=klt"], "klt", "ncc"),  # each VO option brings its own stereo
+    (["vo=klt_dense"], "klt", "ncc"),
+    (["vo=thesis"], "sift", "sgbm"),
+    (["vo=orb"], "orb", "sparse"),
+    (["experiment=thesis"], "sift", "sgbm"),
+    (["experiment=fast"], "orb", "sparse"),
+    (["vo=klt", "depth=sgbm"], "klt", "sgbm"),  # a depth on the command line still wins
+    (["vo=klt_dense", "vo=sift"], "sift", "sgbm"),
+])
+def test_each_vo_option_brings_its_stereo(tmp_path: Path, overrides: list[str], detector: str,
+                                         method: str) -> None:
+    from odofuse.vision.depth import DepthParams
+    from odofuse.vision.vo import VoParams
+
+    cfg = compose_plain(tmp_path, overrides)
+    assert (cfg["vo"]["detector"], cfg["depth"]["method"]) == (detector, method)
+    if overrides == ["vo=klt_dense"]:
+        # the YAML preset is the Python one
+        assert cfg["depth"]["ncc_subpixel"] is True and cfg["vo"]["klt_err_ratio"] == 3.0
+        for key, value in cfg["vo"].items():
+            assert getattr(VoParams.klt_dense(), key) == value, key
+        for key, value in cfg["depth"].items():
+            assert getattr(DepthParams.ncc_sub(), key) == value, key

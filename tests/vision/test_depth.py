@@ -180,3 +180,42 @@ def test_ncc_left_right_check_keeps_consistent_matches_and_validates() -> None:
         DepthParams(ncc_lr_check_px=1.0)
     with pytest.raises(ConfigError):
         DepthParams(ncc_full_range=True)
+
+
+def _pick_reference(score: np.ndarray, u_minus_clo: int, params: DepthParams) -> float:
+    """The array form of the peak picking (before it went scalar), as a reference."""
+    from odofuse.vision.depth import _parabola_offset
+
+    j = int(np.argmax(score))
+    best = float(score[j])
+    if not np.isfinite(best) or best < params.min_ncc or j == 0 or j == len(score) - 1:
+        return np.nan
+    far = np.abs(np.arange(len(score)) - j) > 1
+    if far.any():
+        second = float(score[far].max())
+        if (1.0 - second) < (1.0 - best) * (1.0 + params.sparse_uniqueness) + 1e-3:
+            return np.nan
+    off = float(_parabola_offset(score[j - 1:j], score[j:j + 1], score[j + 1:j + 2])[0])
+    return float(u_minus_clo - (j + off))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_scalar_peak_picking_equals_the_array_form(seed: int) -> None:
+    from odofuse.vision.depth import _pick_disparity
+
+    rng = np.random.default_rng(seed)
+    params = DepthParams.ncc()
+    n_valid = 0
+    for _ in range(3000):
+        n = int(rng.integers(1, 40))
+        score = rng.uniform(-1.0, 1.0, n).astype(np.float32)
+        if n > 2 and rng.random() < 0.7:  # a clear peak, sometimes at the border, or a tie
+            j = int(rng.integers(0, n))
+            score[j] = np.float32(rng.uniform(0.8, 1.0))
+            if rng.random() < 0.1 and n > 4:
+                score[(j + 3) % n] = score[j]
+        u = int(rng.integers(0, 200))
+        a, b = _pick_disparity(score, u, params), _pick_reference(score, u, params)
+        assert (np.isnan(a) and np.isnan(b)) or a == b, (score, u, a, b)
+        n_valid += int(np.isfinite(a))
+    assert n_valid > 300

@@ -304,3 +304,30 @@ def test_feature_thread_errors_reach_the_caller() -> None:
     for n in (1, 2):
         with pytest.raises(DataFormatError, match="frame 3"):
             run_vo_on_features(8, features, calib, VoParams(), n_threads=n)
+
+
+@pytest.mark.kitti
+def test_dense_klt_preset_on_kitti06_and_drive_0039(kitti_root: Path) -> None:
+    """``vo=klt_dense`` (KLT 2000 corners with sub-pixel NCC stereo and both track checks);
+    bounds about 1.25x what it measured: 06 RMSE 0.229 m, end drift 0.435 %; 0039 KITTI
+    t_err 0.474 %, ATE after SE(3) alignment 0.231 m (truth at the images' times)."""
+    import cv2
+
+    from odofuse.core.metrics import ate, kitti_segment_errors
+    from odofuse.data.loaders import load_kitti_raw
+
+    cv2.setNumThreads(2)
+    vo, depth = VoParams.klt_dense(), DepthParams.ncc_sub()
+    frames, calib, T_gt = _kitti_frames(kitti_root, 50)
+    res = run_vo(frames, calib, vo, depth)
+    rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
+    assert res.n_failed == 0
+    assert rmse_m <= 0.287, rmse_m
+    assert drift <= 0.0054, drift
+    seq = load_kitti_raw(kitti_root / "raw", "2011_09_26", "0039")
+    res = run_vo(seq.require_frames(), seq.require_calib(), vo, depth)
+    gt = seq.require_ground_truth()
+    est = type(gt)(gt.t_s, res.T_first_cam0(), gt.world, gt.body)
+    assert res.n_failed == 0
+    assert float(np.mean(kitti_segment_errors(est, gt).t_err_per_m)) <= 0.0059
+    assert ate(est, gt, "se3")["ate_se3_rmse_m"] <= 0.29
