@@ -314,6 +314,14 @@ def _parabola_offset(c_m: np.ndarray, c_0: np.ndarray, c_p: np.ndarray) -> np.nd
     return np.clip(off, -0.5, 0.5)
 
 
+def _parabola_offset_1(c_m: np.floating, c_0: np.floating, c_p: np.floating) -> float:
+    """:func:`_parabola_offset` of one triple of scores, in their own precision (float32 from
+    ``cv2.matchTemplate``): the same value, without the cost of one-element arrays (the row
+    search calls it once per keypoint)."""
+    denom = c_m - 2.0 * c_0 + c_p
+    return float(min(max(0.5 * (c_m - c_p) / denom, -0.5), 0.5)) if abs(denom) > 1e-12 else 0.0
+
+
 def sparse_disparity_px(left: np.ndarray, right: np.ndarray, uv_px: np.ndarray,
                         params: DepthParams, desc: np.ndarray | None = None,
                         right_uv_px: np.ndarray | None = None,
@@ -540,7 +548,7 @@ def _row_search_subpixel(left: np.ndarray, right: np.ndarray, uv: np.ndarray,
             back = cv2.matchTemplate(strip_l, tmpl_r, cv2.TM_CCOEFF_NORMED)[0]  # j: lo2 + j
             j = int(np.argmax(back))
             if 0 < j < len(back) - 1:
-                j = j + float(_parabola_offset(back[j - 1:j], back[j:j + 1], back[j + 1:j + 2])[0])
+                j = j + _parabola_offset_1(back[j - 1], back[j], back[j + 1])
             if abs(lo2 + j - d) > params.ncc_lr_check_px:
                 continue
         out[i] = d
@@ -548,12 +556,8 @@ def _row_search_subpixel(left: np.ndarray, right: np.ndarray, uv: np.ndarray,
 
 
 def _pick_disparity(score: np.ndarray, u_minus_clo: int, params: DepthParams) -> float:
-    """Sub-pixel disparity from NCC scores along the row (index j is right column c_lo + j).
-
-    Scalar arithmetic in the scores' own precision (float32 from ``cv2.matchTemplate``): the
-    same values as :func:`_parabola_offset` on one-element arrays, without their cost (it
-    runs once per keypoint).
-    """
+    """Sub-pixel disparity from NCC scores along the row (index j is right column c_lo + j),
+    in scalar arithmetic (it runs once per keypoint)."""
     j = int(score.argmax())
     n = len(score)
     best = score[j]
@@ -565,9 +569,7 @@ def _pick_disparity(score: np.ndarray, u_minus_clo: int, params: DepthParams) ->
                      score[j + 2:].max() if j < n - 2 else -np.inf)
         if (1.0 - float(second)) < (1.0 - float(best)) * (1.0 + params.sparse_uniqueness) + 1e-3:
             return np.nan  # the best must beat the second best clearly in cost (1 - ncc)
-    c_m, c_p = score[j - 1], score[j + 1]
-    denom = c_m - 2.0 * best + c_p
-    off = float(min(max(0.5 * (c_m - c_p) / denom, -0.5), 0.5)) if abs(denom) > 1e-12 else 0.0
+    off = _parabola_offset_1(score[j - 1], best, score[j + 1])
     # disparity = u - (c_lo + j + off); parabola on a score (maximum) uses the same offset formula
     return float(u_minus_clo - (j + off))
 
