@@ -2,31 +2,30 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
 from odofuse.core.geometry import interpolate_poses, make_T, so3_exp
 
 
-def _screw(t_s: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """(N, 4, 4) poses of a constant-velocity motion: rotation R0 exp(w t), position p0 + v t."""
+def _screw(rng: np.random.Generator) -> Callable[[np.ndarray], np.ndarray]:
+    """A constant-velocity motion drawn from ``rng``: ``poses(t_s)`` gives its (N, 4, 4)
+    poses, rotation R0 exp(w t) and position p0 + v t."""
     R0 = so3_exp(rng.normal(size=3))
     w, p0, v = rng.normal(size=3) * 0.5, rng.normal(size=3) * 10, rng.normal(size=3) * 5
-    R = R0 @ so3_exp(t_s[:, None] * w)
-    return make_T(R, p0 + t_s[:, None] * v)
+    return lambda t_s: make_T(R0 @ so3_exp(t_s[:, None] * w), p0 + t_s[:, None] * v)
 
 
 @pytest.mark.parametrize("seed", range(5))
 def test_constant_velocity_motion_is_reproduced(seed: int) -> None:
     rng = np.random.default_rng(seed)
     t = np.cumsum(rng.uniform(0.05, 0.15, size=20))
-    T = _screw(t, rng)
+    poses = _screw(rng)
     # inside the samples, beyond both ends, and at the samples themselves
     tq = np.concatenate([rng.uniform(t[0], t[-1], 30), [t[0] - 0.004, t[-1] + 0.004], t])
-    rng_again = np.random.default_rng(seed)
-    np.cumsum(rng_again.uniform(0.05, 0.15, size=20))
-    expected = _screw(tq, rng_again)
-    np.testing.assert_allclose(interpolate_poses(t, T, tq), expected, atol=1e-9)
+    np.testing.assert_allclose(interpolate_poses(t, poses(t), tq), poses(tq), atol=1e-9)
 
 
 @pytest.mark.parametrize("seed", range(3))
