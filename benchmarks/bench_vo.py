@@ -14,7 +14,7 @@ is the better estimate of the time on an idle core), the position RMSE against g
 (no alignment, both start at the first pose), end-point drift (% of the path), the KITTI
 devkit's t_err (% over 100-800 m segments, NaN on drives shorter than 100 m), and the ATE
 after an SE(3) alignment; then the ratio of each preset's CPU time to the thesis recipe's in
-the same run, and a per-stage CPU breakdown of the default and the proposed default
+the same run, and a per-stage CPU breakdown of the default and of SIFT+SGBM
 (``--stages-preset``) on KITTI 06.
 
 With two or more synthetic worlds it also prints each preset's mean and median over them
@@ -62,17 +62,18 @@ from odofuse.vision.vo import VoParams, run_vo
 PRESETS: dict[str, tuple[VoParams, DepthParams]] = {
     "klt (KLT+NCC)": (VoParams.klt(), DepthParams.ncc()),
     "klt+lk (KLT+LK)": (VoParams.klt(), DepthParams.lk()),
+    "klt_f2f (frame-to-frame KLT)": (VoParams.klt_f2f(), DepthParams.ncc_sub()),
     "klt_dense (KLT 2000 + sub-pixel NCC)": (VoParams.klt_dense(), DepthParams.ncc_sub()),
     "sift (SIFT+SGBM)": (VoParams(), DepthParams()),
     "fast (ORB+sparse)": (VoParams.fast(), DepthParams.fast()),
     "thesis recipe": (VoParams.thesis(), DepthParams()),
 }
 YARDSTICK = "thesis recipe"
-DEFAULT = "sift (SIFT+SGBM)"
-"""The pipeline's default (``vo=sift depth=sgbm`` in ``conf/config.yaml``)."""
-PROPOSED = "klt (KLT+NCC)"
-"""The fast candidate (``vo=klt depth=ncc``): >= 10 Hz; not the default, because its
-per-pair errors are 1.35-1.55x SIFT+SGBM's on the seven synthetic worlds (``docs/vo_klt.md``)."""
+DEFAULT = "klt_f2f (frame-to-frame KLT)"
+"""The pipeline's default (``vo=klt_f2f depth=ncc_sub`` in ``conf/config.yaml``)."""
+PROPOSED = "sift (SIFT+SGBM)"
+"""The thesis-faithful SIFT+SGBM (``vo=sift``, the default until 2026-12-21), beside the
+default in the per-stage breakdown."""
 
 
 def is_synthetic(name: str) -> bool:
@@ -263,13 +264,13 @@ def main() -> None:
     ap.add_argument("--stages-preset", nargs="*", default=[DEFAULT, PROPOSED],
                     choices=list(PRESETS),
                     help="presets of the per-stage breakdown (default: the pipeline default "
-                         "and the proposed one)")
+                         "and SIFT+SGBM)")
     args = ap.parse_args()
     for spec in args.klt_variant:
         name, preset = klt_variant(spec)
         PRESETS[name] = preset
         args.presets.append(name)
-    hat_refs = (DEFAULT, "fast (ORB+sparse)")
+    hat_refs = ("sift (SIFT+SGBM)", "fast (ORB+sparse)")
     if args.hat:
         args.presets += [p for p in hat_refs if p not in args.presets]
     args.drives = expand_drives(args.drives)

@@ -1,4 +1,5 @@
-"""The default VO on 1 and 2 cores: seconds per frame, the speed-up, and equal results.
+"""SIFT+SGBM VO (the default until 2026-12-21) on 1 and 2 cores: seconds per frame, the
+speed-up, and equal results.
 
 Usage: ``python benchmarks/bench_vo_threads.py [--data ../shared/data/kitti]
 [--drives synthetic 06 0039] [--presets sift thesis] [--synthetic-cache DIR]``.

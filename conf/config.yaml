@@ -7,8 +7,8 @@ defaults:
   - sigma: ground_truth
   - calibration: same_sequence
   - fusion: joint
-  - depth: sgbm
-  - vo: sift
+  - depth: ncc_sub
+  - vo: klt_f2f
   - imu: default
   - gps: sps
   - faults: none

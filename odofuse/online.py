@@ -50,7 +50,8 @@ class OnlineFusion:
     sensors : subset of {"imu", "vision", "gps"} (default: imu and gps).
     calib : rectified stereo calibration with ``T_cam0_imu``, needed with vision.
     vo, depth : ``odofuse.vision.vo.VoParams`` / ``odofuse.vision.depth.DepthParams`` of
-        :meth:`add_stereo` (defaults if None).
+        :meth:`add_stereo` (None: the pipeline's default, ``VoParams.klt_f2f()`` with
+        ``DepthParams.ncc_sub()``).
     tol_s : largest time difference (s) between an epoch and the IMU sample / GPS fix it
         takes.
     """
@@ -124,8 +125,8 @@ class OnlineFusion:
         if not self.use_vo:
             raise FusionError("OnlineFusion.add_stereo: vision is not among the sensors")
         vo, depth = self._vo_cfg
-        vo = vo or VoParams()
-        depth = depth or DepthParams()
+        vo = vo or VoParams.klt_f2f()
+        depth = depth or DepthParams.ncc_sub()
         if self._vo_state is None:
             self._vo_state = (vo.make_detector(), None, None)
         det, prev, guess = self._vo_state

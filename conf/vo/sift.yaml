@@ -1,6 +1,7 @@
-# Default VO (thesis detector; brings depth=sgbm): SIFT, ratio test with a mutual check, P3P inside RANSAC,
-# then a Levenberg-Marquardt refinement of the pose on all inliers (cv2.solvePnPRefineLM;
-# vo.refine=stereo_ba for the two-frame stereo bundle adjustment).
+# SIFT VO (the thesis's detector; brings depth=sgbm; the default until 2026-12-21): SIFT, ratio
+# test with a mutual check, P3P inside RANSAC, then a Levenberg-Marquardt refinement of the
+# pose on all inliers (cv2.solvePnPRefineLM; vo.refine=stereo_ba for the two-frame stereo
+# bundle adjustment).
 defaults:
   - override /depth@_global_.depth: sgbm
 

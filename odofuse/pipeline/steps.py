@@ -48,7 +48,6 @@ from odofuse.pipeline.codehash import module_fingerprint
 from odofuse.pipeline.fusion_params import fusion_params
 from odofuse.pipeline.runner import StepContext
 from odofuse.pipeline.schema import to_params
-from odofuse.report.run_report import render_report
 from odofuse.vision.source import StereoFeatureSource
 
 __all__ = [
@@ -412,4 +411,6 @@ def _evaluation_note(dataset: Sequence, gt: Trajectory | None,
 def report_step(dataset: Sequence, metrics: dict, calibration: Calibration,
                 cfg: Mapping[str, Any], ctx: StepContext) -> dict[str, bytes]:
     """``report``: the run's report files (the runner copies them into the run folder)."""
+    from odofuse.report.run_report import render_report  # matplotlib: only on a cache miss
+
     return render_report(dataset.name, metrics, calibration.sigmas, cfg)

@@ -9,10 +9,10 @@ import math
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import matplotlib
-import matplotlib.style
-from matplotlib.figure import Figure
+if TYPE_CHECKING:  # matplotlib is imported when a figure is made (1 s that a report
+    from matplotlib.figure import Figure  # read from the cache does not spend)
 
 __all__ = ["Table", "fmt_num", "new_figure", "figure_png", "html_page", "png_data_uri"]
 
@@ -89,6 +89,10 @@ class Table:
 @contextmanager
 def new_figure(width_in: float = 8.0, height_in: float = 6.0) -> Iterator[Figure]:
     """A fresh :class:`Figure` (no pyplot state) under matplotlib's default style."""
+    import matplotlib
+    import matplotlib.style
+    from matplotlib.figure import Figure
+
     with matplotlib.style.context("default"), matplotlib.rc_context({"figure.dpi": 100}):
         yield Figure(figsize=(width_in, height_in), dpi=100, layout="constrained")
 

@@ -72,6 +72,12 @@ class KltTracker:
         difference over the window, OpenCV's ``err``) exceeds this multiple of the frame's
         median residual: windows straddling an occlusion edge change appearance between
         frames and have large residuals; 0 (default) keeps them.
+
+    Attributes
+    ----------
+    n_ended : how many of the last returned keypoints (the first ones) end their track
+        there: the next frame will not match them, so nothing needs their depth unless the
+        pair's refinement uses the current frame's stereo too.
     """
 
     def __init__(self, n_features: int = 1500, min_distance_px: float = 10.0,
@@ -92,10 +98,12 @@ class KltTracker:
         self._ids = np.zeros(0, np.int64)
         self._age = np.zeros(0, np.int64)
         self._next_id = 0
+        self.n_ended = 0
 
     def reset(self) -> None:
         """Forget the previous frame (the next frame starts new tracks only)."""
         self._img = None
+        self.n_ended = 0
         self._uv = np.zeros((0, 2), np.float32)
         self._ids = np.zeros(0, np.int64)
         self._age = np.zeros(0, np.int64)
@@ -144,6 +152,7 @@ class KltTracker:
                 age = np.concatenate([age, np.zeros(len(new), np.int64)])
                 self._next_id += len(new)
         self._img, self._uv, self._ids, self._age = image, uv, ids, age
+        self.n_ended = len(ended_uv)
         return Features(np.concatenate([ended_uv, uv]).astype(float),
                         np.concatenate([ended_ids, ids]).reshape(-1, 1))
 

@@ -45,6 +45,7 @@ from odofuse.core.types import StereoCalib
 from odofuse.errors import ConfigError, VisionError
 from odofuse.vision._features import (
     Features,
+    KltTracker,
     detect,
     empty_features,
     make_detector,
@@ -236,6 +237,17 @@ class VoParams:
                    klt_err_ratio=3.0, reprojection_error_px=2.0, lm_inlier_ratio=2.0,
                    refine="lm")
 
+    @classmethod
+    def klt_f2f(cls) -> VoParams:
+        """The default (pair with :meth:`DepthParams.ncc_sub`): frame-to-frame KLT, as VISO2
+        matches. Up to 2000 Shi-Tomasi corners 10 px apart are detected in every frame and
+        tracked into the next one only (Lucas-Kanade, 7 px window, forward-backward check;
+        a track whose LK residual exceeds 3x the frame's median is dropped), then
+        P3P-RANSAC (2 px), LM refinement and a second LM pass without the inliers beyond 2x
+        the median reprojection error. A track lives one pair, so no error accumulates in
+        it and a corner never slides along a depth edge for long (``docs/vo_klt.md``)."""
+        return cls.klt_dense().with_(klt_win_px=7, klt_max_age=1)
+
     def klt_options(self) -> dict[str, float]:
         """Keyword arguments of :class:`odofuse.vision._features.KltTracker`."""
         return {"min_distance_px": self.klt_min_distance_px, "quality": self.klt_quality,
@@ -324,19 +336,22 @@ def frame_features(left: np.ndarray, right: np.ndarray, calib: StereoCalib, vo: 
     With sparse depth the right image's keypoints are detected too and matched along the row
     (KLT keypoints, which have no descriptors, by the NCC row search). With ``"lk"`` depth the
     left keypoints are tracked into the right image, with ``"ncc"`` their rows are searched.
+    The depth of KLT tracks in their last frame (``vo.klt_max_age``) is NaN unless
+    ``vo.refine="stereo_ba"``: no later pair reads it.
     """
     det = detector if detector is not None else vo.make_detector()
     feats = detect(left, det, vo.detector, vo.bucket_cell_px, vo.bucket_per_cell)
-    if len(feats) == 0:
-        disp = np.zeros(0)
-    elif depth.method == "lk":
-        disp = keypoint_disparity_px(left, right, feats.uv_px, depth)
-    elif depth.method == "sparse" and vo.detector != "klt":
+    disp = np.full(len(feats), np.nan)
+    # KLT tracks in their last frame are matched only as a pair's current keypoints, whose
+    # depth only the stereo BA reads: their stereo is skipped otherwise
+    first = det.n_ended if isinstance(det, KltTracker) and vo.refine != "stereo_ba" else 0
+    uv = feats.uv_px[first:]
+    if len(uv) and depth.method == "sparse" and vo.detector != "klt":
         right_feats = detect(right, det, vo.detector)
-        disp = keypoint_disparity_px(left, right, feats.uv_px, depth, feats.desc,
-                                     right_feats.uv_px, right_feats.desc)
-    else:
-        disp = keypoint_disparity_px(left, right, feats.uv_px, depth)
+        disp[first:] = keypoint_disparity_px(left, right, uv, depth, feats.desc,
+                                             right_feats.uv_px, right_feats.desc)
+    elif len(uv):
+        disp[first:] = keypoint_disparity_px(left, right, uv, depth)
     p = triangulate_rectified(feats.uv_px, disp, calib.K, calib.baseline_m)
     return FrameFeatures(feats, disp, p)
 

@@ -76,3 +76,27 @@ def test_online_rejects_bad_input() -> None:
         OnlineFusion(inputs.init, inputs.sigmas, sensors={"vision", "imu"})
     with pytest.raises(FusionError, match="unknown"):
         OnlineFusion(inputs.init, inputs.sigmas, sensors={"lidar"})
+
+
+def test_add_stereo_runs_the_pipeline_default_vo(tmp_path) -> None:
+    """Stereo pairs fed to :meth:`OnlineFusion.add_stereo` (no VO settings given) give the
+    track of the same filter fed the batch VO of the pipeline's default, ``vo=klt_f2f``
+    with ``depth=ncc_sub``, one pair at a time."""
+    from odofuse.data.loaders import load_synthetic
+    from odofuse.vision.depth import DepthParams
+    from odofuse.vision.vo import VoParams, run_vo
+    from tests.data.conftest import TINY, TINY_SEED
+
+    seq = load_synthetic(tmp_path, TINY, TINY_SEED)
+    frames, calib = seq.require_frames(), seq.require_calib()
+    vo = run_vo(frames, calib, VoParams.klt_f2f(), DepthParams.ncc_sub())
+    assert vo.n_failed < len(vo)
+    inputs = synth.inputs(synth.circle_drive(n=len(frames)), np.random.default_rng(1))
+    stereo, given = (OnlineFusion(inputs.init, inputs.sigmas, sensors={"vision", "imu"},
+                                  calib=calib) for _ in range(2))
+    for k, t in enumerate(inputs.t_s):
+        for online in (stereo, given):
+            online.add_imu(t, inputs.imu.accel_mps2[k], inputs.imu.gyro_radps[k])
+        a = stereo.add_stereo(t, *frames.pair(k))
+        b = given.add_vo(t, None if k == 0 or vo.failed[k - 1] else vo.T_prev_curr[k - 1])
+        np.testing.assert_array_equal(a.T_level_imu, b.T_level_imu)

@@ -85,7 +85,8 @@ def test_every_schema_key_is_read_by_a_step(tiny_raw: Path, tmp_path: Path,
 
 
 @pytest.mark.parametrize(("overrides", "detector", "method"), [
-    ([], "sift", "sgbm"),
+    ([], "klt", "ncc"),  # the default, vo=klt_f2f with depth=ncc_sub
+    (["vo=sift"], "sift", "sgbm"),
     (["vo=klt"], "klt", "ncc"),  # each VO option brings its own stereo
     (["vo=klt_dense"], "klt", "ncc"),
     (["vo=thesis"], "sift", "sgbm"),
@@ -102,10 +103,12 @@ def test_each_vo_option_brings_its_stereo(tmp_path: Path, overrides: list[str], 
 
     cfg = compose_plain(tmp_path, overrides)
     assert (cfg["vo"]["detector"], cfg["depth"]["method"]) == (detector, method)
-    if overrides == ["vo=klt_dense"]:
+    presets = {"vo=klt_dense": VoParams.klt_dense(), "": VoParams.klt_f2f()}
+    if " ".join(overrides) in presets:
         # the YAML preset is the Python one
+        vo = presets[" ".join(overrides)]
         assert cfg["depth"]["ncc_subpixel"] is True and cfg["vo"]["klt_err_ratio"] == 3.0
         for key, value in cfg["vo"].items():
-            assert getattr(VoParams.klt_dense(), key) == value, key
+            assert getattr(vo, key) == value, key
         for key, value in cfg["depth"].items():
             assert getattr(DepthParams.ncc_sub(), key) == value, key

@@ -182,40 +182,70 @@ def test_ncc_left_right_check_keeps_consistent_matches_and_validates() -> None:
         DepthParams(ncc_full_range=True)
 
 
-def _pick_reference(score: np.ndarray, u_minus_clo: int, params: DepthParams) -> float:
-    """The array form of the peak picking (before it went scalar), as a reference."""
+def _row_search_reference(left: np.ndarray, right: np.ndarray, uv: np.ndarray,
+                          params: DepthParams) -> np.ndarray:
+    """The row search as it was written before it searched all keypoints at once: one
+    ``cv2.matchTemplate`` per keypoint (patches by ``cv2.getRectSubPix``), as a reference."""
+    import cv2
+
     from odofuse.vision.depth import _parabola_offset
 
-    j = int(np.argmax(score))
-    best = float(score[j])
-    if not np.isfinite(best) or best < params.min_ncc or j == 0 or j == len(score) - 1:
-        return np.nan
-    far = np.abs(np.arange(len(score)) - j) > 1
-    if far.any():
-        second = float(score[far].max())
-        if (1.0 - second) < (1.0 - best) * (1.0 + params.sparse_uniqueness) + 1e-3:
-            return np.nan
-    off = float(_parabola_offset(score[j - 1:j], score[j:j + 1], score[j + 1:j + 2])[0])
-    return float(u_minus_clo - (j + off))
+    h, w = left.shape
+    r = params.patch_radius_px
+    side = 2 * r + 1
+    d_lo, d_hi = params.min_disparity, params.min_disparity + params.num_disparities - 1
+    out = np.full(len(uv), np.nan)
+    for i, (u, v) in enumerate(uv if params.ncc_subpixel else np.rint(uv)):
+        if not (r <= v <= h - 1 - r and r <= u <= w - 1 - r):
+            continue
+        hi = min(d_hi, int(np.floor(u - r)))
+        lo = max(d_lo, int(np.ceil(u - (w - 1 - r))))
+        if hi - lo < 2 or (params.ncc_full_range and hi < d_hi):
+            continue
+        tmpl = cv2.getRectSubPix(left, (side, side), (u, v), patchType=cv2.CV_32F)
+        strip = cv2.getRectSubPix(right, (hi - lo + 1 + 2 * r, side), (u - 0.5 * (hi + lo), v),
+                                  patchType=cv2.CV_32F)
+        score = cv2.matchTemplate(strip, tmpl, cv2.TM_CCOEFF_NORMED)[0]  # j: disparity hi - j
+        j = int(np.argmax(score))
+        best = float(score[j])
+        if not best >= params.min_ncc or j == 0 or j == len(score) - 1:
+            continue
+        far = np.abs(np.arange(len(score)) - j) > 1
+        if len(score) > 3 and (1.0 - float(score[far].max())) < \
+                (1.0 - best) * (1.0 + params.sparse_uniqueness) + 1e-3:
+            continue
+        off = float(_parabola_offset(score[j - 1:j], score[j:j + 1], score[j + 1:j + 2])[0])
+        out[i] = hi - j - off
+    return out
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_scalar_peak_picking_equals_the_array_form(seed: int) -> None:
-    from odofuse.vision.depth import _pick_disparity
-
-    rng = np.random.default_rng(seed)
-    params = DepthParams.ncc()
-    n_valid = 0
-    for _ in range(3000):
-        n = int(rng.integers(1, 40))
-        score = rng.uniform(-1.0, 1.0, n).astype(np.float32)
-        if n > 2 and rng.random() < 0.7:  # a clear peak, sometimes at the border, or a tie
-            j = int(rng.integers(0, n))
-            score[j] = np.float32(rng.uniform(0.8, 1.0))
-            if rng.random() < 0.1 and n > 4:
-                score[(j + 3) % n] = score[j]
-        u = int(rng.integers(0, 200))
-        a, b = _pick_disparity(score, u, params), _pick_reference(score, u, params)
-        assert (np.isnan(a) and np.isnan(b)) or a == b, (score, u, a, b)
-        n_valid += int(np.isfinite(a))
-    assert n_valid > 300
+@pytest.mark.parametrize("subpixel", [False, True])
+def test_row_search_of_all_keypoints_at_once_equals_one_template_match_each(
+        subpixel: bool) -> None:
+    """The array row search against one ``cv2.matchTemplate`` per keypoint, on textured
+    pairs of several disparities with a saturated band, keypoints up to the borders (a cut
+    disparity range) and beyond them: the same keypoints get a disparity, and the same one
+    to within float32 rounding of the scores. In a flat band, where OpenCV's scores are
+    rounding noise (with sub-pixel patches it returns some disparities there), none is
+    returned."""
+    rng = np.random.default_rng(11 + subpixel)
+    params = DepthParams.ncc().with_(ncc_subpixel=subpixel)
+    r = params.patch_radius_px
+    n_kept, n_all = 0, 0
+    for d_true in (3, 13, 47, 120):
+        left, right = _textured_pair(d_true, seed=d_true)
+        left[60:70] = 128  # flat: NCC undefined
+        left[:, 200:204] = 255
+        h, w = left.shape
+        uv = np.column_stack([rng.uniform(-2.0, w + 1.0, 400), rng.uniform(-2.0, h + 1.0, 400)])
+        got = row_search_disparity_px(left, right, uv, params)
+        ref = _row_search_reference(left, right, uv, params)
+        flat = (uv[:, 1] > 60 + r) & (uv[:, 1] < 69 - r)
+        assert flat.any() and np.all(np.isnan(got[flat]))
+        got, ref = got[~flat], ref[~flat]
+        same = np.isfinite(got) == np.isfinite(ref)
+        assert same.mean() >= 0.99, d_true
+        both = np.isfinite(got) & np.isfinite(ref)
+        np.testing.assert_allclose(got[both], ref[both], atol=0.02)
+        n_kept, n_all = n_kept + int(both.sum()), n_all + len(uv)
+    assert n_kept > 0.4 * n_all

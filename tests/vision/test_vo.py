@@ -151,7 +151,8 @@ def _rmse_drift(T_est: np.ndarray, T_gt: np.ndarray) -> tuple[float, float]:
 
 
 @pytest.mark.kitti
-def test_default_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
+def test_sift_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
+    """``vo=sift`` (SIFT+SGBM, the default until 2026-12-21)."""
     import cv2
 
     cv2.setNumThreads(2)
@@ -268,7 +269,7 @@ def test_klt_preset_vo_on_drive_0039(kitti_root: Path) -> None:
     assert ate(est, gt, "se3")["ate_se3_rmse_m"] <= 0.26
 
 
-@pytest.mark.parametrize("preset", ["sift", "orb", "klt"])
+@pytest.mark.parametrize("preset", ["sift", "orb", "klt", "klt_f2f"])
 def test_feature_threads_change_no_result(tmp_path: Path, preset: str) -> None:
     """Per-frame features computed ahead by 2 threads give the 1-thread result exactly
     (KLT tracks from the previous frame and stays in order)."""
@@ -276,9 +277,10 @@ def test_feature_threads_change_no_result(tmp_path: Path, preset: str) -> None:
     from tests.data.conftest import TINY, TINY_SEED
 
     seq = load_synthetic(tmp_path, TINY, TINY_SEED)
-    vo = {"sift": VoParams(), "orb": VoParams.fast(), "klt": VoParams.klt()}[preset]
+    vo = {"sift": VoParams(), "orb": VoParams.fast(), "klt": VoParams.klt(),
+          "klt_f2f": VoParams.klt_f2f()}[preset]
     depth = {"sift": DepthParams(num_disparities=32), "orb": DepthParams.fast(),
-             "klt": DepthParams.ncc()}[preset]
+             "klt": DepthParams.ncc(), "klt_f2f": DepthParams.ncc_sub()}[preset]
     one, two = (run_vo(seq.require_frames(), seq.require_calib(), vo, depth, n_threads=n)
                 for n in (1, 2))
     assert one.n_failed < len(one)
@@ -307,6 +309,36 @@ def test_feature_thread_errors_reach_the_caller() -> None:
 
 
 @pytest.mark.kitti
+def test_default_klt_f2f_on_kitti06_and_drive_0039(kitti_root: Path) -> None:
+    """The default VO, ``vo=klt_f2f`` (frame-to-frame KLT, sub-pixel NCC stereo); bounds
+    about 1.25x what it measured: 06 RMSE 0.229 m, end drift 0.434 %; 0039 KITTI t_err
+    0.494 %, ATE after SE(3) alignment 0.237 m (issue 12's bars, SIFT+SGBM's figures: 0.231
+    m, 0.444 %; 0.741 %, 0.313 m)."""
+    import cv2
+
+    from odofuse.core.metrics import ate, kitti_segment_errors
+    from odofuse.data.loaders import load_kitti_raw
+
+    cv2.setNumThreads(2)
+    vo, depth = VoParams.klt_f2f(), DepthParams.ncc_sub()
+    frames, calib, T_gt = _kitti_frames(kitti_root, 50)
+    res = run_vo(frames, calib, vo, depth)
+    rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
+    assert res.n_failed == 0
+    assert rmse_m <= 0.286, rmse_m
+    assert drift <= 0.0054, drift
+    seq = load_kitti_raw(kitti_root / "raw", "2011_09_26", "0039")
+    res = run_vo(seq.require_frames(), seq.require_calib(), vo, depth)
+    gt = seq.require_ground_truth()
+    est = type(gt)(gt.t_s, res.T_first_cam0(), gt.world, gt.body)
+    assert res.n_failed == 0
+    t_err = float(np.mean(kitti_segment_errors(est, gt).t_err_per_m))
+    assert t_err <= 0.0061, t_err
+    ate_m = ate(est, gt, "se3")["ate_se3_rmse_m"]
+    assert ate_m <= 0.30, ate_m
+
+
+@pytest.mark.kitti
 def test_dense_klt_preset_on_kitti06_and_drive_0039(kitti_root: Path) -> None:
     """``vo=klt_dense`` (KLT 2000 corners with sub-pixel NCC stereo and both track checks);
     bounds about 1.25x what it measured: 06 RMSE 0.229 m, end drift 0.435 %; 0039 KITTI
@@ -331,3 +363,46 @@ def test_dense_klt_preset_on_kitti06_and_drive_0039(kitti_root: Path) -> None:
     assert res.n_failed == 0
     assert float(np.mean(kitti_segment_errors(est, gt).t_err_per_m)) <= 0.0059
     assert ate(est, gt, "se3")["ate_se3_rmse_m"] <= 0.29
+
+
+def test_stereo_of_tracks_in_their_last_frame_is_skipped_without_changing_a_pose(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """With ``vo.klt_max_age=1`` (the default ``klt_f2f``) every frame's tracked corners end
+    there: their depth is NaN, the new corners' is the row search's, and the poses are those
+    of a run that computes the depth of all of them."""
+    import odofuse.vision.vo as vo_mod
+    from odofuse.data.loaders import load_synthetic
+    from odofuse.vision.depth import keypoint_disparity_px
+    from tests.data.conftest import TINY, TINY_SEED
+
+    seq = load_synthetic(tmp_path, TINY, TINY_SEED)
+    frames, calib = seq.require_frames(), seq.require_calib()
+    vo, depth = VoParams.klt_f2f(), DepthParams.ncc_sub()
+    det = vo.make_detector()
+    n_skipped = 0
+    for i in range(4):
+        left, right = frames.pair(i)
+        ff = vo_mod.frame_features(left, right, calib, vo, depth, det)
+        n_end = det.n_ended
+        assert (n_end > 0) == (i > 0)
+        assert np.all(np.isnan(ff.disp_px[:n_end]))
+        np.testing.assert_array_equal(
+            ff.disp_px[n_end:], keypoint_disparity_px(left, right, ff.feats.uv_px[n_end:], depth))
+        n_skipped += n_end
+    assert n_skipped > 100
+    n_searched: list[int] = []
+
+    def counted(left: np.ndarray, right: np.ndarray, uv: np.ndarray, *args: object,
+                **kwargs: object) -> np.ndarray:
+        n_searched.append(len(uv))
+        return keypoint_disparity_px(left, right, uv, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(vo_mod, "keypoint_disparity_px", counted)
+    skipped = run_vo(frames, calib, vo, depth)
+    n_part = sum(n_searched)
+    monkeypatch.setattr(vo_mod, "KltTracker", type("NotATracker", (), {}))  # depth of all
+    full = run_vo(frames, calib, vo, depth)
+    assert sum(n_searched) - n_part > 1.3 * n_part
+    assert skipped.n_failed < len(skipped)
+    np.testing.assert_array_equal(skipped.T_prev_curr, full.T_prev_curr)
+    np.testing.assert_array_equal(skipped.n_inliers, full.n_inliers)
