@@ -23,6 +23,7 @@ import functools
 import hashlib
 import importlib.metadata
 import importlib.util
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -98,7 +99,7 @@ def _imports_of(module: str, nodes: list[ast.AST]) -> dict[str, str]:
     """
     out: dict[str, str] = {}
     for top in nodes:
-        for node in ast.walk(top):
+        for node in _import_statements(top):
             if isinstance(node, ast.Import):
                 for alias in node.names:
                     bound = alias.asname or alias.name.split(".")[0]
@@ -111,6 +112,22 @@ def _imports_of(module: str, nodes: list[ast.AST]) -> dict[str, str]:
                     target = sub if _project(src) and _load(sub) is not None else src
                     out[alias.asname or alias.name] = target
     return out
+
+
+def _import_statements(top: ast.AST) -> Iterator[ast.AST]:
+    """The import statements in ``top`` at any depth, as :func:`ast.walk` finds them, but
+    visiting statements only: an import is a statement, so it is never inside an
+    expression, and the expressions are most of a module's nodes."""
+    todo = [top]
+    while todo:
+        node = todo.pop()
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            yield node
+            continue
+        for field in ("body", "orelse", "finalbody", "handlers", "cases"):
+            children = getattr(node, field, None)
+            if isinstance(children, list):
+                todo.extend(reversed(children))
 
 
 def _project(name: str) -> bool:

@@ -122,8 +122,8 @@ def vo_step(dataset: Sequence, depth: StereoFeatureSource, cfg: Mapping[str, Any
     source = dataclasses.replace(depth, depth=dp)
     skipped: list[int] = []
 
-    def features(i: int, detector: Any = None) -> Any:
-        feats, skip = source.features(i, vo, detector)
+    def features(i: int, detector: Any = None, deferred: bool = False) -> Any:
+        feats, skip = source.features(i, vo, detector, deferred)
         if skip:
             skipped.append(i)
         return feats

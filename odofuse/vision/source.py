@@ -72,21 +72,27 @@ class StereoFeatureSource:
             log.warning("vo: skipping unreadable frame %d: %s", i, exc)
             return None
 
-    def features(self, i: int, vo: Any, detector: Any = None) -> tuple[Any, bool]:
+    def features(self, i: int, vo: Any, detector: Any = None,
+                 deferred: bool = False) -> tuple[Any, bool]:
         """``(FrameFeatures, skipped)`` of frame ``i`` under VO settings ``vo``.
 
         ``skipped`` is True for an unreadable frame skipped under ``on_bad_frame=skip``
-        (its features are empty, as for a dropped blackout frame).
+        (its features are empty, as for a dropped blackout frame). ``deferred``: a call
+        that returns the FrameFeatures instead (``odofuse.vision.vo.frame_features_deferred``).
         """
-        from odofuse.vision.vo import empty_frame_features, frame_features
+        from odofuse.vision.vo import empty_frame_features, frame_features_deferred
+
+        def now(feats: Any) -> Any:
+            return (lambda: feats) if deferred else feats
 
         if self.fault_frames[i] and self.fault_mode == "drop":
-            return empty_frame_features(vo.detector), False
+            return now(empty_frame_features(vo.detector)), False
         images = self._read(i, both=not self.fault_frames[i])
         if images is None:
-            return empty_frame_features(vo.detector), True
+            return now(empty_frame_features(vo.detector)), True
         left, right = images
         if self.fault_frames[i]:
             value = 0 if self.fault_mode == "black" else 255
             left = right = np.full_like(left, value)
-        return frame_features(left, right, self.calib, vo, self.depth, detector), False
+        rest = frame_features_deferred(left, right, self.calib, vo, self.depth, detector)
+        return (rest if deferred else rest()), False

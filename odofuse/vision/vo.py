@@ -35,7 +35,7 @@ from collections import deque
 from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
 import cv2
 import numpy as np
@@ -59,7 +59,7 @@ from odofuse.vision.depth import DepthParams, keypoint_disparity_px
 
 __all__ = ["VoParams", "VoResult", "run_vo", "run_vo_on_features", "empty_frame_features",
            "estimate_pose_pnp", "FrameFeatures",
-           "frame_features", "estimate_pair"]
+           "frame_features", "frame_features_deferred", "estimate_pair"]
 
 _PNP_FLAGS = {
     "P3P": cv2.SOLVEPNP_P3P,
@@ -330,7 +330,8 @@ class FrameFeatures:
 
 
 def frame_features(left: np.ndarray, right: np.ndarray, calib: StereoCalib, vo: VoParams,
-                   depth: DepthParams, detector: cv2.Feature2D | None = None) -> FrameFeatures:
+                   depth: DepthParams, detector: cv2.Feature2D | None = None
+                   ) -> FrameFeatures:
     """Detect, describe and triangulate the left keypoints of one stereo pair.
 
     With sparse depth the right image's keypoints are detected too and matched along the row
@@ -339,21 +340,38 @@ def frame_features(left: np.ndarray, right: np.ndarray, calib: StereoCalib, vo: 
     The depth of KLT tracks in their last frame (``vo.klt_max_age``) is NaN unless
     ``vo.refine="stereo_ba"``: no later pair reads it.
     """
+    return frame_features_deferred(left, right, calib, vo, depth, detector)()
+
+
+def frame_features_deferred(left: np.ndarray, right: np.ndarray, calib: StereoCalib,
+                            vo: VoParams, depth: DepthParams,
+                            detector: cv2.Feature2D | None = None
+                            ) -> Callable[[], FrameFeatures]:
+    """:func:`frame_features` in two parts: detects (or tracks) now, and returns the rest
+    (stereo and triangulation) as a call that another thread may make, in any order
+    relative to the next frame's detection: a KLT tracker's next frame needs only this
+    frame's keypoints."""
     det = detector if detector is not None else vo.make_detector()
     feats = detect(left, det, vo.detector, vo.bucket_cell_px, vo.bucket_per_cell)
-    disp = np.full(len(feats), np.nan)
     # KLT tracks in their last frame are matched only as a pair's current keypoints, whose
     # depth only the stereo BA reads: their stereo is skipped otherwise
     first = det.n_ended if isinstance(det, KltTracker) and vo.refine != "stereo_ba" else 0
-    uv = feats.uv_px[first:]
-    if len(uv) and depth.method == "sparse" and vo.detector != "klt":
+    right_feats = None
+    if len(feats) > first and depth.method == "sparse" and vo.detector != "klt":
         right_feats = detect(right, det, vo.detector)
-        disp[first:] = keypoint_disparity_px(left, right, uv, depth, feats.desc,
-                                             right_feats.uv_px, right_feats.desc)
-    elif len(uv):
-        disp[first:] = keypoint_disparity_px(left, right, uv, depth)
-    p = triangulate_rectified(feats.uv_px, disp, calib.K, calib.baseline_m)
-    return FrameFeatures(feats, disp, p)
+
+    def rest() -> FrameFeatures:
+        disp = np.full(len(feats), np.nan)
+        uv = feats.uv_px[first:]
+        if right_feats is not None:
+            disp[first:] = keypoint_disparity_px(left, right, uv, depth, feats.desc,
+                                                 right_feats.uv_px, right_feats.desc)
+        elif len(uv):
+            disp[first:] = keypoint_disparity_px(left, right, uv, depth)
+        p = triangulate_rectified(feats.uv_px, disp, calib.K, calib.baseline_m)
+        return FrameFeatures(feats, disp, p)
+
+    return rest
 
 
 @dataclass(frozen=True)
@@ -521,9 +539,11 @@ def run_vo(frames: StereoPairs, calib: StereoCalib, vo: VoParams, depth: DepthPa
     :class:`VoResult` with N-1 relative poses; failed pairs carry the previous motion
     (identity before the first success).
     """
-    def features(i: int, detector: cv2.Feature2D | None = None) -> FrameFeatures:
+    def features(i: int, detector: cv2.Feature2D | None = None,
+                 deferred: bool = False) -> FrameFeatures | Callable[[], FrameFeatures]:
         left, right = frames.pair(i)
-        return frame_features(left, right, calib, vo, depth, detector)
+        make = frame_features_deferred if deferred else frame_features
+        return make(left, right, calib, vo, depth, detector)
 
     return run_vo_on_features(len(frames), features, calib, vo, progress, n_threads)
 
@@ -552,7 +572,9 @@ def _pair_estimates(n: int, features: Callable[..., FrameFeatures], calib: Stere
     """The estimates of pairs ``(0, 1), ..., (n-2, n-1)``, in order.
 
     One thread: frame by frame, each pair guided by the previous pair's motion when
-    ``vo.guided_radius_px > 0``. With ``n_threads > 1``, a detector that keeps no state
+    ``vo.guided_radius_px > 0``. With ``n_threads > 1`` and the KLT tracker, which tracks
+    from the previous frame, a second thread computes each frame's stereo while the next
+    is tracked (:func:`_klt_depth_aside`). With ``n_threads > 1``, a detector that keeps no state
     between frames (SIFT, ORB; not KLT, which tracks from the previous frame) and unguided
     matching (no pair depends on the one before), a thread pool computes the features of
     up to ``2 * n_threads`` frames ahead and the pairs' poses (OpenCV releases the GIL;
@@ -561,9 +583,12 @@ def _pair_estimates(n: int, features: Callable[..., FrameFeatures], calib: Stere
     threads computes only the features ahead.
     """
     done = progress or (lambda k: None)
-    if n_threads <= 1 or vo.detector == "klt":
+    if n_threads <= 1:
         det = vo.make_detector()
         yield from _sequential_pairs((features(i, det) for i in range(n)), calib, vo, done)
+        return
+    if vo.detector == "klt":
+        yield from _sequential_pairs(_klt_depth_aside(n, features, vo), calib, vo, done)
         return
     one = _per_thread(vo, features)
     ahead = 2 * n_threads
@@ -593,6 +618,28 @@ def _pair_estimates(n: int, features: Callable[..., FrameFeatures], calib: Stere
             for fut in (*queued, *pairs):
                 fut.cancel()
             cv2.setNumThreads(cv_threads)
+
+
+def _klt_depth_aside(n: int, features: Callable[..., Any], vo: VoParams
+                     ) -> Iterator[FrameFeatures]:
+    """The frames of a KLT tracker in order, each frame's stereo computed by a second
+    thread while this one tracks into the next frame (the tracker needs the keypoints of
+    the frame before, not their depth), at most one frame ahead. OpenCV keeps its own
+    threads (corner detection and LK use them: 1.1-1.2x faster than setting them to 1 here,
+    on the default drive, 06 and 0039). The same features as one thread's."""
+    det = vo.make_detector()
+    pending: deque = deque()
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="vo-depth") as pool:
+        try:
+            for i in range(n):
+                pending.append(pool.submit(features(i, det, deferred=True)))
+                if len(pending) > 1:
+                    yield pending.popleft().result()
+            while pending:
+                yield pending.popleft().result()
+        finally:
+            for fut in pending:
+                fut.cancel()
 
 
 def _in_order(pool: ThreadPoolExecutor, one: Callable[[int], FrameFeatures],
@@ -631,7 +678,9 @@ def run_vo_on_features(n: int, features: Callable[..., FrameFeatures], calib: St
     n : number of frames (>= 2).
     features : ``features(i, detector)`` -> :class:`FrameFeatures` of frame ``i``; each frame
         is asked for once (the pipeline's ``depth`` step provides it). It must be safe to
-        call from several threads when ``n_threads > 1``.
+        call from several threads when ``n_threads > 1``. A KLT VO with ``n_threads > 1``
+        calls ``features(i, detector, deferred=True)``, which returns a call that gives the
+        frame's :class:`FrameFeatures` (:func:`frame_features_deferred`).
     n_threads : threads that compute the per-frame features and the pairs' poses (1: all
         in this thread, in order; see :func:`_pair_estimates`). The result is the same for
         any value.

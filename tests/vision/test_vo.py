@@ -288,24 +288,34 @@ def test_feature_threads_change_no_result(tmp_path: Path, preset: str) -> None:
     np.testing.assert_array_equal(one.n_inliers, two.n_inliers)
 
 
-def test_feature_thread_errors_reach_the_caller() -> None:
-    """A frame that cannot be read fails the run with its own error, whatever the threads."""
+@pytest.mark.parametrize("preset", ["sift", "klt_f2f"])
+def test_feature_thread_errors_reach_the_caller(preset: str) -> None:
+    """A frame that cannot be read, or whose stereo fails (KLT: in the second thread), fails
+    the run with its own error, whatever the threads."""
     from odofuse.errors import DataFormatError
-    from odofuse.vision.vo import run_vo_on_features
+    from odofuse.vision.vo import frame_features_deferred, run_vo_on_features
 
     img = np.zeros((96, 256), np.uint8)
     calib = StereoCalib(K=K, baseline_m=BASELINE_M, image_size_px=(256, 96))
+    vo = VoParams() if preset == "sift" else VoParams.klt_f2f()
 
-    def features(i: int, detector: object = None) -> FrameFeatures:
+    def features(i: int, detector: object = None, deferred: bool = False) -> object:
         if i == 3:
             raise DataFormatError(f"frame {i}: unreadable")
-        from odofuse.vision.vo import frame_features
-        return frame_features(img, img, calib, VoParams(), DepthParams(num_disparities=16),
-                              detector)
+        rest = frame_features_deferred(img, img, calib, vo, DepthParams(num_disparities=16),
+                                       detector)
+        if i == 5:
+            def fail() -> FrameFeatures:
+                raise DataFormatError(f"frame {i}: stereo failed")
+            rest = fail
+        return rest if deferred else rest()
 
     for n in (1, 2):
         with pytest.raises(DataFormatError, match="frame 3"):
-            run_vo_on_features(8, features, calib, VoParams(), n_threads=n)
+            run_vo_on_features(8, features, calib, vo, n_threads=n)
+        with pytest.raises(DataFormatError, match="frame 5"):
+            run_vo_on_features(8, lambda i, d=None, deferred=False: features(
+                i + 2 * (i >= 3), d, deferred), calib, vo, n_threads=n)
 
 
 @pytest.mark.kitti
