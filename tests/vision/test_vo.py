@@ -318,61 +318,41 @@ def test_feature_thread_errors_reach_the_caller(preset: str) -> None:
                 i + 2 * (i >= 3), d, deferred), calib, vo, n_threads=n)
 
 
+# bounds about 1.25x what each measured: 06 RMSE, end drift; 0039 KITTI t_err, ATE after an
+# SE(3) alignment (truth at the images' times). klt_f2f (the default): 0.229 m, 0.434 %;
+# 0.494 %, 0.237 m. klt_dense: 0.229 m, 0.435 %; 0.474 %, 0.231 m. Issue 12's bars are
+# SIFT+SGBM's figures: 0.231 m, 0.444 %; 0.741 %, 0.313 m.
 @pytest.mark.kitti
-def test_default_klt_f2f_on_kitti06_and_drive_0039(kitti_root: Path) -> None:
-    """The default VO, ``vo=klt_f2f`` (frame-to-frame KLT, sub-pixel NCC stereo); bounds
-    about 1.25x what it measured: 06 RMSE 0.229 m, end drift 0.434 %; 0039 KITTI t_err
-    0.494 %, ATE after SE(3) alignment 0.237 m (issue 12's bars, SIFT+SGBM's figures: 0.231
-    m, 0.444 %; 0.741 %, 0.313 m)."""
+@pytest.mark.parametrize(("preset", "bounds"), [
+    ("klt_f2f", (0.286, 0.0054, 0.0061, 0.30)),
+    ("klt_dense", (0.287, 0.0054, 0.0059, 0.29)),
+])
+def test_klt_presets_on_kitti06_and_drive_0039(kitti_root: Path, preset: str,
+                                               bounds: tuple[float, ...]) -> None:
+    """``vo=klt_f2f`` (the default: frame-to-frame KLT with sub-pixel NCC stereo) and
+    ``vo=klt_dense`` (KLT tracks kept, 9 px window) on both KITTI drives."""
     import cv2
 
     from odofuse.core.metrics import ate, kitti_segment_errors
     from odofuse.data.loaders import load_kitti_raw
 
     cv2.setNumThreads(2)
-    vo, depth = VoParams.klt_f2f(), DepthParams.ncc_sub()
+    vo, depth = getattr(VoParams, preset)(), DepthParams.ncc_sub()
     frames, calib, T_gt = _kitti_frames(kitti_root, 50)
     res = run_vo(frames, calib, vo, depth)
     rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
     assert res.n_failed == 0
-    assert rmse_m <= 0.286, rmse_m
-    assert drift <= 0.0054, drift
+    assert rmse_m <= bounds[0], rmse_m
+    assert drift <= bounds[1], drift
     seq = load_kitti_raw(kitti_root / "raw", "2011_09_26", "0039")
     res = run_vo(seq.require_frames(), seq.require_calib(), vo, depth)
     gt = seq.require_ground_truth()
     est = type(gt)(gt.t_s, res.T_first_cam0(), gt.world, gt.body)
     assert res.n_failed == 0
     t_err = float(np.mean(kitti_segment_errors(est, gt).t_err_per_m))
-    assert t_err <= 0.0061, t_err
+    assert t_err <= bounds[2], t_err
     ate_m = ate(est, gt, "se3")["ate_se3_rmse_m"]
-    assert ate_m <= 0.30, ate_m
-
-
-@pytest.mark.kitti
-def test_dense_klt_preset_on_kitti06_and_drive_0039(kitti_root: Path) -> None:
-    """``vo=klt_dense`` (KLT 2000 corners with sub-pixel NCC stereo and both track checks);
-    bounds about 1.25x what it measured: 06 RMSE 0.229 m, end drift 0.435 %; 0039 KITTI
-    t_err 0.474 %, ATE after SE(3) alignment 0.231 m (truth at the images' times)."""
-    import cv2
-
-    from odofuse.core.metrics import ate, kitti_segment_errors
-    from odofuse.data.loaders import load_kitti_raw
-
-    cv2.setNumThreads(2)
-    vo, depth = VoParams.klt_dense(), DepthParams.ncc_sub()
-    frames, calib, T_gt = _kitti_frames(kitti_root, 50)
-    res = run_vo(frames, calib, vo, depth)
-    rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
-    assert res.n_failed == 0
-    assert rmse_m <= 0.287, rmse_m
-    assert drift <= 0.0054, drift
-    seq = load_kitti_raw(kitti_root / "raw", "2011_09_26", "0039")
-    res = run_vo(seq.require_frames(), seq.require_calib(), vo, depth)
-    gt = seq.require_ground_truth()
-    est = type(gt)(gt.t_s, res.T_first_cam0(), gt.world, gt.body)
-    assert res.n_failed == 0
-    assert float(np.mean(kitti_segment_errors(est, gt).t_err_per_m)) <= 0.0059
-    assert ate(est, gt, "se3")["ate_se3_rmse_m"] <= 0.29
+    assert ate_m <= bounds[3], ate_m
 
 
 def test_stereo_of_tracks_in_their_last_frame_is_skipped_without_changing_a_pose(
