@@ -11,8 +11,10 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:  # matplotlib is imported when a figure is made (1 s that a report
-    from matplotlib.figure import Figure  # read from the cache does not spend)
+# matplotlib is imported when a figure is made, not here: printing the tables of a run whose
+# report is in the cache does not spend the second its import takes
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["Table", "fmt_num", "new_figure", "figure_png", "html_page", "png_data_uri"]
 

@@ -330,8 +330,7 @@ class FrameFeatures:
 
 
 def frame_features(left: np.ndarray, right: np.ndarray, calib: StereoCalib, vo: VoParams,
-                   depth: DepthParams, detector: cv2.Feature2D | None = None
-                   ) -> FrameFeatures:
+                   depth: DepthParams, detector: cv2.Feature2D | None = None) -> FrameFeatures:
     """Detect, describe and triangulate the left keypoints of one stereo pair.
 
     With sparse depth the right image's keypoints are detected too and matched along the row
