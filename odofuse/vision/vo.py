@@ -1,11 +1,12 @@
 """Frame-to-frame stereo visual odometry, the thesis's recipe (ch. 3) and beyond.
 
 For each frame ``t`` the left image's keypoints are detected and described once (SIFT for
-``VoParams()``, ORB for the fast preset), or tracked from ``t-1`` by pyramidal Lucas-Kanade
-with re-detection of Shi-Tomasi corners (``detector="klt"``, the KLT preset, as VISO2 and
-VINS-Fusion), and given a disparity (dense SGBM map, sparse row matching for the fast
-preset, an NCC search along the row for the KLT preset), hence a 3-D point in cam0 at
-``t``. For each pair ``(t, t+1)``:
+``VoParams()``, the thesis's detector; ORB for the fast preset), or tracked from ``t-1`` by
+pyramidal Lucas-Kanade with re-detection of Shi-Tomasi corners (``detector="klt"``, as
+VISO2 and VINS-Fusion; the pipeline's default, :meth:`VoParams.klt_f2f`, detects fresh
+corners in every frame and tracks each into the next frame only), and given a disparity
+(dense SGBM map, sparse row matching for the fast preset, an NCC search along the row for
+the KLT presets), hence a 3-D point in cam0 at ``t``. For each pair ``(t, t+1)``:
 
 1. match the descriptors of the keypoints at ``t`` that have a usable 3-D point to those at
    ``t+1`` (Lowe's ratio test, optionally mutual best): against all keypoints, or (fast
