@@ -167,24 +167,28 @@ def test_misspelt_override_fails_clearly(tmp_path: Path) -> None:
 
 
 def test_sigkill_mid_step_then_rerun_recomputes(tmp_path: Path) -> None:
-    """Kill a run while vo is computing; the next run recomputes vo and reads no partial entry."""
+    """Kill a run while vo is computing; the next run recomputes vo and reads no partial entry.
+
+    The SIFT VO on one thread (about 6 s for these 200 frames; the default KLT takes 1.5 s)
+    keeps the kill inside the step."""
     run_dir = tmp_path / "killed"
     env = {**os.environ, "ODOFUSE_OUTPUT_DIR": str(tmp_path / "outputs"), "CI": "1"}
+    args = [*TINY, "dataset.synthetic.n_frames=200", "vo=sift", "runtime.threads=1",
+            f"hydra.run.dir={run_dir}"]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "odofuse", *TINY, "dataset.synthetic.n_frames=200",
-         f"hydra.run.dir={run_dir}"], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT, text=True)
+        [sys.executable, "-m", "odofuse", *args], cwd=tmp_path, env=env,
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.time() + 300
     for line in proc.stdout:
         if "running step vo" in line or time.time() > deadline:
             break
-    time.sleep(1.0)
+    time.sleep(0.5)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(30)
     cache = tmp_path / "outputs" / "cache"
     assert not list((cache / "vo").glob("*/*/manifest.json")) if (cache / "vo").exists() else True
     assert not (run_dir / "metrics.json").exists()
-    res = _cli([*TINY, "dataset.synthetic.n_frames=200", f"hydra.run.dir={run_dir}"], tmp_path)
+    res = _cli(args, tmp_path)
     assert res.returncode == 0, res.stderr[-2000:]
     steps = {r["step"]: r["cache"] for r in json.loads((run_dir / "steps.json").read_text())}
     assert steps["vo"] == "miss"
