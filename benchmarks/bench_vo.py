@@ -71,9 +71,9 @@ PRESETS: dict[str, tuple[VoParams, DepthParams]] = {
 YARDSTICK = "thesis recipe"
 DEFAULT = "klt_f2f (frame-to-frame KLT)"
 """The pipeline's default (``vo=klt_f2f depth=ncc_sub`` in ``conf/config.yaml``)."""
-PROPOSED = "sift (SIFT+SGBM)"
-"""The thesis-faithful SIFT+SGBM (``vo=sift``, the default until 2026-12-21), beside the
-default in the per-stage breakdown."""
+SIFT = "sift (SIFT+SGBM)"
+"""The thesis-faithful SIFT+SGBM (``vo=sift``, the default until 2026-12-21): beside the
+default in the per-stage breakdown, and a reference of the three-cornered hat."""
 
 
 def is_synthetic(name: str) -> bool:
@@ -261,7 +261,7 @@ def main() -> None:
     ap.add_argument("--hat", action="store_true",
                     help="ground-truth-free per-pair errors (three-cornered hat against "
                          "SIFT+SGBM and ORB+sparse, which are added to the presets)")
-    ap.add_argument("--stages-preset", nargs="*", default=[DEFAULT, PROPOSED],
+    ap.add_argument("--stages-preset", nargs="*", default=[DEFAULT, SIFT],
                     choices=list(PRESETS),
                     help="presets of the per-stage breakdown (default: the pipeline default "
                          "and SIFT+SGBM)")
@@ -270,7 +270,7 @@ def main() -> None:
         name, preset = klt_variant(spec)
         PRESETS[name] = preset
         args.presets.append(name)
-    hat_refs = ("sift (SIFT+SGBM)", "fast (ORB+sparse)")
+    hat_refs = (SIFT, "fast (ORB+sparse)")
     if args.hat:
         args.presets += [p for p in hat_refs if p not in args.presets]
     args.drives = expand_drives(args.drives)
