@@ -8,7 +8,6 @@ Euler angles follow KITTI's OXTS: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 __all__ = [
     "make_T",
@@ -91,24 +90,32 @@ def transform_points(T_a_b: np.ndarray, p_b: np.ndarray) -> np.ndarray:
 
 def rot_from_rpy(roll_rad: np.ndarray, pitch_rad: np.ndarray, yaw_rad: np.ndarray) -> np.ndarray:
     """Rotation matrices ``Rz(yaw) Ry(pitch) Rx(roll)``; inputs (N,) or scalars -> (N, 3, 3)."""
+    from scipy.spatial.transform import Rotation
+
     rpy = np.stack(np.broadcast_arrays(roll_rad, pitch_rad, yaw_rad), axis=-1).reshape(-1, 3)
     return Rotation.from_euler("ZYX", rpy[:, ::-1]).as_matrix()
 
 
 def rpy_from_rot(R: np.ndarray) -> np.ndarray:
     """Inverse of :func:`rot_from_rpy`: (N, 3, 3) -> (N, 3) roll, pitch, yaw (rad)."""
+    from scipy.spatial.transform import Rotation
+
     R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
     return Rotation.from_matrix(R).as_euler("ZYX")[:, ::-1]
 
 
 def so3_exp(rotvec_rad: np.ndarray) -> np.ndarray:
     """Rotation matrices from rotation vectors (..., 3) -> (..., 3, 3)."""
+    from scipy.spatial.transform import Rotation
+
     rv = np.asarray(rotvec_rad, dtype=float)
     return Rotation.from_rotvec(rv.reshape(-1, 3)).as_matrix().reshape(rv.shape[:-1] + (3, 3))
 
 
 def so3_log(R: np.ndarray) -> np.ndarray:
     """Rotation vectors (..., 3) of rotation matrices (..., 3, 3)."""
+    from scipy.spatial.transform import Rotation
+
     R = np.asarray(R, dtype=float)
     return Rotation.from_matrix(R.reshape(-1, 3, 3)).as_rotvec().reshape(R.shape[:-2] + (3,))
 

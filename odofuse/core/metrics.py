@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from odofuse.core._align import Similarity, umeyama
 from odofuse.core.geometry import inv_T, so3_log
@@ -216,6 +215,8 @@ def heading_error_rad(
     vertical axis and a swing (swing-twist decomposition); the twist angle is the heading
     error, independent of the body's axis convention (camera or IMU).
     """
+    from scipy.spatial.transform import Rotation
+
     _check_pair(est, ref)
     v_axis = infer_vertical_axis(ref) if vertical_axis is None else vertical_axis
     R_err = est.R_world_body @ np.swapaxes(ref.R_world_body, -1, -2)

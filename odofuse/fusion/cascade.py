@@ -32,7 +32,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from odofuse.core.geometry import chain_relative, make_T
 from odofuse.core.types import Trajectory
@@ -222,6 +221,8 @@ def _orientation_stage(R_pred: np.ndarray, R_upd: np.ndarray, s_pred: float, s_u
                        spread0: float, stage: Stage, R0: np.ndarray, params: CascadeParams,
                        rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
     """One orientation stage: particles on SO(3), body-frame noise, SO(3) mean."""
+    from scipy.spatial.transform import Rotation
+
     n_p = int(stage.particles)
     parts = Rotation.from_matrix(np.broadcast_to(R0, (n_p, 3, 3)))
     if spread0 > 0:

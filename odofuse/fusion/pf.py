@@ -17,7 +17,6 @@ from collections.abc import Callable, Sequence
 from types import ModuleType
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from odofuse.errors import ConfigError, FusionError
 
@@ -408,6 +407,7 @@ def estimate_mean(
 
 def estimate_rotation_mean(R: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Weighted chordal (quaternion) mean on SO(3) of (N, 3, 3) rotations -> (3, 3)."""
+    from scipy.spatial.transform import Rotation
     return Rotation.from_matrix(R).mean(weights=weights).as_matrix()
 
 

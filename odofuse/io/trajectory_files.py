@@ -12,7 +12,6 @@ import re
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from odofuse.core.types import Trajectory
 from odofuse.errors import DataFormatError, OdofuseError
@@ -117,6 +116,8 @@ def read_tum(path: Path, world: str = "world", body: str = "body") -> Trajectory
     Quaternions are normalised; a zero quaternion or non-increasing timestamps raise
     :class:`DataFormatError` with the line number.
     """
+    from scipy.spatial.transform import Rotation
+
     path = Path(path)
     mat, lines = _read_rows(path, 8, "TUM")
     q_xyzw = mat[:, 4:8]
@@ -135,6 +136,7 @@ def read_tum(path: Path, world: str = "world", body: str = "body") -> Trajectory
 
 def tum_text(traj: Trajectory) -> str:
     """``traj`` as TUM text ``t x y z qx qy qz qw`` (exact doubles), newline-terminated."""
+    from scipy.spatial.transform import Rotation
     q_xyzw = Rotation.from_matrix(traj.R_world_body).as_quat()
     mat = np.column_stack([traj.t_s, traj.p_world_m, q_xyzw])
     return "".join(" ".join(_fmt(v) for v in row) + "\n" for row in mat)

@@ -14,6 +14,12 @@ Editing ``odofuse/fusion/joint.py`` therefore changes the fusion step's key (and
 dependants' keys) but not the vo step's. Sources are parsed with :mod:`ast`, never
 executed. Like redun's task hashing and joblib.Memory's code check, a change to comments or
 formatting of a covered module counts as a change (safe, if conservative).
+
+Parsing every module takes about 0.3 s, once per process. The fingerprints are a function of
+the project's source files and the numeric libraries' versions only, which
+:func:`project_digest` hashes in a few milliseconds; the runner
+(:func:`odofuse.pipeline.runner.code_fingerprints`) keeps them in the cache under that
+digest, so a warm run or a sweep job whose code did not change parses nothing.
 """
 
 from __future__ import annotations
@@ -28,7 +34,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = ["NUMERIC_LIBRARIES", "library_versions", "module_closure", "module_fingerprint",
-           "step_code_fingerprint"]
+           "project_digest", "step_code_fingerprint"]
 
 NUMERIC_LIBRARIES = ("numpy", "scipy", "cv2", "filterpy", "gtsam", "numba")
 """Top-level import names whose versions enter a key when the step's code imports them
@@ -293,4 +299,28 @@ def step_code_fingerprint(fn: str) -> str:
     own = frozenset(closure | {module})
     for top, version in library_versions(own).items():
         h.update(f"{top}:{version}\0".encode())
+    return h.hexdigest()
+
+
+@functools.cache
+def project_digest() -> str:
+    """sha256 of everything the fingerprints here are computed from: every project source
+    file (its path in the package and its bytes) and the installed version of every numeric
+    library. Equal digests give equal fingerprints, so a process can take them from a store
+    instead of parsing the sources again (about 0.3 s; the runner keeps them in the cache).
+
+    Reads the files and hashes them; nothing is parsed (a few milliseconds).
+    """
+    h = hashlib.sha256()
+    for top in _PROJECT:
+        spec = importlib.util.find_spec(top)
+        if spec is None or not spec.submodule_search_locations:
+            h.update(f"{top}:absent\0".encode())
+            continue
+        base = Path(next(iter(spec.submodule_search_locations)))
+        for path in sorted(base.rglob("*.py")):
+            h.update(f"{top}/{path.relative_to(base).as_posix()}\0".encode())
+            h.update(hashlib.sha256(path.read_bytes()).digest())
+    for top in NUMERIC_LIBRARIES:
+        h.update(f"{top}:{_version(top)}\0".encode())
     return h.hexdigest()

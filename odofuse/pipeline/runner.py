@@ -14,11 +14,14 @@ from typing import Any
 
 from odofuse.errors import CacheError
 from odofuse.pipeline.cache import Cache, step_key
-from odofuse.pipeline.codehash import step_code_fingerprint
+from odofuse.pipeline.codehash import project_digest, step_code_fingerprint
 from odofuse.pipeline.dag import Dag, import_target
 from odofuse.pipeline.progress import NullBar
 
-__all__ = ["StepRecord", "StepContext", "run_dag", "select"]
+__all__ = ["StepRecord", "StepContext", "code_fingerprints", "run_dag", "select"]
+
+CODE_STEP = "codehash"
+"""The cache folder of the stored code fingerprints (:func:`code_fingerprints`)."""
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +54,29 @@ def select(cfg: Mapping[str, Any], dotted: str) -> Any:
     for part in dotted.split("."):
         node = node[part]
     return node
+
+
+def code_fingerprints(cache: Cache, fns: Iterable[str], store: bool = True) -> dict[str, str]:
+    """``{"module:function": step_code_fingerprint}`` of the step functions ``fns``.
+
+    Parsing the sources takes about 0.3 s a process. The result depends only on the
+    sources and the numeric libraries' versions (:func:`project_digest`), so it is kept in
+    the cache under a key made of that digest and the function names: a process whose code
+    is unchanged reads it back, and any edit or upgrade makes a new key. ``store``: False
+    to read only (``mode=report``).
+    """
+    names = sorted(set(fns))
+    key = step_key(CODE_STEP, 1, {"functions": names}, {}, "", project_digest())
+    hit = cache.load(CODE_STEP, key)
+    if hit is not None and isinstance(hit[0], dict) and sorted(hit[0]) == names:
+        return dict(hit[0])
+    prints = {fn: step_code_fingerprint(fn) for fn in names}
+    if store:
+        try:
+            cache.store(CODE_STEP, key, prints, meta={"project_digest": project_digest()})
+        except OSError as exc:  # a read-only cache still runs, parsing every time
+            log.debug("code fingerprints not stored in %s: %s", cache.root, exc)
+    return prints
 
 
 def _run_variant(dag: Dag, var: Any, cfg: Mapping[str, Any], sub: Mapping[str, Any],
@@ -110,9 +136,10 @@ def run_dag(
     active = dag.active(sensors, wanted)
     # one bar over the steps (every step shows while it runs; vo adds its own frame bar)
     bar = ctx.progress("odofuse", len(active), unit="step") if compute else NullBar()
+    codes = code_fingerprints(cache, (dag.steps[n].fn for n in active), store=compute)
     try:
         _run_steps(dag, cfg, cache, active, ctx, compute, on_call, bar, results, keys,
-                   records, fingerprint)
+                   records, fingerprint, codes)
     finally:
         bar.close()
     return results, records
@@ -121,7 +148,7 @@ def run_dag(
 def _run_steps(dag: Dag, cfg: Mapping[str, Any], cache: Cache, active: list[str],
                ctx: StepContext, compute: bool, on_call: Callable[[str], None] | None,
                bar: Any, results: dict[str, Any], keys: dict[str, str],
-               records: list[StepRecord], fingerprint: str) -> None:
+               records: list[StepRecord], fingerprint: str, codes: Mapping[str, str]) -> None:
     for name in active:
         bar.set_description_str(f"odofuse: {name}")
         spec = dag.steps[name]
@@ -132,7 +159,7 @@ def _run_steps(dag: Dag, cfg: Mapping[str, Any], cache: Cache, active: list[str]
             inputs[var.name], keys[var.name] = _run_variant(dag, var, cfg, sub, cache, ctx,
                                                             compute, on_call)
         t0 = time.perf_counter()
-        code = step_code_fingerprint(spec.fn)
+        code = codes[spec.fn]
         if not spec.cache:
             # cheap or lazy steps (the dataset reader, the on-demand depth source): run every
             # time; their key still chains into their dependants' keys

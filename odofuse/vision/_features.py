@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.spatial import cKDTree
 
 from odofuse.errors import ConfigError
 
@@ -348,6 +347,8 @@ def match_guided(uv_pred_px: np.ndarray, desc_a: np.ndarray, uv_b_px: np.ndarray
     -------
     (M, 2) int array of index pairs ``(i_a, i_b)``, one-to-one.
     """
+    from scipy.spatial import cKDTree
+
     empty = np.zeros((0, 2), dtype=int)
     finite = np.flatnonzero(np.all(np.isfinite(uv_pred_px), axis=1))
     if len(finite) == 0 or len(uv_b_px) == 0:

@@ -11,12 +11,14 @@ parameters: the Jacobian is sparse (each point touches only its own residuals), 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import least_squares
-from scipy.sparse import coo_matrix
 
 from odofuse.core.geometry import make_T, so3_exp, so3_log
+
+if TYPE_CHECKING:
+    from scipy.sparse import coo_matrix
 
 __all__ = ["StereoObs", "refine_stereo_ba", "triangulate_rectified"]
 
@@ -97,6 +99,8 @@ def refine_stereo_ba(T_curr_prev: np.ndarray, p_prev_m: np.ndarray, obs_prev: St
         r_curr = _project(p @ R.T + t, K, baseline_m) - y_curr
         return np.concatenate([r_prev[mask_prev], r_curr[mask_curr]])
 
+    from scipy.optimize import least_squares
+
     x0 = np.concatenate([np.zeros(6), np.asarray(p_prev_m, dtype=float).ravel()])
     sol = least_squares(residuals, x0, jac_sparsity=_sparsity(m, mask_prev, mask_curr),
                         loss="huber", f_scale=huber_px, max_nfev=max_nfev, x_scale="jac",
@@ -112,6 +116,8 @@ def refine_stereo_ba(T_curr_prev: np.ndarray, p_prev_m: np.ndarray, obs_prev: St
 
 def _sparsity(m: int, mask_prev: np.ndarray, mask_curr: np.ndarray) -> coo_matrix:
     """Jacobian structure: prev residuals depend on their point, curr ones also on the pose."""
+    from scipy.sparse import coo_matrix
+
     pt_prev = np.nonzero(mask_prev)[0]
     pt_curr = np.nonzero(mask_curr)[0]
     pts = np.concatenate([pt_prev, pt_curr])

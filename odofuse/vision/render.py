@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import scipy.fft
 
 __all__ = ["TexturePyramid", "Terrain", "BoxWorld", "make_pyramid", "fractal_texture",
            "render_view"]
@@ -144,6 +143,8 @@ def fractal_texture(size: int, rng: np.random.Generator, beta: float = 1.0,
                     min_period_px: float = 2.5) -> np.ndarray:
     """Periodic multi-scale noise: white noise shaped by ``|f|^-beta`` in the Fourier
     domain, no energy above ``1 / min_period_px``; zero mean, unit std, (size, size)."""
+    import scipy.fft
+
     white = rng.standard_normal((size, size), dtype=np.float32)
     f = scipy.fft.rfft2(white)
     fy = np.fft.fftfreq(size).astype(np.float32)[:, None]

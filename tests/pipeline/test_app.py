@@ -207,6 +207,19 @@ def test_multirun_sweep_writes_summary(tmp_path: Path) -> None:
     assert len(list(sweep.glob("*/metrics.json"))) == 3
 
 
+def test_the_launching_process_loads_no_scipy() -> None:
+    """What a sweep's parent process (and ``--cfg``) imports before it launches the jobs:
+    the app, the config schemas and the sweep callback, not scipy (0.3 s of start-up that
+    only a job needs; scipy is imported inside the functions that use it)."""
+    code = ("import sys; import odofuse.__main__, odofuse.pipeline.app, "
+            "odofuse.pipeline.callbacks; from odofuse.pipeline.config import register_configs; "
+            "register_configs(); "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True)
+    assert res.stdout.strip() == "[]", res.stdout[:500]
+
+
 def test_calibration_on_other_drives_records_no_leakage(shared_cache: Path,
                                                         tmp_path: Path) -> None:
     plain = compose_plain(shared_cache, ["calibration=other_sequences",

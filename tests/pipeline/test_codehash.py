@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 from odofuse.errors import CacheError
-from odofuse.pipeline.cache import canonical_json, step_key
+from odofuse.pipeline import runner
+from odofuse.pipeline.cache import Cache, canonical_json, step_key
 from odofuse.pipeline.codehash import library_versions, module_closure, step_code_fingerprint
 from odofuse.pipeline.dag import load_dag
 from tests.pipeline.conftest import TINY
@@ -38,6 +39,27 @@ def test_fingerprints_are_per_step_and_stable() -> None:
     assert len(set(prints.values())) == len(prints)  # every step's code differs
     step_code_fingerprint.cache_clear()
     assert prints == {n: step_code_fingerprint(s.fn) for n, s in dag.steps.items()}
+
+
+def test_code_fingerprints_are_stored_once_and_read_back(tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """A process with unchanged code reads the fingerprints instead of parsing the sources;
+    the stored ones are the computed ones (an edit changes the key: the test below)."""
+    fns = [s.fn for s in load_dag().steps.values()]
+    expected = {fn: step_code_fingerprint(fn) for fn in fns}
+    cache = Cache(tmp_path / "cache")
+    assert runner.code_fingerprints(cache, fns, store=False) == expected
+    assert not (tmp_path / "cache" / runner.CODE_STEP).exists()  # read-only: nothing stored
+    assert runner.code_fingerprints(cache, fns) == expected
+    assert len(list((tmp_path / "cache" / runner.CODE_STEP).glob("*/*/manifest.json"))) == 1
+
+    def parse_again(fn: str) -> str:
+        raise AssertionError(f"parsed {fn} again")
+
+    monkeypatch.setattr(runner, "step_code_fingerprint", parse_again)
+    assert runner.code_fingerprints(cache, reversed(fns)) == expected
+    with pytest.raises(AssertionError, match="parsed"):  # another set of functions, another key
+        runner.code_fingerprints(cache, fns[:2])
 
 
 def test_key_covers_code_and_refuses_unknown_objects() -> None:
