@@ -154,9 +154,15 @@ def test_raw_0020_path_length_matches_poses_06(kitti_root: Path) -> None:
 @pytest.mark.parametrize("drive", ["0001", "0005", "0009", "0022", "0036", "0101"])
 def test_raw_2011_09_26_drives(kitti_root: Path, drive: str) -> None:
     seq = load_kitti_raw(kitti_root / "raw", "2011_09_26", drive)
-    n = len(list((kitti_root / f"raw/2011_09_26/2011_09_26_drive_{drive}_sync/oxts/data")
-                 .glob("*.txt")))
-    assert len(seq) == n and seq.frames is None
+    drive_dir = kitti_root / f"raw/2011_09_26/2011_09_26_drive_{drive}_sync"
+    n = len(list((drive_dir / "oxts/data").glob("*.txt")))
+    assert len(seq) == n
+    n_images = len(list((drive_dir / "image_00/data").glob("*.png")))
+    if n_images:  # drive 0001 ships its first stereo frames with their OXTS records
+        assert seq.frames is not None and seq.has_cameras
+        assert len(seq.frames.left_paths) == len(seq.frames.right_paths) == n_images == n
+    else:
+        assert seq.frames is None
     assert seq.calib.image_size_px == (1242, 375)
     v = np.linalg.norm(seq.oxts.v_enu_mps, axis=1)
     dist = np.linalg.norm(np.diff(seq.gps.p_enu_m, axis=0), axis=1).sum()
