@@ -1,4 +1,4 @@
-"""IMU+GPS against GPS alone on every KITTI raw drive with OXTS under a root (issue 11 item 5).
+"""IMU+GPS against GPS alone on every KITTI raw drive with OXTS under a root.
 
 For each ``<root>/<date>/<date>_drive_<drive>_sync/oxts`` it runs the library pipeline
 in-process (``sensors=imu_gps gps.sigma_m=1.5 seed=0``, default estimator ``fusion=joint``,
@@ -35,6 +35,7 @@ CLI, with the per-drive summary ``drives.md``:
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 import time
@@ -119,8 +120,15 @@ def run_drive(root: Path, date: str, drive: str, cache_dir: Path, out_dir: Path,
             "imu_m": models.get("imu", {}).get("ate_rmse_2d_m", float("nan")),
             "pos_acc_m": worst_pos_accuracy_m(root, date, drive),
             "rejected": models["imu_gps"].get("gps_rejected", float("nan")),
+            "coverage_causal": _num(models.get("imu_gps.causal", {}).get("pos_3sigma_coverage")),
+            "nees_causal": _num(models.get("imu_gps.causal", {}).get("nees_pos_mean")),
             "loglik": float(arts["fusion"]["imu_gps"].info.get("gps_loglik", float("nan"))),
             "seconds": time.perf_counter() - t0}
+
+
+def _num(x: float | None) -> float:
+    """A metrics.json figure, NaN where it is null."""
+    return float("nan") if x is None else float(x)
 
 
 def summarise(rows: list[dict], limit: float = 0.5) -> dict:
@@ -128,6 +136,9 @@ def summarise(rows: list[dict], limit: float = 0.5) -> dict:
     ratio = np.array([r["ratio"] for r in rows])
     fused = np.array([r["imu_gps_m"] for r in rows])
     worst = int(np.argmax(ratio))
+    cov = np.array([r.get("coverage_causal", np.nan) for r in rows])
+    n_rec = np.array([r["records"] for r in rows], float)
+    has = np.isfinite(cov)
     return {"n": len(rows), "median_imu_gps_m": float(np.median(fused)),
             "median_gps_m": float(np.median([r["gps_m"] for r in rows])),
             "median_ratio": float(np.median(ratio)),
@@ -135,6 +146,10 @@ def summarise(rows: list[dict], limit: float = 0.5) -> dict:
             "median_vs_ideal": float(np.median([r["imu_gps_m"] / r["ideal_m"] for r in rows])),
             "worst_ratio": float(ratio[worst]),
             "worst_drive": rows[worst]["drive"], "over_limit": int(np.sum(ratio > limit)),
+            "coverage_causal_pooled": float(np.sum(cov[has] * n_rec[has]) / np.sum(n_rec[has]))
+            if has.any() else float("nan"),
+            "coverage_causal_in_band": int(np.sum((cov >= 0.95) & (cov <= 0.999))),
+            "coverage_causal_below": int(np.sum(cov < 0.95)),
             "limit": limit, "loglik": float(sum(r.get("loglik", float("nan")) for r in rows))}
 
 
@@ -152,6 +167,10 @@ def print_table(rows: list[dict], agg: dict) -> None:
           f"{agg['median_ideal_m']:.3f} | {agg['median_vs_ideal']:.2f} |")
     print(f"| **worst ratio** | {agg['worst_drive']} | | | {agg['worst_ratio']:.3f} | | | | | |")
     print(f"| **drives with ratio > {agg['limit']}** | {agg['over_limit']} | | | | | | | | |")
+    print(f"\nCausal IMU+GPS 3-sigma coverage (NEES <= 9), weighted by records over the "
+          f"drives: {agg['coverage_causal_pooled']:.3f}; per drive: "
+          f"{agg['coverage_causal_in_band']} in [0.95, 0.999], "
+          f"{agg['coverage_causal_below']} below, the rest above")
     print(f"\nGPS innovation log-likelihood of the IMU+GPS filter, summed over the drives: "
           f"{agg['loglik']:.1f} (no ground truth in it: compare settings by it)")
 
@@ -163,6 +182,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cache-dir", type=Path, default=None)
     ap.add_argument("--only", default="", help="substring a drive's date_drive must contain")
     ap.add_argument("--extra", action="append", default=[], help="Hydra override, repeatable")
+    ap.add_argument("--json", type=Path, default=None,
+                    help="also write the aggregate figures there (benchmarks/headline.py)")
     args = ap.parse_args(argv)
     from joblib import Parallel, delayed
 
@@ -179,6 +200,8 @@ def main(argv: list[str] | None = None) -> int:
     rows.sort(key=lambda r: r["drive"])
     agg = summarise(rows)
     print_table(rows, agg)
+    if args.json is not None:
+        args.json.write_text(json.dumps(agg, indent=1) + "\n")
     print(f"\n{len(rows)} drives in {time.perf_counter() - t0:.1f} s "
           f"({args.jobs} jobs); overrides: {' '.join(args.extra) or 'none'}")
     return 0

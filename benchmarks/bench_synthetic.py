@@ -37,7 +37,7 @@ def main() -> None:
         _long(args.frames, args.seed)
         return
     params = dataclasses.replace(SyntheticParams(), n_frames=args.frames)
-    padded = keep_heap_pad()  # as in the pipeline (odofuse._malloc)
+    padded = keep_heap_pad()  # as the CLI does for its processes (odofuse._malloc)
     with tempfile.TemporaryDirectory() as tmp:
         w0, c0 = time.perf_counter(), time.process_time()
         generate_drive(Path(tmp), params, np.random.default_rng(args.seed))

@@ -72,7 +72,7 @@ YARDSTICK = "thesis recipe"
 DEFAULT = "klt_f2f (frame-to-frame KLT)"
 """The pipeline's default (``vo=klt_f2f depth=ncc_sub`` in ``conf/config.yaml``)."""
 SIFT = "sift (SIFT+SGBM)"
-"""The thesis-faithful SIFT+SGBM (``vo=sift``, the default until 2026-12-21): beside the
+"""The thesis-faithful SIFT+SGBM (``vo=sift``): beside the
 default in the per-stage breakdown, and a reference of the three-cornered hat."""
 
 
@@ -256,7 +256,7 @@ def main() -> None:
                          "(repeatable), e.g. vo.klt_err_ratio=3,vo.lm_inlier_ratio=2")
     ap.add_argument("--no-stages", action="store_true")
     ap.add_argument("--no-heap-pad", action="store_true",
-                    help="leave glibc's heap trimming as it is (the pipeline keeps a pad: "
+                    help="leave glibc's heap trimming as it is (the CLI keeps a pad: "
                          "odofuse._malloc)")
     ap.add_argument("--hat", action="store_true",
                     help="ground-truth-free per-pair errors (three-cornered hat against "
@@ -277,7 +277,7 @@ def main() -> None:
     rows: dict[str, dict[str, dict[str, float]]] = {}
     cv2.setNumThreads(1)
     if not args.no_heap_pad:
-        keep_heap_pad()  # as every pipeline job does (app.set_threads)
+        keep_heap_pad()  # as the CLI does for its processes (odofuse._malloc)
     print(f"heap pad {'off' if args.no_heap_pad else 'on'}; "
           f"cv2.setNumThreads(1), best of {args.repeat}; RMSE without alignment, ATE after "
           "SE(3) alignment, t_err: KITTI devkit (NaN below 100 m)")

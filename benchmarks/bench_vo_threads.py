@@ -1,4 +1,4 @@
-"""SIFT+SGBM VO (the default until 2026-12-21) on 1 and 2 cores: seconds per frame, the
+"""SIFT+SGBM VO (``vo=sift``) on 1 and 2 cores: seconds per frame, the
 speed-up, and equal results.
 
 Usage: ``python benchmarks/bench_vo_threads.py [--data ../shared/data/kitti]
@@ -11,7 +11,7 @@ chains them. Three ways of running the same VO are timed in this one process, on
 
 - ``1 core``: ``cv2.setNumThreads(1)``, ``n_threads=1`` (a job of a 2-job sweep);
 - ``OpenCV 2``: ``cv2.setNumThreads(2)``, ``n_threads=1`` (a single run before threads);
-- ``frames 2``: ``n_threads=2`` (a single run now; OpenCV's own threads are 1 meanwhile).
+- ``frames 2``: ``n_threads=2`` (what a single run uses; OpenCV's own threads are 1 meanwhile).
 
 It prints wall seconds per frame (image reading included), the speed-ups over ``1 core``
 and over ``OpenCV 2``, and whether the relative poses equal the 1-core ones bit for bit.

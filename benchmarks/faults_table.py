@@ -1,145 +1,127 @@
-"""Robustness table: each fault preset x sensor set, against the same run without the fault.
+"""The fault table of an ``experiment=faults`` sweep: each fault against the clean run.
 
 Usage::
 
-    python benchmarks/faults_table.py --out /tmp/odo_b                 # synthetic + raw 0020
-    python benchmarks/faults_table.py --out /tmp/odo_b --only synthetic
-    python benchmarks/faults_table.py --out /tmp/odo_b --only raw0020
+    python -m odofuse experiment=faults hydra.sweep.dir=DIR       # the sweep (18 jobs)
+    python benchmarks/faults_table.py DIR                          # prints it, writes DIR/faults.md
 
-For every (drive, fault, sensor set, fused or single model) it prints the fault-window error
-(RMSE and max inside the window, RMSE over the 10 s after it), the same figures of the clean
-run (``faults=none``) over the same window, and the whole-run ATE RMSE of both. Runs go
-through the cached pipeline (``odofuse.pipeline.app.execute``) sharing ``<out>/cache``, so a
-rerun only reads the cache.
-
-Fault windows must fit the drive: the synthetic default drive is 30 s (3 s at rest), so the
-GPS outage is ``faults=gps_outage_synthetic`` ([8, 28] s, 20 s), the vision blackout
-[10, 15] s, the IMU bias step at 10 s (window: the 10 s after it); the shared raw
-drive 2011_09_30_drive_0020 (110 s) uses the presets as they are (outage [15, 35] s).
+The sweep (``conf/experiment/faults.yaml``) runs every fault preset, ``faults=none``
+included, for every sensor set; the jobs share one cache. For every (sensor set, fault,
+model, fault window; a single-sensor model once, under the first sensor set that has it)
+the table gives the error inside the window (RMSE, and the largest
+error in % of the distance driven in it) and over the 10 s after it, each beside the
+clean job's error over the same window, then the whole-run ATE RMSE of both and the rise,
+and the GPS fixes the gate rejected. The faulty job's figures are its ``metrics.json``; the
+clean job's window figures are computed from its written trajectories, with the rule the
+metrics step uses (:func:`odofuse.core.faults.window_errors`). A clean figure is shown only
+where that computation reproduces the faulty job's own ``metrics.json`` to 1e-6, so the two
+columns always measure the same thing.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
-import os
 from pathlib import Path
 from typing import Any
 
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
+import yaml
 
-from odofuse.__main__ import CONF_DIR
-from odofuse.core.faults import FaultParams
-from odofuse.core.faults import window_errors as _window_errors
+from odofuse.core.faults import FaultParams, window_errors
 from odofuse.core.metrics import associate_by_time
-from odofuse.pipeline.app import execute
-from odofuse.pipeline.config import register_configs
+from odofuse.core.types import Trajectory
+from odofuse.io.trajectory_files import read_tum
 from odofuse.pipeline.schema import to_params
 
-RAW = Path(os.environ.get("ODOFUSE_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared"
-                        / "data")) / "kitti" / "raw"
-
-DRIVES: dict[str, dict[str, Any]] = {
-    "synthetic": {
-        "base": [],
-        "sensors": ["vision_imu_gps", "imu_gps"],
-        "faults": {
-            "gps_outage": ["faults=gps_outage_synthetic"],
-            "gps_jumps": ["faults=gps_jumps"],
-            "vision_blackout": ["faults=vision_blackout"],
-            "imu_bias": ["faults=imu_bias"],
-            "imu_noise": ["faults=imu_noise"],
-        },
-    },
-    "raw0020": {
-        "base": ["dataset=kitti_raw", f"dataset.root={RAW}", "dataset.date=2011_09_30",
-                 "dataset.drive=0020"],
-        "sensors": ["imu_gps", "imu", "gps"],
-        "faults": {
-            "gps_outage": ["faults=gps_outage"],
-            "gps_jumps": ["faults=gps_jumps"],
-            "imu_bias": ["faults=imu_bias"],
-            "imu_noise": ["faults=imu_noise"],
-        },
-    },
-}
+HEADER = ("| sensors | fault | model | window | during RMSE m (clean) | during max % of distance "
+          "| after 10 s RMSE m (clean) | ATE RMSE m (clean) | rise % | GPS rejected |")
 
 
-def compose_plain(overrides: list[str]) -> dict[str, Any]:
-    register_configs()
-    with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR)):
-        cfg = compose("config", overrides=overrides)
-    return OmegaConf.to_container(cfg, resolve=True)
+def _job(job_dir: Path) -> dict[str, Any]:
+    cfg = yaml.safe_load((job_dir / "config.yaml").read_text())
+    return {"dir": job_dir, "sensors": cfg["sensors"]["name"],
+            "faults": to_params(FaultParams, cfg["faults"]),
+            "models": json.loads((job_dir / "metrics.json").read_text())["models"]}
 
 
-def run_metrics(overrides: list[str]) -> tuple[dict[str, Any], dict[str, Any]]:
-    plain = compose_plain(overrides)
-    results, _ = execute(plain, wanted=("metrics",))
-    return plain, results["metrics"]
+def _tracks(job_dir: Path) -> dict[str, Trajectory]:
+    return {p.name.removesuffix(".tum.txt"): read_tum(p)
+            for p in sorted((job_dir / "trajectories").glob("*.tum.txt"))}
 
 
-def _fmt(x: float | None) -> str:
-    return "-" if x is None or not math.isfinite(x) else f"{x:.2f}"
+def file_window_errors(job_dir: Path, faults: FaultParams) -> dict[str, dict[str, float]]:
+    """Per model, :func:`window_errors` of ``faults`` from a job's written trajectories."""
+    tracks = _tracks(job_dir)
+    gt = tracks.pop("ground_truth")
+    t0_s = min(float(t.t_s[0]) for t in (gt, *tracks.values()))
+    out = {}
+    for model, traj in tracks.items():
+        est, ref = associate_by_time(traj, gt, max_diff_s=0.02)
+        out[model] = window_errors(est, ref, faults, t0_s)
+    return out
 
 
-def window_figures(metrics: dict[str, Any], model: str, faults: FaultParams,
-                   t0_s: float) -> dict[str, float]:
-    est, ref = associate_by_time(metrics["trajectories"][model], metrics["ground_truth"],
-                                 max_diff_s=0.02)
-    return _window_errors(est, ref, faults, t0_s)
+def _fmt(x: Any) -> str:
+    return "-" if x is None or not math.isfinite(float(x)) else f"{float(x):.2f}"
 
 
-def table(drive: str, out: Path) -> list[str]:
-    spec = DRIVES[drive]
-    rows = ["| drive | fault | sensors | model | window | during RMSE m (clean) | during max m "
-            "(% of dist) | after 10 s RMSE m (clean) | ATE RMSE m fault (clean) | rise % "
-            "| GPS rejected |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
-    base = [f"paths.output_dir={out}", "runtime.progress=false", *spec["base"]]
-    for sensors in spec["sensors"]:
-        _, clean = run_metrics([*base, f"sensors={sensors}", "faults=none"])
-        for fault, over in spec["faults"].items():
-            plain, faulty = run_metrics([*base, f"sensors={sensors}", *over])
-            fp = to_params(FaultParams, plain["faults"])
-            t0 = float(faulty["trajectories"][next(iter(faulty["trajectories"]))].t_s[0])
-            for model, figs in faulty["models"].items():
-                ref = clean["models"][model]
-                cw = window_figures(clean, model, fp, t0)
-                # recomputed (not read from the cached metrics) so the table never shows
-                # figures of an older metrics version
-                figs = {**figs, **window_figures(faulty, model, fp, t0)}
-                windows = [(s, k, w) for s, ws in fp.windows().items() for k, w in enumerate(ws)]
-                a, b = figs.get("ate_rmse_m"), ref.get("ate_rmse_m")
-                rise = 100.0 * (a - b) / b if a is not None and b else float("nan")
-                for sensor, k, (lo, hi) in windows or [("-", 0, (math.nan, math.nan))]:
-                    n = f"fault_{sensor}{k}"
-                    during = figs.get(f"{n}_during_rmse_m")
-                    rows.append(
-                        f"| {drive} | {fault} | {sensors} | {model} | [{lo:g}, {hi:g}] s "
-                        f"| {_fmt(during)} ({_fmt(cw.get(f'{n}_during_rmse_m'))}) "
-                        f"| {_fmt(figs.get(f'{n}_during_max_m'))} "
-                        f"({_fmt(figs.get(f'{n}_during_max_pct'))} %) "
-                        f"| {_fmt(figs.get(f'{n}_after10s_rmse_m'))} "
-                        f"({_fmt(cw.get(f'{n}_after10s_rmse_m'))}) "
-                        f"| {_fmt(a)} ({_fmt(b)}) | {_fmt(rise)} "
-                        f"| {_fmt(figs.get('gps_rejected'))} |")
+def _count(x: Any) -> str:
+    return "-" if x is None or not math.isfinite(float(x)) else str(int(x))
+
+
+def _same(a: Any, b: Any) -> bool:
+    if a is None or b is None:
+        return False
+    a, b = float(a), float(b)
+    return (math.isnan(a) and math.isnan(b)) or abs(a - b) <= 1e-6
+
+
+def fault_rows(sweep_dir: Path) -> list[str]:
+    """The table's markdown lines for the jobs under ``sweep_dir``."""
+    jobs = [_job(p.parent) for p in sorted(sweep_dir.glob("*/metrics.json"))]
+    clean = {j["sensors"]: j for j in jobs if not j["faults"].active}
+    rows = [HEADER, "|---|---|---|---|---|---|---|---|---|---|"]
+    seen: set[tuple[str, str]] = set()
+    for job in sorted(jobs, key=lambda j: (j["sensors"], j["faults"].name)):
+        if not job["faults"].active:
+            continue
+        ref = clean.get(job["sensors"])
+        check = file_window_errors(job["dir"], job["faults"])
+        ref_win = file_window_errors(ref["dir"], job["faults"]) if ref else {}
+        windows = [(s, k, w) for s, ws in job["faults"].windows().items()
+                   for k, w in enumerate(ws)]
+        for model, figs in job["models"].items():
+            if (job["faults"].name, model) in seen:  # a model of an earlier sensor set
+                continue
+            seen.add((job["faults"].name, model))
+            a = figs.get("ate_rmse_m")
+            b = ref["models"].get(model, {}).get("ate_rmse_m") if ref else None
+            rise = 100.0 * (a - b) / b if a is not None and b else float("nan")
+            for sensor, k, (lo, hi) in windows or [("-", 0, (None, None))]:
+                n = f"fault_{sensor}{k}"
+                cells = []
+                for part in ("during_rmse_m", "after10s_rmse_m"):
+                    key = f"{n}_{part}"
+                    ok = _same(check.get(model, {}).get(key), figs.get(key))
+                    cw = ref_win.get(model, {}).get(key) if ok else None
+                    cells.append(f"{_fmt(figs.get(key))} ({_fmt(cw)})")
+                rows.append(
+                    f"| {job['sensors']} | {job['faults'].name} | {model} "
+                    f"| {'-' if lo is None else f'[{lo:g}, {hi:g}] s'} "
+                    f"| {cells[0]} | {_fmt(figs.get(f'{n}_during_max_pct'))} | {cells[1]} "
+                    f"| {_fmt(a)} ({_fmt(b)}) | {_fmt(rise)} "
+                    f"| {_count(figs.get('gps_rejected'))} |")
     return rows
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=Path("/tmp/odo_b"),
-                    help="output folder (its cache/ is reused)")
-    ap.add_argument("--only", choices=sorted(DRIVES), action="append",
-                    help="drives to run (default all)")
+    ap.add_argument("sweep_dir", type=Path, help="the folder of an experiment=faults sweep")
     args = ap.parse_args()
-    for drive in args.only or list(DRIVES):
-        if drive == "raw0020" and not RAW.is_dir():
-            print(f"skipping raw0020: {RAW} is absent")
-            continue
-        print("\n".join(table(drive, args.out.resolve())))
-        print()
+    text = "\n".join(fault_rows(args.sweep_dir)) + "\n"
+    (args.sweep_dir / "faults.md").write_text(text)
+    print(text, end="")
 
 
 if __name__ == "__main__":

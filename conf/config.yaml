@@ -21,7 +21,7 @@ defaults:
   - _self_
 
 seed: 0
-mode: run
+mode: run  # run, report (report.run_dir), evaluate (eval.*) or cache (cache.*)
 
 hydra:
   job:

@@ -10,12 +10,15 @@ odofuse overrides, e.g.::
 
 The sweep folder gets the usual ``summary.*`` and the per-drive summary ``drives.csv`` /
 ``drives.md`` (one row per drive, then the median, the worst and the count worse than GPS
-alone; see :func:`odofuse.report.sweep_report.drive_table`).
+alone; see :func:`odofuse.report.sweep_report.drive_table`). A drive whose job fails on its
+input (a truncated OXTS record, say) does not stop the others: its row says why, and the
+command exits 2 once every drive has run.
 """
 
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 __all__ = ["main", "drive_overrides"]
 
@@ -57,7 +60,12 @@ def drive_overrides(args: list[str]) -> list[str]:
     else:
         key, drives = "dataset.sequence", list_odometry_sequences(root)
     if not drives:
-        raise ConfigError(f"dataset.root: no {name} drive under {root}")
+        from odofuse.io.listing import holds
+
+        layout = ("<date>/<date>_drive_<drive>_sync/oxts" if name == "kitti_raw" else
+                  "[dataset/]sequences/NN/image_0 and image_1")
+        raise ConfigError(f"dataset.root: no {name} drive under {root} (looked for {layout}); "
+                          f"{root} {holds(Path(root))}")
     return ["-m", *args, f"{key}={','.join(drives)}"]
 
 
@@ -70,11 +78,17 @@ def main(argv: list[str] | None = None) -> None:
         print(__doc__)
         return
     from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from odofuse.pipeline.job_status import hydra_error_line, one_line
 
     try:
         sweep = drive_overrides(args)
-    except (OdofuseError, HydraException) as exc:
-        print(f"odofuse-drives: error: {exc}", file=sys.stderr)
+    except OdofuseError as exc:
+        print(f"odofuse-drives: error: {one_line(exc)}", file=sys.stderr)
+        raise SystemExit(2) from exc
+    except (HydraException, OmegaConfBaseException) as exc:
+        print(f"odofuse-drives: error: {hydra_error_line(exc)}", file=sys.stderr)
         raise SystemExit(2) from exc
     from odofuse.__main__ import main as odofuse_main
 

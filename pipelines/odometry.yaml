@@ -93,5 +93,5 @@ steps:
   report:
     fn: odofuse.pipeline.steps:report_step
     inputs: [dataset, metrics, calibration]
-    config: [report, sensors, experiment]
+    config: [report, sensors, experiment, fusion.estimator]
     version: 2

@@ -1,4 +1,4 @@
-# A long, realistic synthetic drive (issue 13): ~2.2 km in 240 s at 10 Hz (2400 frames),
+# A long, realistic synthetic drive: ~2.2 km in 240 s at 10 Hz (2400 frames),
 # five legs of accelerate-cruise-brake-stop with two turns each, road grades up to 6 %
 # (a terrain of 250-800 m hills), 4 % superelevation in curves, an IMU of the OXTS RT3003
 # class (datasheet noise, bias random walk; dataset.synthetic.imu=tactical_mems or

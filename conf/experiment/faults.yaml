@@ -8,7 +8,8 @@
 #     'hydra.sweeper.params.faults=none,gps_outage,gps_jumps,imu_bias,imu_noise' \
 #     'hydra.sweeper.params.sensors=imu_gps,imu,gps'
 # Faults combine: faults=gps_outage faults.vision.blackout_s=[[5,8]] faults.imu.bias_step_t_s=10
-# benchmarks/faults_table.py prints the during/after-window table against the clean run.
+# The fault table of a finished sweep: python benchmarks/faults_table.py SWEEP_DIR (each fault
+# against the clean job, faults=none, of the same sensor set, during and after each window).
 experiment:
   name: faults
   description: fault injection x sensor sets

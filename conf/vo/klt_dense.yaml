@@ -3,7 +3,7 @@
 # median is dropped), P3P-RANSAC (2 px), LM refinement, then a second LM pass without the
 # inliers beyond 2x the median reprojection error. 10-18 Hz on one core; about half the
 # one-frame error of vo=sift on seven synthetic worlds, better on KITTI 06 and 0039, but a
-# pitch drift on dataset=synthetic_long (docs/vo_klt.md), so not the default.
+# pitch drift on dataset=synthetic_long (docs/decisions/0001-default-vo-klt-f2f.md), so not the default.
 defaults:
   - override /depth@_global_.depth: ncc_sub
 

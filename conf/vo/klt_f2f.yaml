@@ -4,7 +4,7 @@
 # forward-backward check; a track whose LK residual exceeds 3x the frame's median is
 # dropped), then P3P-RANSAC (2 px), LM refinement and a second LM pass without the inliers
 # beyond 2x the median reprojection error. 15-22 Hz on one core on KITTI; more accurate than
-# vo=sift on KITTI 06, drive 0039 and the synthetic drives (docs/vo_klt.md).
+# vo=sift on KITTI 06, drive 0039 and the synthetic drives (docs/decisions/0001-default-vo-klt-f2f.md).
 defaults:
   - klt_dense
   - _self_

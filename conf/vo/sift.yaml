@@ -1,4 +1,4 @@
-# SIFT VO (the thesis's detector; brings depth=sgbm; the default until 2026-12-21): SIFT, ratio
+# SIFT VO (the thesis's detector; brings depth=sgbm; pinned by experiment=thesis): SIFT, ratio
 # test with a mutual check, P3P inside RANSAC, then a Levenberg-Marquardt refinement of the
 # pose on all inliers (cv2.solvePnPRefineLM; vo.refine=stereo_ba for the two-frame stereo
 # bundle adjustment).

@@ -2,20 +2,24 @@
 
 Estimators work in the level frame (ENU axes, origin at the dataset's first fix, body = IMU);
 vision works in cam0. Results are reported in KITTI's convention, the pose of cam0 in the
-first cam0 frame, when the dataset has cameras.
+first cam0 frame, when the dataset has cameras. A :class:`GeoReference` maps a run's output
+frame back to WGS84 (latitude, longitude, altitude) for drives with GPS.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from odofuse.core.geodesy import oxts_to_T_level_imu
+from odofuse.core.geodesy import level_m_to_lla, oxts_to_T_level_imu
 from odofuse.core.geometry import inv_T
 from odofuse.core.types import GpsFixes, Trajectory
 from odofuse.errors import FusionError
 
 __all__ = ["level_truth", "level_to_cam0_first", "T_cam0first_level", "cam0_to_level",
-           "register_truths", "to_output_frame"]
+           "register_truths", "to_output_frame", "GeoReference", "geo_reference",
+           "world_to_lla"]
 
 
 def level_truth(gps_truth: GpsFixes, rpy_rad: np.ndarray) -> Trajectory:
@@ -100,6 +104,60 @@ def to_output_frame(traj: Trajectory, frame: str, T_cam0_imu: np.ndarray | None,
     """
     if frame == "level" or traj.world == "cam0_first":
         return traj
+    if T_cam0_imu is None:
+        raise FusionError("to_output_frame: a level track needs T_cam0_imu to go to cam0_first")
     if not absolute or T_c0f_level is None:
         T_c0f_level = T_cam0first_level(traj.T_world_body[0], T_cam0_imu)
     return level_to_cam0_first(traj, T_cam0_imu, T_c0f_level)
+
+
+@dataclass(frozen=True)
+class GeoReference:
+    """Where a run's output frame sits on the Earth.
+
+    Attributes
+    ----------
+    origin_lla_deg_deg_m : (3,) latitude, longitude (deg), altitude (m) of the level frame's
+        origin (the dataset's first fix: the level frame is the devkit's Mercator about it).
+    T_level_world : (4, 4) pose of the output frame in the level frame (the identity when
+        the output frame is the level frame; ``inv(T_cam0first_level)`` in cam0_first).
+    """
+
+    origin_lla_deg_deg_m: np.ndarray
+    T_level_world: np.ndarray
+
+
+def geo_reference(frame: str, T_c0f_level: np.ndarray | None,
+                  gps: GpsFixes | None) -> GeoReference | None:
+    """The :class:`GeoReference` of a run's output ``frame`` (see :func:`register_truths`).
+
+    None when the dataset has no GPS (no level frame on the Earth) or the output frame is
+    cam0_first without a registration to the level frame (``T_c0f_level`` None).
+
+    Raises
+    ------
+    FusionError : the first fix is not the level frame's origin (``gps.p_enu_m[0]`` != 0).
+    """
+    if gps is None or len(gps) == 0:
+        return None
+    if float(np.max(np.abs(gps.p_enu_m[0]))) > 1e-6:
+        raise FusionError(f"geo_reference: the first fix is not the level origin "
+                          f"(p_enu_m[0] = {gps.p_enu_m[0].tolist()} m)")
+    if frame == "level":
+        T = np.eye(4)
+    elif T_c0f_level is None:
+        return None
+    else:
+        T = inv_T(np.asarray(T_c0f_level, dtype=float))
+    return GeoReference(np.array(gps.lla_deg_deg_m[0], dtype=float), T)
+
+
+def world_to_lla(p_world_m: np.ndarray, geo: GeoReference) -> np.ndarray:
+    """(N, 3) positions of the output frame (m) -> (N, 3) latitude, longitude (deg), alt (m).
+
+    Exact inverse of the loaders' ``lla_to_level_m`` for a track already in the level frame
+    (a fix maps back to its own latitude and longitude).
+    """
+    p = np.atleast_2d(np.asarray(p_world_m, dtype=float))
+    T = geo.T_level_world
+    return level_m_to_lla(p @ T[:3, :3].T + T[:3, 3], geo.origin_lla_deg_deg_m)

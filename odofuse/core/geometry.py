@@ -8,6 +8,7 @@ Euler angles follow KITTI's OXTS: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "make_T",
@@ -88,7 +89,7 @@ def transform_points(T_a_b: np.ndarray, p_b: np.ndarray) -> np.ndarray:
     return p_b @ T_a_b[:3, :3].T + T_a_b[:3, 3]
 
 
-def rot_from_rpy(roll_rad: np.ndarray, pitch_rad: np.ndarray, yaw_rad: np.ndarray) -> np.ndarray:
+def rot_from_rpy(roll_rad: ArrayLike, pitch_rad: ArrayLike, yaw_rad: ArrayLike) -> np.ndarray:
     """Rotation matrices ``Rz(yaw) Ry(pitch) Rx(roll)``; inputs (N,) or scalars -> (N, 3, 3)."""
     from scipy.spatial.transform import Rotation
 
@@ -141,7 +142,7 @@ def circular_mean(
     return np.arctan2((w * np.sin(a)).sum(axis=axis), (w * np.cos(a)).sum(axis=axis))
 
 
-def rot_z(yaw_rad: np.ndarray) -> np.ndarray:
+def rot_z(yaw_rad: ArrayLike) -> np.ndarray:
     """Rotations about z by ``yaw_rad`` (N,) -> (N, 3, 3)."""
     y = np.atleast_1d(np.asarray(yaw_rad, dtype=float))
     c, s = np.cos(y), np.sin(y)

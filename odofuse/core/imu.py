@@ -743,11 +743,13 @@ def initial_state(
     if src == "gps" and (gps is None or len(gps) == 0):
         raise MissingDataError("imu.init_source=gps needs GPS fixes (none given)")
     if at_rest:
+        assert rest is not None  # at_rest says so
         f_level, how = imu.accel_mps2[rest[0]:rest[1]].mean(axis=0) - b_a, "rest interval"
     else:
         n = max(1, int(np.searchsorted(imu.t_s - imu.t_s[0], params.level_window_s, "right")))
         f_level, how = imu.accel_mps2[:n].mean(axis=0) - b_a, f"first {params.level_window_s} s"
         if src == "gps":
+            assert gps is not None  # checked above
             f_level, how = _motion_compensated(imu, gps, n, f_level, b_g, params), how + (
                 ", turn (centripetal) acceleration from GPS speed x gyro removed")
     if params.level:
@@ -757,6 +759,7 @@ def initial_state(
         R_lev, detail = np.eye(3), "roll/pitch: assumed zero (imu.level=false)"
     if src == "rest":
         return InitialState(np.zeros(3), np.zeros(3), R_lev, "rest", detail + "; p, v zero, yaw 0")
+    assert gps is not None  # src is "gps": checked above
     zero = InitialState(np.zeros(3), np.zeros(3), R_lev, "gps")
     R_rel, _, _ = _integrate(imu, zero, b_a, b_g, params)
     yaw0, yaw_sigma, how_yaw = gps_heading(imu, gps, R_rel, params)
@@ -794,6 +797,7 @@ def _ground_truth_state(
 def _rest_and_bias(
     imu: ImuSamples, params: ImuParams, gps: GpsFixes | None
 ) -> tuple[tuple[int, int] | None, np.ndarray, np.ndarray, str]:
+    rest: tuple[int, int] | None
     if params.rest_s is not None:
         rest = rest_interval_from_seconds(imu, params.rest_s)
         how = f"rest: first {params.rest_s} s (configured)"

@@ -262,7 +262,8 @@ def _pairs_by_path(p_m: np.ndarray, delta_m: float) -> tuple[np.ndarray, np.ndar
     return ids_a[:-1], ids_a[1:]
 
 
-def _pairs_by_path_all(p_m: np.ndarray, delta_m: float, tol_m: float):
+def _pairs_by_path_all(p_m: np.ndarray, delta_m: float, tol_m: float
+                       ) -> tuple[np.ndarray, np.ndarray]:
     """evo's ``filter_pairs_by_path`` with ``all_pairs=True``, vectorised."""
     dist = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p_m, axis=0), axis=1))])
     i_all, j_all = [], []
@@ -490,6 +491,7 @@ def common_frame_rms(
     for est, ref in pairs.values():
         _check_pair(est, ref)
         common = ref.t_s if common is None else np.intersect1d(common, ref.t_s)
+    assert common is not None  # pairs is not empty
     out = {}
     for model, (est, ref) in pairs.items():
         sel = np.isin(ref.t_s, common)

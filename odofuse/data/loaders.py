@@ -33,6 +33,8 @@ from odofuse.data.synthetic import (
 )
 from odofuse.errors import ConfigError, DataFormatError, MissingDataError
 from odofuse.io import kitti
+from odofuse.io.listing import found_in, holds
+from odofuse.io.locks import hold_shared
 from odofuse.vision.image_io import png_size_px, read_gray
 
 __all__ = [
@@ -108,7 +110,8 @@ def odometry_contents(root: Path, sequence: str, raw_root: Path | None) -> Datas
     missing: dict[str, str] = {}
     images = (seq_dir / "image_0").is_dir() and (seq_dir / "image_1").is_dir()
     if not images:
-        missing["images"] = f"no {seq_dir / 'image_0'} and {seq_dir / 'image_1'}"
+        missing["images"] = (f"no {seq_dir / 'image_0'} and {seq_dir / 'image_1'} "
+                             f"({seq_dir} {holds(seq_dir)})")
     poses = base / "poses" / f"{sequence}.txt"
     if not poses.is_file():
         missing["ground_truth"] = f"no {poses}"
@@ -134,10 +137,11 @@ def raw_contents(root: Path, date: str, drive: str) -> DatasetContents:
     images = (drive_dir / "image_00").is_dir() and (drive_dir / "image_01").is_dir()
     if not images:
         missing["images"] = f"no {drive_dir / 'image_00'} and {drive_dir / 'image_01'} " \
-                            "(an OXTS-only drive)"
+                            f"(an OXTS-only drive: {drive_dir} {holds(drive_dir)})"
     oxts = (drive_dir / "oxts").is_dir()
     if not oxts:
-        missing["imu_gps"] = missing["ground_truth"] = f"no {drive_dir / 'oxts'}"
+        missing["imu_gps"] = missing["ground_truth"] = \
+            f"no {drive_dir / 'oxts'} ({drive_dir} {holds(drive_dir)})"
     return DatasetContents(images, oxts, oxts, missing)
 
 
@@ -277,7 +281,8 @@ def load_kitti_odometry(root: Path, sequence: str, first: int = 0, last: int | N
     base = odometry_base(root)
     seq_dir = base / "sequences" / sequence
     if not seq_dir.is_dir():
-        raise DataFormatError("missing folder", seq_dir)
+        raise DataFormatError("missing folder; " + found_in(seq_dir.parent, keep=Path.is_dir),
+                              seq_dir)
     fp = _Fingerprint()
     left, right = _stereo_paths(seq_dir / "image_0", seq_dir / "image_1", 6)
     times = kitti.read_times(seq_dir / "times.txt")
@@ -351,7 +356,7 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
     date_dir = root / date
     drive_dir = date_dir / f"{date}_drive_{drive}_sync"
     if not drive_dir.is_dir():
-        raise DataFormatError("missing folder", drive_dir)
+        raise DataFormatError(f"missing folder; {date_dir} {holds(date_dir)}", drive_dir)
     fp = _Fingerprint()
     oxts_dir = drive_dir / "oxts"
     rec = kitti.read_oxts(oxts_dir)
@@ -454,7 +459,10 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
 
     The drive lives in ``cache_dir/synthetic/<synthetic_key>/`` in KITTI raw layout. It is
     written atomically: generated into a temporary folder beside the target, then renamed;
-    when another process created the target meanwhile, ours is discarded. It is read back
+    when another process created the target meanwhile, ours is discarded. While this
+    process runs it holds the drive's ``.lock-<key>`` shared (the images are read lazily;
+    the cache pruner skips a held drive) until :func:`odofuse.io.locks.release_held`. It is
+    read back
     with :func:`load_kitti_raw`, the reader of real data (frames ``first..last`` by
     ``step``). A drive with frame jitter holds its ground truth at the camera times
     (``poses_cam0.txt``): that replaces the OXTS poses (which are at the OXTS times).
@@ -463,6 +471,9 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
     """
     parent = Path(cache_dir) / "synthetic"
     target = parent / synthetic_key(params, seed, code)
+    # the images are read lazily, for as long as this process runs: the cache pruner
+    # (odofuse mode=cache) leaves a drive alone while its lock is held
+    hold_shared(parent / f".lock-{target.name}")
     if not target.is_dir():
         parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name[:12]}.", dir=parent))
@@ -485,11 +496,21 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
             if bar is not None:
                 bar.close()
             shutil.rmtree(tmp, ignore_errors=True)
+    _touch(target)
     seq = load_kitti_raw(target, params.date, params.drive, first, last, step)
     drive_dir = target / params.date / f"{params.date}_drive_{params.drive}_sync"
     idx = first + step * np.arange(len(seq.t_s))  # the selection load_kitti_raw checked
     seq = _camera_time_truth(seq, drive_dir / CAMERA_POSES_FILE, idx)
     return dataclasses.replace(seq, name=f"synthetic/seed{seed}", source=f"{target}")
+
+
+def _touch(folder: Path) -> None:
+    """Mark ``folder`` as used now (its mtime: the cache pruner removes the least recently
+    used first); a read-only cache is left as it is."""
+    try:
+        os.utime(folder)
+    except OSError:
+        pass
 
 
 def _camera_time_truth(seq: Sequence, path: Path, idx: np.ndarray) -> Sequence:

@@ -13,18 +13,22 @@ from pathlib import Path
 from typing import Any
 
 from odofuse.data.loaders import (
+    ODOMETRY_TO_RAW,
     DatasetContents,
     load_kitti_odometry,
     load_kitti_raw,
     load_synthetic,
+    odometry_base,
     odometry_contents,
     raw_contents,
 )
 from odofuse.data.sequence import Sequence
 from odofuse.data.synthetic import SyntheticParams
 from odofuse.errors import ConfigError, DataFormatError, MissingDataError, OdofuseError
+from odofuse.io.listing import found_in, holds, nearest_listing
 
-__all__ = ["open_dataset", "dataset_contents", "raw_date", "raw_drive"]
+__all__ = ["open_dataset", "dataset_contents", "normalize_dataset", "odometry_sequence",
+           "raw_date", "raw_drive", "check_location"]
 
 
 def open_dataset(ds: Mapping[str, Any], cache_dir: Path,
@@ -47,12 +51,14 @@ def open_dataset(ds: Mapping[str, Any], cache_dir: Path,
                              n_jobs=n_jobs, first=ds["first"], last=ds["last"],
                              step=ds["step"], progress=progress)
         return _check_nonempty(seq)
+    check_location(ds)
     root = Path(ds["root"])
     if name == "kitti_odometry":
         raw = Path(ds["raw_root"]) if ds["raw_root"] else None
-        seq_dir = root / "sequences" / str(ds["sequence"])
+        seq = odometry_sequence(ds["sequence"])
+        seq_dir = odometry_base(root) / "sequences" / seq
         return _check_nonempty(_reading(seq_dir, lambda: load_kitti_odometry(
-            root, str(ds["sequence"]), ds["first"], ds["last"], ds["step"], raw_root=raw)))
+            root, seq, ds["first"], ds["last"], ds["step"], raw_root=raw)))
     date, drive = raw_drive(ds)
     return _check_nonempty(_reading(root / date, lambda: load_kitti_raw(
         root, date, drive, ds["first"], ds["last"], ds["step"])))
@@ -66,8 +72,13 @@ def _check_keys(ds: Mapping[str, Any]) -> str:
     if name not in ("kitti_odometry", "kitti_raw"):
         raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, "
                           "kitti_odometry or kitti_raw")
-    if not ds["root"]:
-        raise ConfigError(f"dataset.root: dataset {name} needs the folder of the data")
+    if not ds["root"] or not str(ds["root"]).strip():
+        layout = ("the one holding dataset/sequences/NN" if name == "kitti_odometry" else
+                  "the one holding <date>/<date>_drive_<drive>_sync")
+        state = "unset" if ds["root"] is None else "empty"
+        raise ConfigError(f"dataset.root: {state}; dataset={name} needs the folder of the data "
+                          f"({layout}), e.g. dataset.root=/data/kitti/"
+                          f"{'odometry' if name == 'kitti_odometry' else 'raw'}")
     if name == "kitti_odometry" and not ds["sequence"]:
         raise ConfigError("dataset.sequence: required for kitti_odometry (e.g. '06')")
     if name == "kitti_raw":
@@ -86,13 +97,103 @@ def dataset_contents(ds: Mapping[str, Any]) -> DatasetContents:
     name = _check_keys(ds)
     if name == "synthetic":
         return DatasetContents(True, True, True)
+    check_location(ds)
     root = Path(ds["root"])
-    if not root.is_dir():
-        raise ConfigError(f"dataset.root: {root} is not a folder")
     if name == "kitti_odometry":
         raw = Path(ds["raw_root"]) if ds["raw_root"] else None
-        return odometry_contents(root, str(ds["sequence"]), raw)
+        return odometry_contents(root, odometry_sequence(ds["sequence"]), raw)
     return raw_contents(root, *raw_drive(ds))
+
+
+def normalize_dataset(ds: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of ``ds`` with its drive names in the form the folders use (what a run's
+    ``config.yaml`` records): ``dataset.sequence=6`` is ``"06"`` (:func:`odometry_sequence`),
+    ``dataset.drive=20`` is ``"0020"`` and an 8-digit ``dataset.date`` is ``YYYY_MM_DD``
+    (:func:`raw_date`). The readers accept either form."""
+    out = dict(ds)
+    if out.get("name") == "kitti_odometry" and out.get("sequence") is not None:
+        out["sequence"] = odometry_sequence(out["sequence"])
+    if out.get("name") == "kitti_raw":
+        drive = str(out["drive"]) if out.get("drive") is not None else None
+        if drive is not None:
+            date, sep, number = drive.rpartition("/")
+            number = number.zfill(4) if number.isdigit() else number
+            out["drive"] = f"{raw_date(date)}{sep}{number}" if sep else number
+        if out.get("date") is not None:
+            out["date"] = raw_date(out["date"])
+    return out
+
+
+def odometry_sequence(value: Any) -> str:
+    """A KITTI odometry sequence name: ``6``, ``"6"`` and ``"06"`` are ``"06"``."""
+    text = str(value).strip()
+    return text.zfill(2) if text.isdigit() else text
+
+
+def check_location(ds: Mapping[str, Any]) -> None:
+    """Fail when the folders a KITTI dataset config names are not there, saying what is.
+
+    Raises
+    ------
+    ConfigError
+        Naming the key that is wrong and listing what its parent folder holds
+        (``dataset.sequence: sequence 07 not found under ROOT/sequences; found: 06``).
+    """
+    root = Path(str(ds["root"]))
+    if not root.is_dir():
+        what = "is a file, not a folder" if root.exists() else "does not exist"
+        near = nearest_listing(root)
+        raise ConfigError(f"dataset.root: {root} {what}" + (f" ({near})" if near else ""))
+    if ds["name"] == "kitti_odometry":
+        base = odometry_base(root)
+        sequences = base / "sequences"
+        if not sequences.is_dir():
+            raise ConfigError(f"dataset.root: no KITTI odometry sequences under {root} (looked "
+                              f"for {root / 'dataset' / 'sequences'} and {root / 'sequences'}); "
+                              f"{root} {holds(root)}")
+        seq = odometry_sequence(ds["sequence"])
+        if not (sequences / seq).is_dir():
+            raise ConfigError(f"dataset.sequence: sequence {seq} not found under {sequences}; "
+                              + found_in(sequences, keep=Path.is_dir))
+        if ds.get("raw_root"):
+            _check_raw_root(Path(str(ds["raw_root"])), seq)
+        return
+    if ds["name"] != "kitti_raw":
+        return
+    date, drive = raw_drive(ds)
+    date_dir = root / date
+    if not any(root.glob("*/*_drive_*_sync")):
+        raise ConfigError(f"dataset.root: no KITTI raw drives under {root} (looked for "
+                          f"{root}/<date>/<date>_drive_<drive>_sync); {root} {holds(root)}")
+    if not date_dir.is_dir():
+        dates = found_in(root, keep=lambda p: p.is_dir() and any(p.glob("*_drive_*_sync")))
+        raise ConfigError(f"dataset.date: no date folder {date} under {root}; {dates}")
+    if not (date_dir / f"{date}_drive_{drive}_sync").is_dir():
+        prefix = f"{date}_drive_"
+        drives = found_in(date_dir, keep=lambda p: p.is_dir() and p.name.startswith(prefix)
+                          and p.name.endswith("_sync"),
+                          name=lambda p: p.name[len(prefix):-len("_sync")], limit=20)
+        raise ConfigError(f"dataset.drive: drive {drive} ({date}_drive_{drive}_sync) not "
+                          f"found under {date_dir}; {drives}")
+
+
+def _check_raw_root(raw_root: Path, sequence: str) -> None:
+    """``dataset.raw_root`` holds the OXTS of the raw drive ``sequence`` was cut from (a
+    sequence without one, 03 or a test sequence, is not checked here)."""
+    if not raw_root.is_dir():
+        near = nearest_listing(raw_root)
+        raise ConfigError(f"dataset.raw_root: {raw_root} does not exist"
+                          + (f" ({near})" if near else ""))
+    r = ODOMETRY_TO_RAW.get(sequence)
+    if r is None:
+        return
+    date_dir = raw_root / r.date
+    oxts = date_dir / f"{r.date}_drive_{r.drive}_sync" / "oxts"
+    if not oxts.is_dir():
+        where = date_dir if date_dir.is_dir() else raw_root
+        raise ConfigError(f"dataset.raw_root: sequence {sequence} is raw drive "
+                          f"{r.date}_drive_{r.drive}, but {oxts} is not there; "
+                          f"{where} {holds(where)}")
 
 
 def raw_date(value: Any) -> str:
@@ -111,16 +212,17 @@ def raw_drive(ds: Mapping[str, Any]) -> tuple[str, str]:
     """``(date, drive)`` of a ``kitti_raw`` dataset config.
 
     ``dataset.drive`` is a drive number (``0020``, with ``dataset.date``) or
-    ``DATE/DRIVE`` (``2011_09_28/0016``), the form a sweep over every drive uses.
+    ``DATE/DRIVE`` (``2011_09_28/0016``), the form a sweep over every drive uses; a
+    number is four digits (``20`` is ``0020``).
     """
-    drive = str(ds["drive"] or "")
+    drive = str(ds["drive"] or "").strip()
     date = ds["date"]
     if "/" in drive:
         date, _, drive = drive.rpartition("/")
     if not date or not drive:
         raise ConfigError("dataset.date and dataset.drive: required for kitti_raw "
                           "(or dataset.drive=DATE/DRIVE)")
-    return raw_date(date), drive
+    return raw_date(date), drive.zfill(4) if drive.isdigit() else drive
 
 
 def _reading(where: Path, read: Any) -> Sequence:

@@ -61,7 +61,6 @@ from pathlib import Path
 
 import numpy as np
 
-from odofuse._malloc import keep_heap_pad
 from odofuse.core.geodesy import level_m_to_lla
 from odofuse.core.geometry import inv_T, make_T, rot_from_rpy, so3_exp, wrap_angle
 from odofuse.core.noise import IMU_GRADES, imu_errors, imu_grade
@@ -516,7 +515,6 @@ def _write_frames(scene: SyntheticScene, frames: np.ndarray, rngs: list[np.rando
                   dirs: list[Path]) -> int:
     """Render, add sensor noise to and write the stereo PNGs of ``frames`` (a worker's
     share); ``rngs[i]`` is the noise stream of frame ``frames[i]``."""
-    keep_heap_pad()  # a render worker is a process of its own
     std = scene.params.image_noise_std
     for k, rng in zip(frames, rngs):
         k = int(k)

@@ -14,19 +14,24 @@ back-ends function by function.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
 import numba
 import numpy as np
+
+_F = TypeVar("_F", bound=Callable[..., Any])
 
 __all__ = ["predict_into", "log_likelihood_into", "systematic_into", "systematic_gather"]
 
 
-def _jit(fn):
+def _jit(fn: _F) -> _F:
     """Compile lazily, caching the machine code beside the module (or in numba's user-wide
     cache folder); without any writable cache folder, compile once per process instead."""
     try:
-        return numba.njit(cache=True, nogil=True)(fn)
+        return cast(_F, numba.njit(cache=True, nogil=True)(fn))
     except RuntimeError:  # numba: "cannot cache function ...: no locator available"
-        return numba.njit(nogil=True)(fn)
+        return cast(_F, numba.njit(nogil=True)(fn))
 
 
 @_jit

@@ -28,8 +28,9 @@ Choices the thesis leaves open, made here and configurable:
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -88,7 +89,7 @@ class Stage:
         return frozenset({self.update} | ({self.predict} - {"fused"}))
 
 
-def _stages(value: object, key: str) -> tuple[Stage, ...]:
+def _stages(value: Iterable[object] | None, key: str) -> tuple[Stage, ...]:
     out = []
     for s in value or ():
         if isinstance(s, Stage):
@@ -195,13 +196,16 @@ def _combined(a: float, b: float) -> float:
 
 def _position_stage(z_pred: np.ndarray, z_upd: np.ndarray, s_pred: float, s_upd: float,
                     spread0: float, stage: Stage, p0: np.ndarray, params: CascadeParams,
-                    rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
-    """One position stage over all frames -> (N, 3) means, (N,) spreads, resample count."""
+                    rng: np.random.Generator
+                    ) -> tuple[np.ndarray, np.ndarray, int, np.ndarray | None]:
+    """One position stage over all frames -> (N, 3) means, (N,) spreads, resample count,
+    (N, 3, 3) weighted covariances of the cloud (m^2)."""
     n_p = int(stage.particles)
     parts = p0 + rng.standard_normal((n_p, 3)) * spread0 if spread0 > 0 else np.tile(p0, (n_p, 1))
     w = np.full(n_p, 1.0 / n_p)
     d_pred = np.diff(z_pred, axis=0)
     out, spread = np.empty((len(z_pred), 3)), np.empty(len(z_pred))
+    cov = np.empty((len(z_pred), 3, 3))
     n_res = 0
     for k in range(len(z_pred)):
         if k > 0:
@@ -214,13 +218,17 @@ def _position_stage(z_pred: np.ndarray, z_upd: np.ndarray, s_pred: float, s_upd:
             n_res += int(done)
         out[k] = pf.estimate_mean(parts, w)
         spread[k] = pf.position_spread(parts, w)
-    return out, spread, n_res
+        d = parts - out[k]
+        cov[k] = (d * w[:, None]).T @ d
+    return out, spread, n_res, cov
 
 
 def _orientation_stage(R_pred: np.ndarray, R_upd: np.ndarray, s_pred: float, s_upd: float,
                        spread0: float, stage: Stage, R0: np.ndarray, params: CascadeParams,
-                       rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, int]:
-    """One orientation stage: particles on SO(3), body-frame noise, SO(3) mean."""
+                       rng: np.random.Generator
+                       ) -> tuple[np.ndarray, np.ndarray, int, np.ndarray | None]:
+    """One orientation stage: particles on SO(3), body-frame noise, SO(3) mean (no
+    covariance: the fourth value is None)."""
     from scipy.spatial.transform import Rotation
 
     n_p = int(stage.particles)
@@ -248,13 +256,13 @@ def _orientation_stage(R_pred: np.ndarray, R_upd: np.ndarray, s_pred: float, s_u
         mean = parts.mean(weights=w)
         out[k] = mean.as_matrix()
         spread[k] = float(np.sqrt(w @ np.sum((mean.inv() * parts).as_rotvec() ** 2, axis=1)))
-    return out, spread, n_res
+    return out, spread, n_res, None
 
 
 def _run_stages(
     stages: tuple[Stage, ...], tracks: dict[str, np.ndarray], sensors: frozenset[str],
     inputs: FusionInputs, params: CascadeParams, angular: bool, rng: np.random.Generator,
-    info: dict,
+    info: dict[str, Any],
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """Run the kept stages in order; returns the last output track and its spread."""
     # current_sigma: the process noise a later "fused" stage predicts with
@@ -280,17 +288,18 @@ def _run_stages(
         else:
             z_pred, s_pred = tracks[stage.predict], _sigma(inputs, stage.predict, angular)
         s_pred = s_pred if stage.predict_sigma is None else stage.predict_sigma
+        assert s_pred is not None  # current_sigma is set with current
         s_upd = (_sigma(inputs, stage.update, angular) if stage.update_sigma is None
                  else stage.update_sigma)
         spread0 = s_pred if stage.init_spread is None else stage.init_spread
         run = _orientation_stage if angular else _position_stage
-        current, spread, n_res = run(z_pred, tracks[stage.update], s_pred, s_upd, spread0,
-                                     stage, x0, params, rng)
+        current, spread, n_res, cov = run(z_pred, tracks[stage.update], s_pred, s_upd,
+                                          spread0, stage, x0, params, rng)
         current_sigma = _combined(s_pred, s_upd) if params.fused_sigma == "combined" else s_pred
         info[f"{kind}_stage_outputs"].append(
             {"stage": stage.label, "particles": int(stage.particles), "track": current,
              "spread": spread, "n_resampled": n_res, "predict_sigma": s_pred,
-             "update_sigma": s_upd})
+             "update_sigma": s_upd, "cov_m2": cov})
     return current, spread
 
 
@@ -311,9 +320,11 @@ def run_cascade(
     -------
     FusionResult: position from the last position stage, orientation from the last
     orientation stage (falling back to the IMU track, the VO track, or the initial attitude);
-    ``spread_m`` is the final position cloud's spread. ``info`` holds each stage's output
-    (``position_stage_outputs[i]["track"]``: (N, 3); orientation: (N, 3, 3)), the dropped
-    stages and where the position and orientation came from.
+    ``spread_m`` is the final position cloud's spread, ``pos_cov_m2`` its weighted
+    covariance (None where no position stage ran; no attitude covariance, so no lever-arm
+    term: the orientation particles are not paired with the position ones). ``info`` holds
+    each stage's output (``position_stage_outputs[i]["track"]``: (N, 3); orientation: (N, 3,
+    3)), the dropped stages and where the position and orientation came from.
     """
     if rng is None:
         raise FusionError("run_cascade: a numpy.random.Generator is required (rng)")
@@ -324,7 +335,7 @@ def run_cascade(
         raise FusionError(f"run_cascade: sensors {sorted(missing)} requested but absent")
     t0 = time.perf_counter()
     tr = _tracks(inputs, sensors)
-    info: dict = {"estimator": "cascade", "sensors": sorted(sensors), "smoothed": False,
+    info: dict[str, Any] = {"estimator": "cascade", "sensors": sorted(sensors), "smoothed": False,
                   "dropped_stages": [],
                   "position_stage_outputs": [], "orientation_stage_outputs": [],
                   "vo_pairs_replaced": tr.vo_replaced}
@@ -341,6 +352,10 @@ def run_cascade(
             if "gps" not in tr.p:
                 raise FusionError("run_cascade: no sensor to estimate a position from")
             p, info["position_source"] = _gps_filled(tr.p["gps"], inputs.t_s), "gps"
+    # the weighted covariance of the last position stage's cloud; none where no stage ran
+    # (the position is then one sensor's track, which states no covariance)
+    cov = (info["position_stage_outputs"][-1]["cov_m2"] if info["position_source"] == "cascade"
+           else None)
     if spread is None:
         spread = np.zeros(inputs.n)
     R, _ = _run_stages(params.orientation_stages, tr.R, sensors, inputs, params, True, rng, info)
@@ -352,4 +367,4 @@ def run_cascade(
         info["orientation_source"] = src or "initial attitude (constant)"
     info["seconds"] = time.perf_counter() - t0
     traj = Trajectory(inputs.t_s, make_T(R, p), world="level", body="imu")
-    return FusionResult(traj, spread, n_gps_rejected=0, info=info)
+    return FusionResult(traj, spread, n_gps_rejected=0, info=info, pos_cov_m2=cov)

@@ -8,14 +8,14 @@ previous pose), by GPS positions behind a chi-square innovation gate with gate r
 by non-holonomic constraints and by zero-velocity updates, and smoothed by a
 Rauch-Tung-Striebel pass (:func:`odofuse.fusion.smoother.rts_smoother`; the forward,
 causal track stays in ``info["T_level_imu_filtered"]``). ``docs/joint_filter.md`` gives
-the design reasons and the tuning history with the commands that measure it.
+the design reasons, ``docs/decisions/`` the measured choices behind the defaults.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -24,6 +24,10 @@ from odofuse.core.noise import chi2_quantile
 from odofuse.core.timing import associate
 from odofuse.core.types import Trajectory
 from odofuse.errors import FusionError
+from odofuse.fusion.cross_covariance import (
+    filtered_cross_covariance,
+    smoothed_cross_covariance,
+)
 from odofuse.fusion.eskf import ATT, POS, VEL, EskfState, boxminus, boxplus
 from odofuse.fusion.inputs import (
     FusionInputs,
@@ -34,6 +38,9 @@ from odofuse.fusion.inputs import (
 )
 from odofuse.fusion.smoother import rts_smoother
 
+_POS_ATT = np.ix_(*2 * (np.r_[POS.start:POS.stop, ATT.start:ATT.stop],))
+"""Index of the (6, 6) ``[position, attitude]`` block of the error covariance."""
+
 __all__ = ["JointParams", "JointFilter", "JointEpoch", "filter_for", "run_joint"]
 
 
@@ -41,99 +48,57 @@ __all__ = ["JointParams", "JointFilter", "JointEpoch", "filter_for", "run_joint"
 class JointParams:
     """Settings of the joint ESKF (units in the names; noise densities per sqrt(s)).
 
+    The filter is described in ``docs/joint_filter.md``; the measured choices behind the
+    defaults are decision records in ``docs/decisions/`` (numbers below in brackets).
+
     Attributes
     ----------
     gravity_mps2 : magnitude of gravity (level frame, -z).
-    accel_noise_mps2, gyro_noise_radps : white noise of the IMU samples as used at 10 Hz
-        (velocity / angle random walk: ``Q = sigma^2 dt``).
+    accel_noise_mps2, gyro_noise_radps : white noise of the IMU samples
+        (``Q = sigma^2 dt``) [0006].
     accel_bias_rw_mps2, gyro_bias_rw_radps : bias random walks.
-    init_accel_bias_sigma_mps2, init_gyro_bias_sigma_radps : initial bias stds.
-        Defaults (noise 0.05 m/s^2, 0.0003 rad/s; biases not estimated) were tuned on KITTI
-        2011_09_30_drive_0020 (IMU+GPS, seeds 0-5): KITTI's OXTS outputs are already
-        bias-compensated by the RT3003's own filter, and estimating biases from 1.5 m GPS
-        made the GPS-outage drift worse. Give non-zero bias stds for a raw IMU.
+    init_accel_bias_sigma_mps2, init_gyro_bias_sigma_radps : initial bias stds without VO;
+        0 keeps the biases fixed, as suits a bias-compensated IMU such as KITTI's OXTS
+        (give non-zero stds for a raw IMU) [0004].
     vo_accel_bias_sigma_mps2, vo_gyro_bias_sigma_radps : initial bias stds (at least) when
-        VO is fused: its relative poses make the biases observable, and a raw IMU (the
-        synthetic drive: 0.05 m/s^2, 5e-4 rad/s) needs them (synthetic vision+IMU 0.48 ->
-        0.18 m; KITTI 06 vision+IMU 0.24 -> 0.22 m). Set 0 to keep the biases fixed.
-    init_pos_sigma_m : initial position std; None uses ``init_pos_gps_factor`` times the
-        GPS sigma, at least ``init_pos_floor_m``. The factor (5) keeps the prior from
-        counting the first fixes twice (the initial position is their fit): on the 100
-        KITTI raw OXTS drives, SPS GPS, the median 2-D RMSE goes 0.305 -> 0.302 m
-        (factor 1); the floor keeps RTK-grade runs as before.
-    pos_rw_mps : random walk of the position (m per sqrt(s)), beside the IMU's. The
-        reference a GPS-aided filter is judged on (the OXTS RTK solution), and GPS
-        with it, moves without any motion of the car when its GNSS solution re-converges
-        (KITTI 2011_09_28_drive_0039: 2.5 m in 2 s while standing, pos_accuracy 0.37 ->
-        0.03 m); with none, a standing filter averages across the jump (2-D RMSE 1.15 m
-        against GPS alone 2.15 m), with 0.05 m/sqrt(s) it follows within ~10 s (0.76 m).
-        The default 0.09 is the maximum of the GPS innovation log-likelihood summed over the
-        100 KITTI raw OXTS drives of ``benchmarks/bench_drives.py`` (SPS GPS, seed 0;
-        0.05 / 0.07 / 0.09 / 0.10 / 0.12: -64964.4 / -64957.7 / -64956.5 / -64957.6 /
-        -64962.7), a calibration from the sensor data alone, no ground truth in it. Against
-        0.05 it lowers the mean 2-D RMSE over those drives 0.298 -> 0.296 m and the worst
-        ratio to GPS alone 0.356 -> 0.261; drive 0020's 2-D RMSE goes 0.183 -> 0.185 m
-        (``docs/joint_filter.md``, "The position random walk from the innovations").
+        VO is fused, whose relative poses make the biases observable; 0 keeps them fixed.
+    pos_rw_mps : random walk of the position beside the IMU's motion: what moves the GPS
+        and its reference without the car moving [0002].
+    init_pos_sigma_m, init_pos_gps_factor, init_pos_floor_m : initial position std; None
+        uses the factor times the GPS sigma, at least the floor [0009].
     init_vel_sigma_mps, init_rollpitch_sigma_rad, init_yaw_sigma_rad : initial stds.
     init_yaw_from_source, init_yaw_floor_rad : use the initial state's own heading std
         (``InitialState.yaw_sigma_rad``, from the GPS course or the in-motion alignment),
         at least the floor, instead of ``init_yaw_sigma_rad`` where it states one.
     no_gps_yaw_sigma_rad : cap on the initial yaw std when GPS is not used.
     nhc, nhc_lateral_sigma_mps, nhc_vertical_sigma_mps : non-holonomic constraint on the
-        vehicle-frame lateral (and, when its sigma is not None, vertical) velocity.
+        vehicle-frame lateral (and, when its sigma is not None, vertical) velocity [0003].
     init_mount_pitch_sigma_rad, init_mount_yaw_sigma_rad, mount_rw_rad : prior stds and
         random walk (per sqrt(s)) of the two mounting angles; a zero prior std keeps that
-        angle at zero. The yaw one is off by default: it trades off against the heading
-        while the car drives straight, and GPS cannot tell them apart.
+        angle at zero [0003].
     zupt, zupt_sigma_mps, zupt_gyro_radps, zupt_accel_mps2, zupt_max_speed_mps :
         zero-velocity updates when ``|gyro| < zupt_gyro_radps``, ``| |f| - g | <
         zupt_accel_mps2``, the horizontal acceleration in the level frame
-        ``|(R (f - b_a))_xy|`` is below ``zupt_accel_mps2`` too, and the filter's speed is
-        below ``zupt_max_speed_mps`` (a quiet IMU alone cannot tell standing from
-        cruising). The horizontal test is what sees a gentle start: ``|f|`` grows only with
-        the square of a horizontal acceleration (1 m/s^2 changes it by 0.05 m/s^2), so
-        without it a car pulling away at walking pace passes as standing, the ZUPT holds
-        its speed at zero, and the filter never catches up (KITTI 2011_09_26_drive_0101).
+        ``|(R (f - b_a))_xy|`` is below ``zupt_accel_mps2`` too (``|f|`` alone misses a
+        gentle start), and the filter's speed is below ``zupt_max_speed_mps``.
     gyro_end_weight, accel_end_weight : weight of the sample at the end of a frame interval
-        (0.5 = trapezoid, 1.0 = end sample) without VO. On KITTI drive 0020 the trapezoid
-        gave the lower IMU+GPS position error (0.44 vs 0.45 m; outage 1.66 vs 2.22 m,
-        seeds 0-5), and the causal error inside the 40-60 s outage is 0.97 m with it, 2.8 m
-        with the end sample (2026-12-16), so it is kept there although the end sample fits
-        the rates better (``vo_gyro_end_weight``).
+        (0.5 = trapezoid, 1.0 = end sample) without VO [0005].
     vo_gyro_end_weight, vo_gyro_noise_radps : the gyro's end-sample weight and white noise
-        when VO is fused. The KITTI OXTS rates of a synced record are the mean rate over
-        the interval that ends there, not the rate at that instant: the end sample matches
-        the attitude increments 2-3x better than the trapezoid on every raw drive tried
-        (drive 2011_09_26_drive_0039: 0.148 -> 0.053 deg per frame; against VO's own
-        increments, on the camera clock, 0.135 -> 0.065 deg), while the accelerations are
-        instantaneous (velocity increments: the trapezoid is 2x better than the end
-        sample). 0.001 rad/sqrt(s) is 0.32 mrad per 0.1 s frame, the per-frame error of the
-        rates as sampled (end sample: 0.27-0.66 mrad per axis on drives 0020, 0039); the
-        3e-4 of ``gyro_noise_radps`` (0.095 mrad per frame) let the gyro overrule VO's
-        rotation, so the fused per-frame rotation was the gyro's (0039 RPE rot 0.145 deg,
-        VO's 0.051). Without VO the long-term drift is what counts, and vibration makes it
-        smaller than a white noise of that size would (drive 0020, roll/pitch over 200
-        frames: 2.2-2.4 mrad against 3.8-4.3 white): IMU+GPS keeps its figures (its causal
-        40-60 s outage error on drive 0020: 0.97 m with 3e-4, 8.4 m with 0.001).
-        docs/joint_filter.md, "Why the fused rotation was noisier than VO's".
+        when VO is fused [0005].
     gps_gate_prob : chi-square gate probability (3 dof); 1.0 disables gating.
-    gps_max_rejects : consecutive rejections after which the filter re-converges (module
-        docstring: gate recovery).
+    gps_max_rejects : consecutive rejections after which the filter re-converges (gate
+        recovery) [0009].
     gps_vertical_factor : vertical GPS sigma = factor * horizontal sigma.
-    recovery_accel_bias_sigma_mps2, recovery_gyro_bias_sigma_radps : bias stds the filter
-        re-opens (raises the bias covariance to) on a detected IMU bias fault and at a gate
-        recovery: the biases are not estimated otherwise (above), so a bias that changes
-        (``faults=imu_bias``: a step of 0.2 m/s^2, 0.005 rad/s) must re-open them.
+    recovery_accel_bias_sigma_mps2, recovery_gyro_bias_sigma_radps,
+    recovery_attitude_sigma_rad, recovery_velocity_sigma_mps : the stds the filter re-opens
+        the covariance to on a detected IMU bias fault and at a gate recovery [0004].
     bias_fault_window, bias_fault_prob : the bias fault test on the last
-        ``bias_fault_window`` GPS innovations (``JointFilter._bias_fault_check``; 0 turns
-        it off). Drive 0020 IMU+GPS with ``faults=imu_bias``: 2-D RMSE 5.21 -> 0.30 m
-        (no fault 0.18 m), and it never fires on the clean run (``docs/joint_filter.md``).
+        ``bias_fault_window`` accepted GPS innovations (``JointFilter._bias_fault_check``;
+        0 turns it off) [0004].
     cv_accel_sigma_mps2, cv_gyro_sigma_radps : process noise of the IMU-free model (also
         used over gap-filled IMU intervals).
-    init_pos_floor_m : lower bound of the initial position std when it derives from the
-        GPS sigma.
     skip_gapfilled_imu, skip_gapfilled_gps : ignore gap-filled inertial records and the
-        GPS fixes stamped on them.
+        GPS fixes stamped on them [0012].
     smoother, smooth_without_gps : output the RTS-smoothed track (with GPS; and without
         GPS unless ``smooth_without_gps`` is False).
     """
@@ -303,6 +268,8 @@ class JointFilter:
     record : keep the posteriors/predictions/transitions for :meth:`smoothed`.
     """
 
+    _t_streak: float | None  # when the current run of rejected GPS fixes began
+
     def __init__(self, init: Any, params: JointParams, *, use_imu: bool, use_vo: bool,
                  use_gps: bool, gps_sigma_m: float | None = None,
                  vo_sigma_pos_m: float | None = None, vo_sigma_rot_rad: float | None = None,
@@ -313,7 +280,7 @@ class JointFilter:
             raise FusionError("JointFilter: use_vo needs vo_sigma_pos_m and vo_sigma_rot_rad")
         self.params = params
         self.use_imu, self.use_vo, self.use_gps = use_imu, use_vo, use_gps
-        self.vo_sigma = (vo_sigma_pos_m, vo_sigma_rot_rad)
+        self.vo_sigma = cast("tuple[float, float]", (vo_sigma_pos_m, vo_sigma_rot_rad))  # use_vo
         self.vo_noise = None if vo_noise is None else np.asarray(vo_noise, float)
         self.gate = None if params.gps_gate_prob >= 1.0 else chi2_quantile(
             params.gps_gate_prob, 3)
@@ -322,11 +289,11 @@ class JointFilter:
         self.kf = EskfState(init.p_level_m, init.v_level_mps, init.R_level_imu,
                             _initial_sigmas(init, params, gps_sigma_m, use_vo), params, use_vo)
         self.record = record
-        self.x_f: list = []
-        self.P_f: list = []
-        self.x_p: list = [None]
-        self.P_p: list = [None]
-        self.F_p: list = [None]
+        self.x_f: list[Any] = []
+        self.P_f: list[Any] = []
+        self.x_p: list[Any] = [None]
+        self.P_p: list[Any] = [None]
+        self.F_p: list[Any] = [None]
         self._J_prev = np.eye(self.kf.n)  # the pose cloning, a linear map applied after each frame
         self._prev: tuple[float, np.ndarray | None, np.ndarray | None, bool] | None = None
         self.n_rejected, self.n_zupt, self.n_recover = 0, 0, 0
@@ -343,8 +310,8 @@ class JointFilter:
     def step(self, t_s: float, accel_mps2: np.ndarray | None = None,
              gyro_radps: np.ndarray | None = None, imu_gapfilled: bool = False,
              vo_T_imuprev_imucurr: np.ndarray | None = None,
-             gps_p_level_m: np.ndarray | None = None, gps_gapfilled: bool = False
-             ) -> JointEpoch:
+             gps_p_level_m: np.ndarray | None = None, gps_gapfilled: bool = False,
+             imu_gap: bool = False) -> JointEpoch:
         """Process one frame: propagate from the previous one, then apply its updates.
 
         Parameters
@@ -356,6 +323,8 @@ class JointFilter:
         vo_T_imuprev_imucurr : (4, 4) VO motion of the IMU from the previous frame, or None.
         gps_p_level_m : (3,) GPS fix at the frame (level frame, m), or None / NaN.
         gps_gapfilled : the fix belongs to a gap-filled record (skipped).
+        imu_gap : the IMU stream has a gap since the previous frame: propagate the interval
+            with the constant-velocity model, not one IMU step across it.
         """
         prm, kf = self.params, self.kf
         t_s = float(t_s)
@@ -369,7 +338,9 @@ class JointFilter:
             dt = t_s - t0
             if not dt > 0:
                 raise FusionError(f"JointFilter.step: time {t_s} not after {t0}")
-            if self.use_imu and f0 is not None and f is not None and not (filled0 or filled):
+            if (self.use_imu and f0 is not None and f is not None
+                    and not (filled0 or filled or imu_gap)):
+                assert w0 is not None and w is not None  # the rates come with the forces
                 F = kf.propagate_imu(f0, f, w0, w, dt)
             else:
                 F = kf.propagate_cv(dt)
@@ -381,7 +352,8 @@ class JointFilter:
                 kf.update_vo(np.asarray(vo_T_imuprev_imucurr, float), *self.vo_sigma,
                              self.vo_noise)
         if (self.use_imu and prm.zupt and f is not None and not filled
-                and _stationary(f, w, kf.R, kf.ba, float(np.linalg.norm(kf.v)), prm)):
+                and _stationary(f, cast(np.ndarray, w), kf.R, kf.ba, float(np.linalg.norm(kf.v)),
+                                prm)):
             kf.update_zupt()
             self.n_zupt += 1
         elif prm.nhc and (self.use_imu or self.use_vo):
@@ -403,8 +375,10 @@ class JointFilter:
     def _update_gps(self, z: np.ndarray, t_s: float) -> bool:
         """GPS update behind the gate, with gate recovery (``docs/joint_filter.md``)."""
         prm, kf = self.params, self.kf
+        assert self.gps_sig is not None  # use_gps: checked in __init__
         forced = self.gate is not None and self._streak >= prm.gps_max_rejects
         if forced and self._n_forced > 0:
+            assert self._t_streak is not None  # set by the first step
             # gate recovery: a forced fix did not end the rejections, so widen P to
             # what the rejected fixes say, as process noise of this step (the
             # smoother's prediction covariance carries it too)
@@ -476,7 +450,7 @@ class JointFilter:
         kf.P = kf.P + Q
         return Q
 
-    def smoothed(self) -> tuple[list, list]:
+    def smoothed(self) -> tuple[list[Any], list[Any]]:
         """RTS-smoothed nominal states and covariances of every frame so far (needs
         ``record``): :func:`odofuse.fusion.smoother.rts_smoother` over the recorded pass."""
         if not self.record:
@@ -542,9 +516,15 @@ def run_joint(
 
     Returns
     -------
-    FusionResult with ``T_level_imu`` per frame, ``spread_m = sqrt(trace(P_pos))`` and
-    ``info`` holding the GPS gating statistics, velocities and biases, the causal
-    track (``T_level_imu_filtered``, ``spread_filtered_m``) and, with GPS, ``gps_loglik``:
+    FusionResult with ``T_level_imu`` per frame, ``spread_m = sqrt(trace(P_pos))``, the
+    (N, 6, 6) position-and-attitude block of the error covariance (``pos_att_cov``: the
+    smoother's where smoothed) and ``info`` holding the GPS gating statistics, velocities
+    and biases, the causal track (``T_level_imu_filtered``, ``spread_filtered_m``, its
+    covariances ``pos_cov_filtered_m2``, ``pos_att_cov_filtered``), without GPS and with
+    the smoother the cross-covariances of each frame's ``[position, attitude]`` errors with
+    those of the frames in ``pos_att_cross_anchors`` (frame 0 and the first frame whose
+    record was not filled in; ``pos_att_cross``, ``pos_att_cross_filtered``: (anchors, N,
+    6, 6), :mod:`odofuse.fusion.cross_covariance`) and, with GPS, ``gps_loglik``:
     the Gaussian log-likelihood of the GPS innovations (no ground truth in it; its maximum
     over a noise figure calibrates that figure, ``JointParams.pos_rw_mps``).
     """
@@ -560,15 +540,17 @@ def run_joint(
     use_imu, use_vo, use_gps = filt.use_imu, filt.use_vo, filt.use_gps
     vo_T = inputs.vo_T_imuprev_imucurr() if use_vo else None
     z_gps = align_gps(inputs.t_s, inputs.gps) if use_gps else None
-    f = inputs.imu.accel_mps2 if use_imu else None
-    w = inputs.imu.gyro_radps if use_imu else None
+    f = inputs.imu.accel_mps2 if use_imu and inputs.imu is not None else None
+    w = inputs.imu.gyro_radps if use_imu and inputs.imu is not None else None
     n = inputs.n
     T = np.empty((n, 4, 4))
     v_out, ba_out, bg_out = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     mount_out = np.empty((n, 2))
     spread = np.empty(n)
+    cov = np.empty((n, 6, 6))  # [position, attitude] covariance per frame
     detected = np.zeros(n, bool)
     if use_imu:
+        assert inputs.imu is not None  # filter_for checked it
         detected = gapfilled_imu_samples(inputs.imu)
         if inputs.imu_filled is not None:
             detected = detected | inputs.imu_filled
@@ -577,26 +559,43 @@ def run_joint(
     # record of an integrated GNSS/INS (KITTI OXTS): it measures nothing either.
     gps_gapfilled = np.zeros(n, bool)
     if use_gps and use_imu and params.skip_gapfilled_gps:
+        assert inputs.gps is not None  # use_gps: inputs.available() has it
         gps_gapfilled = detected & _stamped(inputs.t_s, inputs.gps.t_s)
     kf = filt.kf
     for k in range(n):
         vo_k = None
-        if use_vo and k > 0 and not inputs.vo_failed[k - 1]:
+        # each array is there exactly when its sensor is fused
+        if vo_T is not None and k > 0 and not cast(np.ndarray, inputs.vo_failed)[k - 1]:
             vo_k = vo_T[k - 1]
-        ep = filt.step(inputs.t_s[k], f[k] if use_imu else None, w[k] if use_imu else None,
-                       bool(gapfilled[k]), vo_k, z_gps[k] if use_gps else None,
+        ep = filt.step(inputs.t_s[k], None if f is None else f[k], None if w is None else w[k],
+                       bool(gapfilled[k]), vo_k, None if z_gps is None else z_gps[k],
                        bool(gps_gapfilled[k]))
         T[k] = ep.T_level_imu
         v_out[k], ba_out[k], bg_out[k] = kf.v, kf.ba, kf.bg
         mount_out[k] = kf.mount
         spread[k] = ep.spread_m
-    filtered_T, filtered_spread = T.copy(), spread.copy()
+        cov[k] = kf.P[_POS_ATT]
+    filtered_T, filtered_spread, filtered_cov = T.copy(), spread.copy(), cov.copy()
     if smooth:
         x_s, P_s = filt.smoothed()
         for k, (x, P) in enumerate(zip(x_s, P_s)):
             T[k] = make_T(x[2], x[0])
             v_out[k], ba_out[k], bg_out[k], mount_out[k] = x[1], x[3], x[4], x[5]
             spread[k] = np.sqrt(max(float(np.trace(P[POS, POS])), 0.0))
+            cov[k] = P[_POS_ATT]
+    cross = {}
+    if smooth and not use_gps:
+        # a track without an absolute sensor is scored relative to its first pose (or the
+        # first whose record the logger did not fill in): its errors' cross-covariances with
+        # that frame's give the covariance of the relative error
+        real = None if inputs.imu_filled is None else ~np.asarray(inputs.imu_filled, bool)
+        anchors = sorted({0, int(np.argmax(real)) if real is not None and real.any() else 0})
+        pa = _POS_ATT[0].ravel()
+        cross = {"pos_att_cross_anchors": np.array(anchors),
+                 "pos_att_cross_filtered": np.stack([filtered_cross_covariance(
+                     filt.P_f, filt.P_p, filt.F_p, pa, a) for a in anchors]),
+                 "pos_att_cross": np.stack([smoothed_cross_covariance(
+                     filt.P_f, filt.P_p, filt.F_p, P_s, pa, a) for a in anchors])}
     info = {
         "estimator": "joint",
         "sensors": sorted(sensors),
@@ -614,9 +613,13 @@ def run_joint(
         "smoothed": smooth,
         "T_level_imu_filtered": filtered_T,
         "spread_filtered_m": filtered_spread,
+        "pos_cov_filtered_m2": filtered_cov[:, :3, :3],
+        "pos_att_cov_filtered": filtered_cov,
+        **cross,
         "seconds": time.perf_counter() - t0,
     }
     if use_gps:
         info["gps_loglik"] = float(filt.gps_loglik)
     traj = Trajectory(inputs.t_s, T, world="level", body="imu")
-    return FusionResult(traj, spread, n_gps_rejected=filt.n_rejected, info=info)
+    return FusionResult(traj, spread, n_gps_rejected=filt.n_rejected, info=info,
+                        pos_att_cov=cov)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import functools
 import time
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
@@ -88,6 +89,7 @@ def _controls(inputs: FusionInputs, sensors: frozenset[str], g: float) -> np.nda
             ok = ~np.asarray(inputs.vo_failed, bool)
             u[ok, 1] = np.arctan2(R[ok, 1, 0], R[ok, 0, 0]) / np.diff(inputs.t_s)[ok]
         return u
+    assert inputs.imu is not None  # _setup checked it
     f, w = inputs.imu.accel_mps2, inputs.imu.gyro_radps
     if inputs.imu_track is None:
         u = np.stack([f[:, 0], w[:, 2]], axis=1)
@@ -159,12 +161,14 @@ def _planar_ekf_class() -> type:
     ``scipy.stats``, is imported on first use, not with the package)."""
     from filterpy.kalman import ExtendedKalmanFilter
 
-    class _PlanarEKF(ExtendedKalmanFilter):
+    class _PlanarEKF(ExtendedKalmanFilter):  # type: ignore[misc]  # filterpy is untyped
+        x: np.ndarray
+
         def __init__(self) -> None:
             super().__init__(dim_x=5, dim_z=3)
             self.dt = 0.1
 
-        def predict_x(self, u: np.ndarray = 0) -> None:
+        def predict_x(self, u: np.ndarray | float = 0) -> None:
             self.x = _motion(self.x, self.dt, np.asarray(u, float))
 
     return _PlanarEKF
@@ -236,15 +240,25 @@ def _gps_ok(z: np.ndarray, x: np.ndarray, P: np.ndarray, R: np.ndarray, gate: fl
     return float(r @ np.linalg.solve(P[:3, :3] + R, r)) <= gate
 
 
-def _result(inputs: FusionInputs, X: np.ndarray, spread: np.ndarray, rejected: int, name: str,
-            sensors: frozenset[str], t0: float) -> FusionResult:
+def _pos_att_cov(P: np.ndarray) -> np.ndarray:
+    """(N, 6, 6) ``[position, attitude error]`` covariance from the (N, 5, 5) state
+    covariance: the yaw is the attitude error about the level z axis; roll and pitch, which
+    the planar model does not estimate (it outputs 0), get no stated variance."""
+    out = np.zeros((len(P), 6, 6))
+    idx = [0, 1, 2, _YAW]
+    out[np.ix_(range(len(P)), [0, 1, 2, 5], [0, 1, 2, 5])] = P[:, idx][:, :, idx]
+    return out
+
+
+def _result(inputs: FusionInputs, X: np.ndarray, P: np.ndarray, spread: np.ndarray,
+            rejected: int, name: str, sensors: frozenset[str], t0: float) -> FusionResult:
     T = make_T(rot_z(X[:, _YAW]), X[:, :3])
     info = {"estimator": name, "sensors": sorted(sensors), "state": X,
             "state_names": ["east_m", "north_m", "up_m", "yaw_rad", "speed_mps"],
             "orientation": "yaw only (roll = pitch = 0)", "smoothed": False,
             "seconds": time.perf_counter() - t0}
     return FusionResult(Trajectory(inputs.t_s, T, world="level", body="imu"), spread, rejected,
-                        info)
+                        info, pos_att_cov=_pos_att_cov(P))
 
 
 def run_ekf(
@@ -260,6 +274,7 @@ def run_ekf(
     kf = _planar_ekf_class()()
     kf.x, kf.P = s.x0.copy(), s.P0.copy()
     X, spread, rejected = np.empty((inputs.n, 5)), np.empty(inputs.n), 0
+    P = np.empty((inputs.n, 5, 5))
     for k in range(inputs.n):
         if k > 0:
             kf.dt = float(inputs.t_s[k] - inputs.t_s[k - 1])
@@ -270,13 +285,14 @@ def run_ekf(
             if s.speed_vo is not None and np.isfinite(s.speed_vo[k - 1]):
                 kf.update(s.speed_vo[k - 1:k], _H_speed, _h_speed, R=s.R_vo)
         if s.z_gps is not None and np.all(np.isfinite(s.z_gps[k])):
+            assert s.R_gps is not None  # set with z_gps
             if _gps_ok(s.z_gps[k], kf.x, kf.P, s.R_gps, s.gate):
                 kf.update(s.z_gps[k], _H_pos, _h_pos, R=s.R_gps)
             else:
                 rejected += 1
         kf.x[_YAW] = wrap_angle(kf.x[_YAW])
-        X[k], spread[k] = kf.x, np.sqrt(np.trace(kf.P[:3, :3]))
-    return _result(inputs, X, spread, rejected, "ekf", sensors, t0)
+        X[k], P[k], spread[k] = kf.x, kf.P, np.sqrt(np.trace(kf.P[:3, :3]))
+    return _result(inputs, X, P, spread, rejected, "ekf", sensors, t0)
 
 
 def run_ukf(
@@ -298,6 +314,7 @@ def run_ukf(
                                x_mean_fn=_x_mean, residual_x=_x_residual)
     kf.x, kf.P = s.x0.copy(), s.P0.copy()
     X, spread, rejected = np.empty((inputs.n, 5)), np.empty(inputs.n), 0
+    P = np.empty((inputs.n, 5, 5))
     for k in range(inputs.n):
         if k > 0:
             dt = float(inputs.t_s[k] - inputs.t_s[k - 1])
@@ -307,12 +324,13 @@ def run_ukf(
             if s.speed_vo is not None and np.isfinite(s.speed_vo[k - 1]):
                 kf.update(s.speed_vo[k - 1:k], R=s.R_vo, hx=_h_speed)
         if s.z_gps is not None and np.all(np.isfinite(s.z_gps[k])):
+            assert s.R_gps is not None  # set with z_gps
             if _gps_ok(s.z_gps[k], kf.x, kf.P, s.R_gps, s.gate):
                 kf.update(s.z_gps[k], R=s.R_gps, hx=_h_pos)
             else:
                 rejected += 1
-        X[k], spread[k] = kf.x, np.sqrt(np.trace(kf.P[:3, :3]))
-    return _result(inputs, X, spread, rejected, "ukf", sensors, t0)
+        X[k], P[k], spread[k] = kf.x, kf.P, np.sqrt(np.trace(kf.P[:3, :3]))
+    return _result(inputs, X, P, spread, rejected, "ukf", sensors, t0)
 
 
 @dataclass(frozen=True)
@@ -322,7 +340,7 @@ class GtsamParams:
     max_iterations: int = 50
 
 
-def _import_gtsam():  # noqa: ANN202 - module object
+def _import_gtsam() -> ModuleType:
     try:
         import gtsam  # noqa: PLC0415 - optional dependency, imported lazily
     except ImportError as exc:
@@ -368,14 +386,14 @@ def run_gtsam(
         s = inputs.sigma("vision")
         noise = diag(np.r_[np.full(3, s.orientation_rad or 0.01), np.full(3, s.position_m)])
         rel = inputs.vo_T_imuprev_imucurr()
-        for k in np.flatnonzero(~np.asarray(inputs.vo_failed, bool)):
-            graph.add(gtsam.BetweenFactorPose3(int(k), int(k) + 1, gtsam.Pose3(rel[k]), noise))
+        for i in np.flatnonzero(~np.asarray(inputs.vo_failed, bool)):
+            graph.add(gtsam.BetweenFactorPose3(int(i), int(i) + 1, gtsam.Pose3(rel[i]), noise))
     if "gps" in sensors:
         z = align_gps(inputs.t_s, inputs.gps)
         s = float(inputs.sigma("gps").position_m)
         noise = diag(np.array([s, s, 1.5 * s]))
-        for k in np.flatnonzero(np.all(np.isfinite(z), axis=1)):
-            graph.add(gtsam.GPSFactor(int(k), gtsam.Point3(*z[k]), noise))
+        for i in np.flatnonzero(np.all(np.isfinite(z), axis=1)):
+            graph.add(gtsam.GPSFactor(int(i), gtsam.Point3(*z[i]), noise))
     if guess is None:
         guess = np.broadcast_to(T0, (n, 4, 4))
     for k in range(n):

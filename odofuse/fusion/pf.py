@@ -77,8 +77,9 @@ def _kernels() -> ModuleType | None:
         try:
             from odofuse.fusion import _pf_numba
         except ImportError:  # numba not installed
-            _pf_numba = None
-        _loaded.append(_pf_numba)
+            _loaded.append(None)
+        else:
+            _loaded.append(_pf_numba)
     return _loaded[0]
 
 

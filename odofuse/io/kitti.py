@@ -19,6 +19,7 @@ import numpy as np
 from odofuse.core.geometry import make_T
 from odofuse.core.types import StereoCalib
 from odofuse.errors import DataFormatError
+from odofuse.io.listing import nearest_listing
 
 __all__ = [
     "OXTS_FIELDS",
@@ -67,10 +68,16 @@ def _fmt(values: np.ndarray) -> str:
                     for v in np.ravel(values))
 
 
+def _missing(what: str, path: Path) -> str:
+    """``"missing file (FOLDER holds: a, b)"``: the error of a path that is not there."""
+    near = nearest_listing(path)
+    return f"missing {what}" + (f" ({near})" if near else "")
+
+
 def _read_text_lines(path: Path) -> list[str]:
     path = Path(path)
     if not path.is_file():
-        raise DataFormatError("missing file", path)
+        raise DataFormatError(_missing("file", path), path)
     try:
         return path.read_text(encoding="ascii").splitlines()
     except (OSError, UnicodeDecodeError) as exc:
@@ -113,7 +120,7 @@ def list_files(folder: Path, suffix: str) -> list[Path]:
     """Sorted files ``*<suffix>`` of ``folder``; :class:`DataFormatError` if it is missing."""
     folder = Path(folder)
     if not folder.is_dir():
-        raise DataFormatError("missing folder", folder)
+        raise DataFormatError(_missing("folder", folder), folder)
     return sorted(p for p in folder.iterdir() if p.name.endswith(suffix) and p.is_file())
 
 

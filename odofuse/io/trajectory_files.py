@@ -17,6 +17,7 @@ from odofuse.core.types import Trajectory
 from odofuse.errors import DataFormatError, OdofuseError
 
 __all__ = [
+    "detect_trajectory_format",
     "kitti_poses_text",
     "tum_text",
     "read_kitti_poses",
@@ -57,6 +58,40 @@ def _read_rows(path: Path, n_values: int, what: str) -> tuple[np.ndarray, list[i
     if not rows:
         raise DataFormatError(f"no {what} rows in file", path)
     return np.asarray(rows, dtype=float), lines
+
+
+_VALUES = {12: "kitti", 8: "tum"}
+
+
+def detect_trajectory_format(path: Path) -> tuple[str, int]:
+    """Which trajectory format ``path`` holds, from the values on its first data line.
+
+    Returns
+    -------
+    ``("kitti", line)`` for 12 values a line, ``("tum", line)`` for 8, with the 1-based
+    number of the line it was read from.
+
+    Raises
+    ------
+    DataFormatError : the file cannot be read, holds no data line, or its first data line
+        has another number of values (naming the file and line).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataFormatError(f"cannot read trajectory file: {exc}", path) from exc
+    for no, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        n = len(_SPLIT.split(line))
+        if n not in _VALUES:
+            raise DataFormatError(
+                f"line has {n} values: neither a KITTI pose file (12 values a line) nor TUM "
+                "(8: t x y z qx qy qz qw)", path, no)
+        return _VALUES[n], no
+    raise DataFormatError("no trajectory rows in file", path)
 
 
 def _fmt(x: float) -> str:

@@ -1,4 +1,4 @@
-"""Orchestration of one Hydra job: ``mode=run`` / ``mode=report`` / ``mode=evaluate``.
+"""One Hydra job: ``mode=run``, ``mode=report``, ``mode=evaluate`` or ``mode=cache``.
 
 This is the only module (with ``__main__`` and the sweep callback) that knows about Hydra.
 Library functions receive plain config subtrees through the declared DAG.
@@ -20,6 +20,13 @@ from omegaconf import DictConfig, OmegaConf
 from odofuse.errors import ConfigError, OdofuseError
 from odofuse.pipeline.cache import Cache
 from odofuse.pipeline.dag import load_dag
+from odofuse.pipeline.job_status import (
+    clear_failure,
+    hydra_error_line,
+    mark_failed,
+    one_line,
+    remove_leftovers,
+)
 from odofuse.pipeline.preflight import preflight
 from odofuse.pipeline.progress import make_progress
 from odofuse.pipeline.runner import StepContext, StepRecord, run_dag
@@ -27,7 +34,6 @@ from odofuse.pipeline.runner import StepContext, StepRecord, run_dag
 __all__ = ["task", "execute", "write_run_folder", "rebuild_report", "set_threads"]
 
 log = logging.getLogger("odofuse")
-RUN_FILES = ("config.yaml", "steps.json", "metrics.json")
 
 
 def auto_threads(requested: int | None, parallel_jobs: int) -> int:
@@ -61,12 +67,8 @@ def _parallel_jobs() -> int:
 
 
 def set_threads(n: int) -> None:
-    """Limit OpenCV and BLAS/OpenMP threads of this process (2 sweep jobs share 2 cores),
-    and keep freed heap memory for reuse (:func:`odofuse._malloc.keep_heap_pad`)."""
-    from odofuse._malloc import keep_heap_pad
+    """Limit OpenCV and BLAS/OpenMP threads of this process (2 sweep jobs share 2 cores)."""
     from odofuse.vision import set_opencv_threads
-
-    keep_heap_pad()
 
     set_opencv_threads(n)
     try:
@@ -78,32 +80,97 @@ def set_threads(n: int) -> None:
 
 
 def task(cfg: DictConfig) -> float | None:
-    """The Hydra task function: one run folder per job."""
-    from hydra.core.hydra_config import HydraConfig
+    """The Hydra task function: one run folder per job.
 
+    An input error (:class:`OdofuseError`, exit 2) is one line on stderr and in the job's
+    ``odofuse.log``; Ctrl-C is one line and exit 130. A job that fails before any step
+    computed leaves no run folder; one that fails later keeps it, marked by ``failed.json``
+    (:mod:`odofuse.pipeline.job_status`). In a ``-m`` sweep a failed job is recorded that
+    way and returns, so that the other jobs finish (the sweep exits non-zero at the end,
+    see :class:`odofuse.pipeline.callbacks.SweepSummary`).
+    """
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    job_dir = Path(hc.runtime.output_dir)
+    sweep = hc.mode == RunMode.MULTIRUN
+    started: list[str] = []  # the steps that computed: a failure after one keeps the folder
     try:
-        plain = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
-        launch_dir = Path(HydraConfig.get().runtime.cwd)
-        for key in ("output_dir", "cache_dir"):
-            plain["paths"][key] = str(launch_dir / plain["paths"][key])  # no-op if absolute
-        plain["runtime"]["threads"] = auto_threads(plain["runtime"]["threads"], _parallel_jobs())
-        set_threads(plain["runtime"]["threads"])
-        mode = plain["mode"]
-        if mode == "run":
-            run_dir = Path(HydraConfig.get().runtime.output_dir)
-            return run_and_write(plain, run_dir)
-        if mode == "report":
-            rebuild_report(plain)
-            return None
-        if mode == "evaluate":
-            run_dir = Path(HydraConfig.get().runtime.output_dir)
-            evaluate_mode(plain, run_dir)
-            return None
-        raise ConfigError(f"mode: unknown mode {mode!r}; use run, report or evaluate")
+        return _task(cfg, job_dir, on_call=started.append)
     except OdofuseError as exc:
         # once, on stderr (the console handler) and in the run's odofuse.log
-        log.error("%s", exc)
+        log.error("%s", one_line(exc))
+        _record_failure(job_dir, one_line(exc), "input", 2, keep=sweep or bool(started))
+        if sweep:
+            return None
         raise SystemExit(2) from exc
+    except KeyboardInterrupt as exc:
+        if not sweep:  # in a sweep the launching process says it, once
+            log.error("interrupted%s", "" if not started else f" (run folder {job_dir})")
+        _record_failure(job_dir, "interrupted (Ctrl-C)", "interrupted", 130,
+                        keep=sweep or bool(started))
+        raise SystemExit(130) from exc
+    except Exception as exc:
+        reason = f"{type(exc).__name__}: {one_line(exc)}"
+        if not sweep:  # a bug: Hydra reports it with its traceback
+            _record_failure(job_dir, reason, "error", 1, keep=bool(started))
+            raise
+        log.exception("job failed: %s", one_line(exc))
+        _record_failure(job_dir, reason, "error", 1, keep=True)
+        return None
+
+
+def _task(cfg: DictConfig, job_dir: Path, on_call: Callable[[str], None]) -> float | None:
+    from hydra.core.hydra_config import HydraConfig
+
+    from odofuse.data.open import normalize_dataset
+
+    plain = _resolved(cfg)
+    launch_dir = Path(HydraConfig.get().runtime.cwd)
+    for key in ("output_dir", "cache_dir"):
+        plain["paths"][key] = str(launch_dir / plain["paths"][key])  # no-op if absolute
+    plain["dataset"] = normalize_dataset(plain["dataset"])  # sequence=6 is "06"
+    plain["runtime"]["threads"] = auto_threads(plain["runtime"]["threads"], _parallel_jobs())
+    set_threads(plain["runtime"]["threads"])
+    mode = plain["mode"]
+    if mode == "run":
+        return run_and_write(plain, job_dir, on_call=on_call)
+    if mode == "report":
+        rebuild_report(plain)
+        return None
+    if mode == "evaluate":
+        evaluate_mode(plain, job_dir)
+        return None
+    if mode == "cache":
+        from odofuse.pipeline.cache_admin import cache_command
+
+        cache_command(plain)
+        remove_leftovers(job_dir)  # nothing of a cache command belongs in a run folder
+        return None
+    raise ConfigError(f"mode: unknown mode {mode!r}; use run, report, evaluate or cache")
+
+
+def _resolved(cfg: DictConfig) -> dict[str, Any]:
+    """The job's config as plain containers; a value left unset (``???``) or an
+    interpolation that does not resolve is a :class:`ConfigError` naming the key."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        return OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(hydra_error_line(exc)) from exc
+
+
+def _record_failure(job_dir: Path, message: str, kind: str, code: int, keep: bool) -> None:
+    """Mark ``job_dir`` failed (``keep``), else remove what Hydra left there."""
+    try:
+        if keep:
+            mark_failed(job_dir, message, kind, code)
+        else:
+            remove_leftovers(job_dir)
+    except OSError as err:  # pragma: no cover - a read-only or vanished folder
+        log.warning("could not record the failure in %s: %s", job_dir, err)
 
 
 def execute(
@@ -112,15 +179,21 @@ def execute(
     compute: bool = True,
     on_call: Callable[[str], None] | None = None,
 ) -> tuple[dict[str, Any], list[StepRecord]]:
-    """Run the declared DAG for a resolved config (plain containers)."""
+    """Run the declared DAG for a resolved config (plain containers); ``on_call(step)``
+    is called before each step that computes (a cache miss)."""
+    from odofuse.io.locks import release_held
+
     dag = load_dag()
     cache = Cache(Path(plain["paths"]["cache_dir"]))
     sensors = plain["sensors"]["use"]
     if compute:
         preflight(dag, plain, sensors, wanted)  # errors before work: nothing runs or caches
     ctx = StepContext(progress=make_progress(bool(plain["runtime"]["progress"])))
-    return run_dag(dag, plain, cache, sensors, wanted, ctx=ctx, compute=compute,
-                   on_call=on_call)
+    try:
+        return run_dag(dag, plain, cache, sensors, wanted, ctx=ctx, compute=compute,
+                       on_call=on_call)
+    finally:
+        release_held()  # the cache entries this run read may be pruned again
 
 
 def run_and_write(plain: Mapping[str, Any], run_dir: Path,
@@ -173,7 +246,9 @@ def _one_pose_per_frame(traj: Any, frame_t_s: Any) -> bool:
 def _trajectory_files(metrics: Mapping[str, Any]) -> dict[str, bytes]:
     """``trajectories/<model>.tum.txt`` for every model and the ground truth, and
     ``<model>.kitti.txt`` (no timestamps: line k is frame k) only for those with one pose per
-    frame; a model with gaps (GPS alone where fixes are missing) is written as TUM only."""
+    frame; a model with gaps (GPS alone where fixes are missing) is written as TUM only.
+    These are the tracks scored. For a drive with GPS (``metrics["geo"]``), every track in
+    WGS84 too: ``trajectories/tracks.geojson`` and ``tracks.kml``."""
     from odofuse.io.trajectory_files import kitti_poses_text, tum_text
 
     files: dict[str, bytes] = {}
@@ -186,6 +261,11 @@ def _trajectory_files(metrics: Mapping[str, Any]) -> dict[str, bytes]:
             files[f"trajectories/{model}.kitti.txt"] = kitti_poses_text(
                 traj.T_world_body).encode()
         files[f"trajectories/{model}.tum.txt"] = tum_text(traj).encode()
+    if metrics.get("geo") is not None:
+        from odofuse.io.geo_files import map_files
+
+        for name, text in map_files(tracks, metrics["geo"]).items():
+            files[f"trajectories/{name}"] = text.encode()
     return files
 
 
@@ -207,6 +287,9 @@ def write_run_folder(
         "metrics.json": json.dumps(_json_metrics(metrics), indent=1, sort_keys=True).encode(),
     }
     files.update(_trajectory_files(metrics))
+    from odofuse.io.covariance_files import covariance_files
+
+    files.update(covariance_files(metrics.get("covariances") or {}))
     files.update(report_files)
     run_dir.mkdir(parents=True, exist_ok=True)
     staging = run_dir / f".partial-{uuid.uuid4().hex[:8]}"
@@ -221,6 +304,7 @@ def write_run_folder(
             os.replace(staging / rel, target)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+    clear_failure(run_dir)
     log.info("run folder: %s", run_dir)
 
 
@@ -269,26 +353,21 @@ def rebuild_report(plain: Mapping[str, Any]) -> list[Path]:
     Reads the resolved ``config.yaml`` of each run, fetches every artefact from the cache
     (computing nothing: a missing entry is an error) and rewrites the report files.
     """
+    from odofuse.pipeline.run_folders import report_runs, run_config
     from odofuse.report.run_report import render_report
 
-    run_dir = plain["report"]["run_dir"]
-    if not run_dir:
-        raise ConfigError("report.run_dir: give the run or sweep folder to rebuild")
-    root = Path(run_dir)
-    runs = [root] if (root / "config.yaml").is_file() else sorted(
-        p.parent for p in root.glob("*/config.yaml"))
-    if not runs:
-        raise ConfigError(f"report.run_dir: no config.yaml in {root} or its sub-folders")
+    root, runs, failed = report_runs(plain["report"]["run_dir"])
     for run in runs:
-        job = OmegaConf.to_container(OmegaConf.load(run / "config.yaml"), resolve=True)
+        job = run_config(run)
         job["runtime"] = dict(plain["runtime"])
         results, records = execute(job, wanted=("metrics", "calibration", "dataset"),
                                    compute=False)
         report = render_report(results["dataset"].name, results["metrics"],
                                results["calibration"].sigmas,
-                               {k: job[k] for k in ("report", "sensors", "experiment")})
+                               {**{k: job[k] for k in ("report", "sensors", "experiment")},
+                                "fusion.estimator": job["fusion"]["estimator"]})
         write_run_folder(run, job, results["metrics"], report, records)
-    if len(runs) > 1 or root not in runs:
+    if len(runs) + len(failed) > 1 or root not in runs:
         from odofuse.pipeline.callbacks import write_sweep_summary
 
         write_sweep_summary(root)
@@ -297,21 +376,13 @@ def rebuild_report(plain: Mapping[str, Any]) -> list[Path]:
 
 def evaluate_mode(plain: Mapping[str, Any], run_dir: Path) -> dict[str, float]:
     """``mode=evaluate``: metrics of ``eval.estimate`` against ``eval.reference``."""
-    from odofuse.report.evaluate import evaluate_files
+    from odofuse.report.evaluate import evaluate_to_folder, evaluation_table
 
     ev = plain["eval"]
     if not ev["estimate"] or not ev["reference"]:
         raise ConfigError("eval.estimate and eval.reference: both files are required")
-    figures = evaluate_files(Path(ev["estimate"]), Path(ev["reference"]), fmt=ev["format"],
-                             align=ev["align"])
-    run_dir.mkdir(parents=True, exist_ok=True)
-    doc = {"models": {"estimate": {k: _finite_or_none(v) for k, v in figures.items()}},
-           "estimate": ev["estimate"], "reference": ev["reference"], "format": ev["format"],
-           "align": ev["align"]}
-    tmp = run_dir / f".metrics-{uuid.uuid4().hex[:8]}.json"
-    tmp.write_text(json.dumps(doc, indent=1, sort_keys=True))
-    os.replace(tmp, run_dir / "metrics.json")
-    width = max(len(k) for k in figures) if figures else 0
-    for k, v in figures.items():
-        print(f"{k:<{width}}  {v:.6f}")
+    figures, path = evaluate_to_folder(Path(ev["estimate"]), Path(ev["reference"]), run_dir,
+                                       fmt=ev["format"], align=ev["align"])
+    print(evaluation_table(figures, ev["align"]).to_markdown())
+    print(f"metrics.json: {path}")
     return figures

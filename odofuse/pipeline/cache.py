@@ -9,7 +9,9 @@ made it, and the sha256 of every file). Entries are written into a temporary sib
 and renamed into place, so a reader never sees half an entry, a killed run leaves only an
 ignored ``.tmp-*`` folder, and two processes racing to write the same entry both end with
 one complete copy. An entry whose files no longer match their checksums is treated as absent
-(and removed), never read.
+(and removed), never read. Reading an entry marks it used (the folder's mtime):
+``odofuse mode=cache`` (:mod:`odofuse.pipeline.cache_admin`) prunes the least recently used
+first, and never an entry whose ``.lock-<key>`` a running job holds.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from typing import Any
 
 from odofuse.errors import CacheError
 from odofuse.io.artefacts import load_artefact, save_artefact
+from odofuse.io.locks import exclusive
 
 __all__ = ["canonical_json", "step_key", "Cache", "file_sha256"]
 
@@ -101,19 +104,12 @@ class Cache:
         on this machine or on a node sharing the folder) that wants the same entry waits,
         then finds it in the cache instead of computing it again (``fcntl.flock``; without
         it, concurrent writers are still safe, only duplicated)."""
-        try:
-            import fcntl
-        except ImportError:  # pragma: no cover - not POSIX
+        with exclusive(self.lock_path(step, key)):
             yield
-            return
-        lock = self.root / step / key[:2] / f".lock-{key}"
-        lock.parent.mkdir(parents=True, exist_ok=True)
-        with open(lock, "a+b") as fh:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
-            try:
-                yield
-            finally:
-                fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+
+    def lock_path(self, step: str, key: str) -> Path:
+        """The entry's lock file, ``<root>/<step>/<key[:2]>/.lock-<key>``."""
+        return self.root / step / key[:2] / f".lock-{key}"
 
     def has(self, step: str, key: str) -> bool:
         return self._verified(self.entry_dir(step, key)) is not None
@@ -130,6 +126,10 @@ class Cache:
         except (OSError, ValueError, KeyError, TypeError):
             ok = False
         if ok:
+            try:
+                os.utime(entry)  # last used now: the pruner removes the least recently used
+            except OSError:
+                pass  # a read-only cache
             return manifest
         log.warning("cache entry %s fails its checksums: discarding it and recomputing", entry)
         self._discard(entry)
@@ -151,7 +151,8 @@ class Cache:
             return None
         try:
             return load_artefact(entry), manifest
-        except (CacheError, TypeError, ValueError) as exc:
+        except (CacheError, TypeError, ValueError, OSError) as exc:
+            # OSError: the entry was pruned between its check and its read
             log.warning("cache entry %s cannot be decoded (%s): recomputing", entry, exc)
             self._discard(entry)
             return None

@@ -12,6 +12,7 @@ from typing import Any, List, Optional  # noqa: UP035
 from hydra.core.config_store import ConfigStore
 
 from odofuse.pipeline.schema import (
+    CacheConf,
     EvalConf,
     ExperimentConf,
     PathsConf,
@@ -89,6 +90,7 @@ def _build_base() -> type:
         ("experiment", ExperimentConf),
         ("report", ReportConf),
         ("eval", EvalConf),
+        ("cache", CacheConf),
         ("runtime", RuntimeConf),
     ]
     fields: list[tuple[str, Any, Any]] = [

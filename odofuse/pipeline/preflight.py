@@ -4,9 +4,11 @@
    ``params`` of each step in ``pipelines/odometry.yaml``), so ``fusion.particles=0`` or
    ``gps.sigma_m=-1`` fails before the first step, not after gps, imu and vo have run and
    been cached.
-2. The sensor set is checked against what the dataset's folders hold (nothing is read):
-   IMU/GPS on a KITTI odometry sequence without ``dataset.raw_root``, or vision on an
-   OXTS-only raw drive, fail naming the key and the sensors.
+2. The folders the dataset config names must exist (a sequence or drive that is not there
+   fails naming the key and listing what is there), and the sensor set is checked against
+   what they hold (nothing is read): IMU/GPS on a KITTI odometry sequence without
+   ``dataset.raw_root``, or vision on an OXTS-only raw drive, fail naming the key and the
+   sensors.
 """
 
 from __future__ import annotations
@@ -85,7 +87,9 @@ def check_dataset(cfg: Mapping[str, Any], sensors: Iterable[str], fused: bool) -
 
 def _where(ds: Mapping[str, Any]) -> str:
     if ds["name"] == "kitti_odometry":
-        return f"kitti_odometry sequence {ds['sequence']} ({ds['root']})"
+        from odofuse.data.open import odometry_sequence
+
+        return f"kitti_odometry sequence {odometry_sequence(ds['sequence'])} ({ds['root']})"
     if ds["name"] == "kitti_raw":
         from odofuse.data.open import raw_drive
 

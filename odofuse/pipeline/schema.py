@@ -165,8 +165,22 @@ class EvalConf:
 
     estimate: Optional[str] = None  # noqa: UP045
     reference: Optional[str] = None  # noqa: UP045
-    format: str = "kitti"
+    format: str = "auto"  # auto (detected from the files), kitti or tum
     align: str = "se3"
+
+
+@dataclass
+class CacheConf:
+    """``mode=cache``: show the cache (``paths.cache_dir``) per step, and prune it.
+
+    ``prune_gb``: keep at most this many GB, removing the least recently used entries
+    first; ``prune_days``: remove every entry not used for this many days; ``dry_run``:
+    only say what would be removed. An entry a running job holds is never removed.
+    """
+
+    prune_gb: Optional[float] = None  # noqa: UP045
+    prune_days: Optional[float] = None  # noqa: UP045
+    dry_run: bool = False
 
 
 @dataclass

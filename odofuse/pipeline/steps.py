@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from odofuse.core.consistency import PositionCovariance, output_covariance
 from odofuse.core.faults import (
     FRAME_CODES,
     FaultParams,
@@ -27,11 +28,12 @@ from odofuse.core.faults import (
     fault_record,
     vision_fault_frames,
 )
-from odofuse.core.frames import level_truth, register_truths, to_output_frame
+from odofuse.core.frames import geo_reference, level_truth, register_truths, to_output_frame
+from odofuse.core.geometry import inv_T
 from odofuse.core.gnss import GpsParams, drop_fixes_at, gps_trajectory, simulate_gps
 from odofuse.core.imu import ImuParams, hold_filled_samples, run_dead_reckoning
-from odofuse.core.metrics import MetricsParams, anchor_at_first, truth_quality
-from odofuse.core.scoring import score_models
+from odofuse.core.metrics import MetricsParams, anchor_at_first, infer_vertical_axis, truth_quality
+from odofuse.core.scoring import evo_commands, score_models
 from odofuse.core.sigma import (
     calibrate_on_drives,
     manufacturer_sigmas,
@@ -343,16 +345,17 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
     acc = getattr(dataset.oxts, "pos_accuracy_m", None) if dataset.oxts is not None else None
     if acc is not None and filled.any() and len(acc) == len(filled):
         acc = np.where(filled, np.nan, np.asarray(acc, dtype=float))
-    scored = tracks
     if truth_filled and filled[0]:
         # a relative model starts at the first frame's truth, which is made up here: it is
-        # scored from the first frame with real truth, anchored there (its own track and
-        # file are left as estimated)
-        scored = {m: t if _is_absolute(m) else anchor_at_first(t, gt) for m, t in tracks.items()}
-    models = score_models(scored, gt, windows, float(dataset.t_s[0]),
+        # scored from the first frame with real truth, anchored there, and written so (the
+        # trajectory files are the ones scored)
+        tracks = {m: t if _is_absolute(m) else anchor_at_first(t, gt) for m, t in tracks.items()}
+    covariances = _output_covariances(fusion, tracks, dataset, frame, T_c0f_level,
+                                      gt if truth_filled and filled[0] else None)
+    models = score_models(tracks, gt, windows, float(dataset.t_s[0]),
                           truth_quality(acc) if acc is not None else {},
                           rpe_delta_frames=mp.rpe_delta_frames,
-                          kitti_lengths_m=mp.kitti_lengths_m)
+                          kitti_lengths_m=mp.kitti_lengths_m, covariances=covariances)
     if "vision" in models:
         models["vision"].update(
             vo_failed_pairs=float(vo.result.n_failed),
@@ -373,17 +376,58 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                     models[m]["gps_loglik"] = float(res.info["gps_loglik"])
     return {"frame": frame, "frame_t_s": np.asarray(dataset.t_s, dtype=float),
             "trajectories": tracks, "ground_truth": gt, "models": models,
-            "spreads": spreads, "faults": faults.name,
+            "geo": geo_reference(frame, T_c0f_level, dataset.gps),
+            "spreads": spreads, "covariances": covariances, "faults": faults.name,
             "info": {"faults": fault_record(
                 faults, len(dataset.gps) if dataset.gps is not None else 0,
                 None if gps is None else gps.fixes, None if gps is None else gps.jumped,
                 None if vo is None else vo.fault_frames),
                      "evaluation": _evaluation_note(dataset, gt, filled if truth_filled
                                                     else None),
-                     "truth_left_out_frames": int(filled.sum()) if truth_filled else 0},
+                     "truth_left_out_frames": int(filled.sum()) if truth_filled else 0,
+                     "evo": {} if gt is None else evo_commands(
+                         infer_vertical_axis(gt), mp.rpe_delta_frames)},
             "sigmas": {s: dataclasses.asdict(v) for s, v in calibration.sigmas.items()},
             "calibration": {"source": calibration.source, "sequences": calibration.sequences,
                             "leakage": calibration.leakage}}
+
+
+def _output_covariances(fusion: dict, tracks: Mapping[str, Trajectory], dataset: Sequence,
+                        frame: str, T_c0f_level: Any, anchor_gt: Trajectory | None
+                        ) -> dict[str, PositionCovariance]:
+    """Each fused track's position covariance in its output frame and body point.
+
+    The estimators state the covariance of the IMU in the level frame; the scored track is
+    a fixed change of frame of it (``C' = R C R^T``), of cam0 where the output frame is
+    cam0's (the lever arm adds the attitude covariance, to first order), and, for a
+    relative track anchored on a pose of its own (its first, or the first with truth:
+    ``anchor_gt``), relative to that pose (:func:`output_covariance`), which needs the
+    cross-covariances of its errors with the anchor's (the joint filter's, with its
+    smoother). Tracks without are left out: GTSAM's, and relative tracks of the
+    EKF/UKF/cascade and of the joint filter without smoother.
+    """
+    T_cam0_imu = dataset.calib.T_cam0_imu if dataset.calib is not None else None
+    out: dict[str, PositionCovariance] = {}
+    for model, res in fusion.items():
+        absolute = _is_absolute(model)
+        causal = causal_track(res)
+        for name, level, is_causal in ((model, res.trajectory, False),
+                                       (model + CAUSAL, causal and causal[0], True)):
+            pos, pos_att = res.covariances(causal=is_causal)
+            if level is None or name not in tracks or (pos_att is None and pos is None):
+                continue
+            track = tracks[name]
+            X = inv_T(T_cam0_imu) if track.body == "cam0" else np.eye(4)
+            anchor = None
+            if frame == "cam0_first" and (not absolute or T_c0f_level is None):
+                anchor = 0  # anchored on its own first pose (to_output_frame)
+            if anchor_gt is not None and not absolute:
+                anchor = int(np.argmin(np.abs(track.t_s - anchor_gt.t_s[0])))
+            cross = None if anchor is None else res.anchor_cross_covariance(anchor, is_causal)
+            cov = output_covariance(level, track, X, pos_att, pos, anchor, cross)
+            if cov is not None:
+                out[name] = cov
+    return out
 
 
 def _is_absolute(model: str) -> bool:

@@ -26,7 +26,7 @@ h2 { color: #1f4e79; margin-top: 1.6em; }
 div.tbl { overflow-x: auto; }
 table { border-collapse: collapse; margin: .8em 0; font-size: 14px; }
 th, td { border: 1px solid #bbb; padding: 4px 9px; text-align: right; }
-th { background: #dde8f3; } td:first-child, th:first-child { text-align: left; }
+th { background: #dde8f3; } td:first-child, th:first-child, td.l, th.l { text-align: left; }
 tr:nth-child(even) td { background: #f4f7fa; }
 caption { caption-side: top; font-weight: bold; text-align: left; padding: .3em 0; }
 p.note { color: #555; font-size: 13px; }
@@ -61,6 +61,7 @@ class Table:
     rows: Sequence[Sequence[str]]
     note: str = ""
     anchor: str = field(default="")
+    left: tuple[int, ...] = ()  # columns of text, aligned left (the first always is)
 
     def to_markdown(self) -> str:
         def esc(s: str) -> str:
@@ -68,7 +69,8 @@ class Table:
 
         lines = [f"**{esc(self.title)}**", ""] if self.title else []
         lines.append("| " + " | ".join(esc(h) for h in self.header) + " |")
-        lines.append("|" + "|".join(["---"] + ["---:"] * (len(self.header) - 1)) + "|")
+        lines.append("|" + "|".join(["---"] + ["---" if k in self.left else "---:"
+                                               for k in range(1, len(self.header))]) + "|")
         lines += ["| " + " | ".join(esc(c) for c in row) + " |" for row in self.rows]
         if self.note:
             lines += ["", f"_{esc(self.note)}_"]
@@ -79,9 +81,14 @@ class Table:
         out = ['<div class="tbl"><table>']
         if self.title:
             out.append(f"<caption>{e(self.title)}</caption>")
-        out.append("<tr>" + "".join(f"<th>{e(str(h))}</th>" for h in self.header) + "</tr>")
+        def cls(k: int) -> str:
+            return ' class="l"' if k in self.left else ""
+
+        out.append("<tr>" + "".join(f"<th{cls(k)}>{e(str(h))}</th>"
+                                    for k, h in enumerate(self.header)) + "</tr>")
         for row in self.rows:
-            out.append("<tr>" + "".join(f"<td>{e(str(c))}</td>" for c in row) + "</tr>")
+            out.append("<tr>" + "".join(f"<td{cls(k)}>{e(str(c))}</td>"
+                                        for k, c in enumerate(row)) + "</tr>")
         out.append("</table></div>")
         if self.note:
             out.append(f'<p class="note">{e(self.note)}</p>')

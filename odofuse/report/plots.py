@@ -26,6 +26,7 @@ __all__ = [
     "plot_heading_error",
     "plot_particle_spread",
     "plot_position_error",
+    "plot_spread",
     "plot_trajectories_top",
 ]
 
@@ -150,16 +151,21 @@ def plot_error_histograms(pairs: Mapping[str, tuple[Trajectory, Trajectory]]) ->
         return figure_png(fig)
 
 
-def plot_particle_spread(
-    spreads: Mapping[str, np.ndarray], trajectories: Mapping[str, Trajectory]
+def plot_spread(
+    spreads: Mapping[str, np.ndarray],
+    trajectories: Mapping[str, Trajectory],
+    ylabel: str,
+    title: str,
 ) -> bytes:
-    """Spread of each particle cloud over time.
+    """An estimator's own uncertainty over time, one line per model (and per axis).
 
-    ``spreads[model]`` is (N,) or (N, k) (e.g. the std of the particles per axis, m); its
-    time axis is ``trajectories[model].t_s`` when the lengths agree, else the step index.
+    ``spreads[model]`` is (N,) or (N, k) (m); its time axis is ``trajectories[model].t_s``
+    when the lengths agree, else the step index. ``ylabel``/``title`` say what the spread is
+    (:func:`plot_particle_spread`: a particle cloud's).
     """
     with new_figure(9, 4.5) as fig:
         ax = fig.add_subplot()
+        xlabel = "step"
         for i, (name, spread) in enumerate(spreads.items()):
             s = np.asarray(spread, dtype=float)
             s = s[:, None] if s.ndim == 1 else s.reshape(len(s), -1)
@@ -167,7 +173,7 @@ def plot_particle_spread(
             if traj is not None and len(traj) == len(s):
                 t, xlabel = traj.t_s - traj.t_s[0], "time (s)"
             else:
-                t, xlabel = np.arange(len(s), dtype=float), "step"
+                t = np.arange(len(s), dtype=float)
             for k in range(s.shape[1]):
                 label = name if s.shape[1] == 1 else f"{name} [{k}]"
                 ax.plot(
@@ -178,10 +184,20 @@ def plot_particle_spread(
                     label=label,
                     linestyle=("-", "--", ":", "-.")[k % 4],
                 )
-        ax.set_xlabel(xlabel if spreads else "step")
-        ax.set_ylabel("particle spread (m)")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
         if spreads:
             ax.legend(loc="best", fontsize=9)
-        ax.set_title("Particle cloud spread")
+        ax.set_title(title)
         return figure_png(fig)
+
+
+def plot_particle_spread(
+    spreads: Mapping[str, np.ndarray], trajectories: Mapping[str, Trajectory]
+) -> bytes:
+    """Spread of each particle cloud over time (:func:`plot_spread`).
+
+    ``spreads[model]`` is (N,) or (N, k) (e.g. the std of the particles per axis, m).
+    """
+    return plot_spread(spreads, trajectories, "particle spread (m)", "Particle cloud spread")

@@ -8,27 +8,33 @@ inputs twice gives identical bytes.
 from __future__ import annotations
 
 import html
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
 from odofuse.core.types import Trajectory
+from odofuse.fusion.models import CAUSAL
+from odofuse.report._models import sensors_of, sensors_text
 from odofuse.report._render import Table, fmt_num, html_page, png_data_uri
 from odofuse.report.plots import (
     paired_with_ground_truth,
     plot_error_histograms,
     plot_heading_error,
-    plot_particle_spread,
     plot_position_error,
+    plot_spread,
     plot_trajectories_top,
 )
 from odofuse.report.thesis import MODEL_LABELS, SENSOR_LABELS, THESIS_FIGURES
 
 __all__ = [
+    "SPREAD_PLOTS",
     "STANDARD_COLUMNS",
     "render_run_report",
+    "run_title",
     "sigma_table",
     "rms_table",
     "standard_table",
@@ -54,8 +60,32 @@ _PLOT_CAPTIONS = {
     "position_error": "Position error norm over time (symmetric log scale).",
     "heading_error": "Heading error (twist about the vertical axis) over time.",
     "error_histograms": "Histograms of the position error.",
-    "particle_spread": "Spread of the particle cloud over time.",
 }
+
+
+@dataclass(frozen=True)
+class SpreadPlot:
+    """How a report shows the spread an estimator reports of its own position estimate."""
+
+    name: str  # plots/<name>.png
+    caption: str
+    ylabel: str
+    title: str
+
+
+_KALMAN = SpreadPlot(
+    "position_std",
+    "Position standard deviation the Kalman filter reports, the square root of the trace of "
+    "its position covariance (the smoothed one for a smoothed model; <model>.causal: the "
+    "forward filter's).",
+    "sqrt(trace P_position) (m)", "Kalman filter position std")
+SPREAD_PLOTS: MappingProxyType[str, SpreadPlot] = MappingProxyType({
+    "cascade": SpreadPlot("particle_spread", "Spread of the particle cloud over time.",
+                          "particle spread (m)", "Particle cloud spread"),
+    "joint": _KALMAN, "ekf": _KALMAN, "ukf": _KALMAN,
+})
+"""``fusion.estimator`` -> the plot of its spreads; an estimator not here (``gtsam``, a batch
+solution that reports none) gets no spread plot."""
 
 
 def _thesis(v: float | None) -> str:
@@ -153,11 +183,22 @@ def _all_metrics_table(metrics: Mapping[str, Mapping[str, float]]) -> Table:
     return Table("All metrics", ["metric", *models], rows)
 
 
+def _spreads_to_plot(spreads: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """``spreads`` less each ``<model>.causal`` that equals its model's (a filter's output is
+    causal itself: the same line twice)."""
+    return {m: s for m, s in spreads.items() if not (
+        m.endswith(CAUSAL) and m.removesuffix(CAUSAL) in spreads
+        and np.array_equal(np.asarray(s), np.asarray(spreads[m.removesuffix(CAUSAL)]),
+                           equal_nan=True))}
+
+
 def _plots(
     trajectories: Mapping[str, Trajectory],
     ground_truth: Trajectory | None,
     spreads: Mapping[str, np.ndarray],
-) -> dict[str, bytes]:
+    estimator: str | None,
+) -> tuple[dict[str, bytes], dict[str, str]]:
+    """``({name: png}, {name: caption})``."""
     plots: dict[str, bytes] = {}
     if trajectories or ground_truth is not None:
         plots["trajectories"] = plot_trajectories_top(trajectories, ground_truth)
@@ -167,9 +208,13 @@ def _plots(
             plots["position_error"] = plot_position_error(pairs)
             plots["heading_error"] = plot_heading_error(pairs)
             plots["error_histograms"] = plot_error_histograms(pairs)
-    if spreads:
-        plots["particle_spread"] = plot_particle_spread(spreads, trajectories)
-    return plots
+    captions = {name: _PLOT_CAPTIONS[name] for name in plots}
+    kind = SPREAD_PLOTS.get(estimator or "")
+    if spreads and kind is not None:
+        plots[kind.name] = plot_spread(_spreads_to_plot(spreads), trajectories, kind.ylabel,
+                                       kind.title)
+        captions[kind.name] = kind.caption
+    return plots, captions
 
 
 def render_run_report(
@@ -182,6 +227,7 @@ def render_run_report(
     thesis_tables: bool = True,
     note: str | None = None,
     plots: bool = True,
+    estimator: str | None = None,
 ) -> dict[str, bytes]:
     """Render the run report: ``{"report.md", "report.html", "plots/<name>.png": bytes}``.
 
@@ -191,14 +237,18 @@ def render_run_report(
         ``vision_imu_gps``, or any other) -> estimated trajectory.
     ground_truth : reference trajectory in the same world, or None (no error plots).
     metrics : model key -> :func:`odofuse.core.metrics.standard_metrics` dict.
-    spreads : model key -> (N,) or (N, k) particle-cloud spread (m); may be empty.
+    spreads : model key -> (N,) or (N, k) spread the estimator reports of its position
+        (m): a particle cloud's, or a Kalman filter's covariance; may be empty.
     sigmas : sensor (``vision``, ``imu``, ``gps``) -> ``{"position_m": .., "orientation_rad":
         ..}`` standard deviations fed to the filter, or None.
     title : page title. thesis_tables : include Tables 4-7 beside the thesis's figures.
     note : a paragraph under the title (e.g. "no ground truth: ..."), or None.
     plots : draw the plots (False: tables only).
+    estimator : ``fusion.estimator`` of the run: which spread plot ``spreads`` get
+        (:data:`SPREAD_PLOTS`); None or an estimator not there: none.
     """
-    plots = _plots(trajectories, ground_truth, spreads) if plots else {}
+    plots, captions = _plots(trajectories, ground_truth, spreads, estimator) if plots else (
+        {}, {})
     tables = [sigma_table(sigmas), rms_table(metrics)] if thesis_tables else []
     tables += [standard_table(metrics)] if metrics else []
 
@@ -213,7 +263,7 @@ def render_run_report(
     md.append("## Plots\n")
     body.append("<h2>Plots</h2>")
     for name, png in plots.items():
-        cap = _PLOT_CAPTIONS[name]
+        cap = captions[name]
         md += [f"![{cap}](plots/{name}.png)", ""]
         body.append(
             f'<figure><img alt="{html.escape(name)}" src="{png_data_uri(png)}">'
@@ -249,6 +299,7 @@ def write_run_report(
     sigmas: Mapping[str, Mapping[str, float]] | None,
     title: str,
     thesis_tables: bool = True,
+    estimator: str | None = None,
 ) -> dict[str, Path]:
     """Write :func:`render_run_report`'s files under ``out_dir``.
 
@@ -257,9 +308,19 @@ def write_run_report(
     ``{"report.md": Path, "report.html": Path, "plots/trajectories.png": Path, ...}``.
     """
     files = render_run_report(
-        trajectories, ground_truth, metrics, spreads, sigmas, title, thesis_tables
+        trajectories, ground_truth, metrics, spreads, sigmas, title, thesis_tables,
+        estimator=estimator,
     )
     return write_files(out_dir, files)
+
+
+def run_title(dataset_name: str, sensors: Iterable[str], estimator: str | None,
+              experiment: str) -> str:
+    """``odofuse: kitti_raw/2011_09_26_drive_0005, sensors imu + gps, fusion joint,
+    experiment default``: the sensors that ran (and the estimator where any are fused)."""
+    used = sensors_of(sensors)
+    fused = f", fusion {estimator}" if estimator and len(used) > 1 else ""
+    return f"odofuse: {dataset_name}, sensors {sensors_text(used)}{fused}, experiment {experiment}"
 
 
 def render_report(dataset_name: str, metrics: Mapping[str, Any], sigmas: Mapping[str, Any],
@@ -271,13 +332,14 @@ def render_report(dataset_name: str, metrics: Mapping[str, Any], sigmas: Mapping
     dataset_name : e.g. ``"kitti_raw/2011_09_30_drive_0020"``.
     metrics : the metrics step's artefact (trajectories, ground truth, models, spreads).
     sigmas : sensor -> :class:`odofuse.core.sigma.SensorSigma` fed to the filters.
-    cfg : ``report``, ``sensors`` and ``experiment`` settings (``report.plots=false``
-        leaves the plots out, ``report.html=false`` the HTML page).
+    cfg : ``report``, ``sensors``, ``experiment`` and ``fusion.estimator`` settings
+        (``report.plots=false`` leaves the plots out, ``report.html=false`` the HTML page;
+        the title names ``sensors.use``, the sensors that ran).
     """
     table = {s: {"position_m": v.position_m, "orientation_rad": v.orientation_rad}
              for s, v in sigmas.items()}
-    title = (f"odofuse: {dataset_name}, sensors {cfg['sensors']['name']}, "
-             f"experiment {cfg['experiment']['name']}")
+    estimator = cfg.get("fusion.estimator")
+    title = run_title(dataset_name, cfg["sensors"]["use"], estimator, cfg["experiment"]["name"])
     info = metrics.get("info", {})
     # the evaluation note: no ground truth, or truth the dataset has but that is not scored
     note = info.get("evaluation", "no ground truth") if (
@@ -286,7 +348,7 @@ def render_report(dataset_name: str, metrics: Mapping[str, Any], sigmas: Mapping
     files = render_run_report(metrics["trajectories"], metrics["ground_truth"],
                               metrics["models"], metrics["spreads"], table, title,
                               thesis_tables=True, note=note,
-                              plots=bool(rep.get("plots", True)))
+                              plots=bool(rep.get("plots", True)), estimator=estimator)
     if not rep.get("html", True):
         files.pop("report.html", None)
     return files

@@ -268,7 +268,7 @@ def test_gps_trajectory_frames_and_noisy_heading() -> None:
     rpy = rpy_from_rot(traj.R_world_body)
     np.testing.assert_allclose(rpy[:, :2], 0.0, atol=1e-12)
     err = wrap_angle(rpy[20:-20, 2] - heading[20:-20])
-    assert np.degrees(np.std(err)) < 5.0  # SPS noise, 2 s window, 10 m/s
+    assert np.degrees(np.std(err)) < 4.1  # SPS noise, 2 s window, 10 m/s: 3.22 deg
 
 
 @pytest.mark.kitti
@@ -279,7 +279,7 @@ def test_gps_trajectory_yaw_on_drive_0020(kitti_root) -> None:
     traj = gps_trajectory(simulate_gps(d.gps, GpsParams(), np.random.default_rng(0)))
     yaw_gt = rpy_from_rot(d.ground_truth.R_world_body)[:, 2]
     err = np.degrees(wrap_angle(rpy_from_rot(traj.R_world_body)[:, 2] - yaw_gt))
-    assert np.median(np.abs(err)) < 3.0
+    assert np.median(np.abs(err)) < 2.5  # 1.96 deg
 
 
 def test_drop_fixes_at() -> None:

@@ -185,7 +185,7 @@ def test_constant_turn_rate_integrates_to_the_circle() -> None:
         expected = local @ R0.T
         err = np.linalg.norm(traj.p_world_m - expected, axis=1)
         path_m = v * t[-1]
-        assert err.max() < 2e-3 * path_m  # 10 Hz trapezoid: O(dt^2) per unit time
+        assert err.max() < 6e-5 * path_m  # 10 Hz trapezoid: O(dt^2) per unit time; 4.8e-5
         yaw = rpy_from_rot(traj.R_world_body)[:, 2]
         assert np.abs(wrap_angle(yaw - yaw0 - w * t)).max() < 1e-9
 
@@ -200,7 +200,7 @@ def test_biases_are_removed() -> None:
     clean = dead_reckon(imu, init, b_a, b_g, ImuParams())
     raw = dead_reckon(imu, init, np.zeros(3), np.zeros(3), ImuParams())
     assert np.abs(clean.p_world_m).max() < 1e-9
-    assert np.abs(raw.p_world_m).max() > 1.0
+    assert np.abs(raw.p_world_m).max() > 180.0  # 227 m
 
 
 def test_dead_reckoning_is_fast() -> None:
@@ -257,9 +257,10 @@ def test_estimate_bias_at_rest() -> None:
     f = np.tile(R.T @ ((G + scale_err) * E_UP), (n, 1)) + rng.normal(scale=1e-3, size=(n, 3))
     imu = ImuSamples(np.arange(n) * 0.1, f, b_g + rng.normal(scale=1e-5, size=(n, 3)))
     b_a, b_g_est, R0 = estimate_bias(imu, 0, n, G)
-    np.testing.assert_allclose(b_g_est, b_g, atol=1e-5)
-    np.testing.assert_allclose(b_a, R.T @ (scale_err * E_UP), atol=1e-3)
-    np.testing.assert_allclose(rpy_from_rot(R0)[0, :2], [0.03, -0.02], atol=1e-3)
+    # off by 8.2e-7 rad/s, 1.0e-4 m/s^2 and 1.8e-5 rad
+    np.testing.assert_allclose(b_g_est, b_g, atol=1.1e-6)
+    np.testing.assert_allclose(b_a, R.T @ (scale_err * E_UP), atol=1.3e-4)
+    np.testing.assert_allclose(rpy_from_rot(R0)[0, :2], [0.03, -0.02], atol=2.3e-5)
     # thesis: level assumed, the tilt goes into the bias
     b_a_thesis, _, R_id = estimate_bias(imu, 0, n, G, level=False)
     np.testing.assert_allclose(b_a_thesis, f.mean(axis=0) - G * E_UP)
@@ -291,8 +292,8 @@ def test_initial_state_from_gps_in_motion() -> None:
     assert np.abs(init.R_level_imu - R).max() < 1e-6
     noisy = simulate_gps(gps, GpsParams(), np.random.default_rng(0))
     init_n = initial_state(imu, ImuParams(), gps=noisy)
-    assert np.linalg.norm(init_n.v_level_mps - v) < 2.0
-    assert abs(wrap_angle(rpy_from_rot(init_n.R_level_imu)[0, 2] - 0.7)) < np.radians(5)
+    assert np.linalg.norm(init_n.v_level_mps - v) < 0.19  # 0.145 m/s
+    assert abs(wrap_angle(rpy_from_rot(init_n.R_level_imu)[0, 2] - 0.7)) < np.radians(0.038)
 
 
 def test_initial_state_when_fixes_start_late_and_span_less_than_the_window() -> None:
@@ -374,8 +375,9 @@ def test_rest_bias_correction_on_drive_0101(kitti_root) -> None:
     ours = err()  # levelled, rest biases
     thesis = err(level=False)  # level assumed, mean at rest minus g e_z
     none = err(level=False, bias="none")  # no correction at all
-    assert ours < 0.2 * none and thesis < 0.2 * none
-    assert ours < 8.0
+    # measured: ours 0.843 m, thesis 2.23 m, none 72.7 m
+    assert ours < 0.015 * none and thesis < 0.039 * none
+    assert ours < 1.1
 
 
 @pytest.mark.kitti
@@ -385,14 +387,14 @@ def test_drive_0020_starts_moving_and_uses_gps(kitti_root) -> None:
     gps = simulate_gps(d.gps, GpsParams(), np.random.default_rng(0))
     r_gps = run_dead_reckoning(d.imu, ImuParams(), gps=gps, ground_truth=d.ground_truth)
     assert r_gps.init.source == "gps" and "no rest" in r_gps.bias_detail
-    assert np.linalg.norm(r_gps.init.v_level_mps - d.v_enu_mps[0]) < 1.5
+    assert np.linalg.norm(r_gps.init.v_level_mps - d.v_enu_mps[0]) < 1.1  # 0.878 m/s
     r_gt = run_dead_reckoning(d.imu, ImuParams(init_source="ground_truth"),
                               ground_truth=d.ground_truth, v_enu_mps=d.v_enu_mps)
     assert r_gt.init.source == "ground_truth"
     np.testing.assert_allclose(r_gt.init.v_level_mps, d.v_enu_mps[0])
-    for r in (r_gps, r_gt):
-        assert error_at_m(r.trajectory, d.ground_truth, 5.0) < 15.0
-        assert error_at_m(r.trajectory, d.ground_truth, 10.0) < 40.0
+    for r in (r_gps, r_gt):  # measured: 5.96 / 0.246 m at 5 s, 15.5 / 0.270 m at 10 s
+        assert error_at_m(r.trajectory, d.ground_truth, 5.0) < 7.5
+        assert error_at_m(r.trajectory, d.ground_truth, 10.0) < 20.0
 
 
 # --- in-motion alignment --------------------------------------------------------------------
@@ -422,10 +424,10 @@ def test_in_motion_alignment_recovers_roll_pitch() -> None:
     assert "in-motion alignment" in init.detail
     rp_true = rpy_from_rot(R)[0, :2]
     err = np.abs(rpy_from_rot(init.R_level_imu)[0, :2] - rp_true)
-    assert err.max() < np.radians(0.3), np.degrees(err)
+    assert err.max() < np.radians(0.17), np.degrees(err)  # 0.131 deg
     assert np.linalg.norm(init.v_level_mps - v0) < 0.3
-    assert abs(wrap_angle(rpy_from_rot(init.R_level_imu)[0, 2] - 0.7)) < np.radians(2)
-    assert init.yaw_sigma_rad is not None and init.yaw_sigma_rad < np.radians(2)
+    assert abs(wrap_angle(rpy_from_rot(init.R_level_imu)[0, 2] - 0.7)) < np.radians(0.0054)
+    assert init.yaw_sigma_rad is not None and init.yaw_sigma_rad < np.radians(0.4)  # 0.31
     # levelling alone reads the 1 m/s^2 acceleration as a 5.8 deg pitch-up
     lev = initial_state(imu, ImuParams(motion_align=False), gps=gps)
     assert abs(rpy_from_rot(lev.R_level_imu)[0, 1] - rp_true[1]) > np.radians(4)
@@ -433,7 +435,7 @@ def test_in_motion_alignment_recovers_roll_pitch() -> None:
     params = ImuParams()
     dr = dead_reckon(imu, init, np.zeros(3), np.zeros(3), params)
     truth = np.outer(7.0 * imu.t_s + 0.5 * imu.t_s**2, [np.cos(0.7), np.sin(0.7), 0.0])
-    assert np.linalg.norm(dr.p_world_m[-1] - truth[-1]) < 3.0  # 20 s, 280 m
+    assert np.linalg.norm(dr.p_world_m[-1] - truth[-1]) < 1.7  # 20 s, 280 m: 1.35 m
 
 
 def test_in_motion_alignment_is_seeded_and_keeps_a_standing_start() -> None:
@@ -447,4 +449,4 @@ def test_in_motion_alignment_is_seeded_and_keeps_a_standing_start() -> None:
                                          accel_mps2=0.0, n=35)
     init = initial_state(imu, ImuParams(), gps=gps)
     err = np.abs(rpy_from_rot(init.R_level_imu)[0, :2] - rpy_from_rot(R)[0, :2])
-    assert err.max() < np.radians(0.5), np.degrees(err)
+    assert err.max() < np.radians(0.11), np.degrees(err)  # 0.086 deg

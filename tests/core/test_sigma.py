@@ -147,8 +147,8 @@ def test_sigmas_on_drive_0020(kitti_root) -> None:
     s_gps = sigma_from_ground_truth(gps_trajectory(gps), d.ground_truth, "absolute",
                                     axes=(0, 1))
     assert s_gps.position_m == pytest.approx(1.5, rel=0.08)
-    # per-step DR increments drift with the velocity error (1.07 m before the in-motion
-    # alignment of issue 11, 0.098 m with it: the start is no longer levelled while moving)
+    # per-step DR increments drift with the velocity error (0.098 m with the in-motion
+    # alignment: the start is not levelled while moving)
     assert 0.03 < s_imu.position_m < 5.0 and 0.0 < s_imu.orientation_rad < 0.01
 
 

@@ -1,4 +1,4 @@
-"""A tiny synthetic drive shared by the data-layer tests (generated once per session)."""
+"""A tiny synthetic drive shared by the data-layer tests (generated once per test run)."""
 
 from __future__ import annotations
 

@@ -253,7 +253,9 @@ def test_load_synthetic_failure_leaves_nothing(tmp_path: Path,
     monkeypatch.setattr(loaders, "generate_drive", broken)
     with pytest.raises(RuntimeError, match="disk full"):
         load_synthetic(tmp_path, TINY, 1)
-    assert list((tmp_path / "synthetic").iterdir()) == []
+    # only the drive's (empty) lock file, never a half-written drive
+    assert [p.name for p in (tmp_path / "synthetic").iterdir()] == [
+        f".lock-{synthetic_key(TINY, 1)}"]
 
 
 def test_load_synthetic_race(tiny_cache: Path, tmp_path: Path,
@@ -267,7 +269,8 @@ def test_load_synthetic_race(tiny_cache: Path, tmp_path: Path,
 
     monkeypatch.setattr(loaders, "generate_drive", other_process_wins)
     seq = load_synthetic(tmp_path, TINY, TINY_SEED)
-    assert [p.name for p in (tmp_path / "synthetic").iterdir()] == [target.name]
+    assert sorted(p.name for p in (tmp_path / "synthetic").iterdir()) == [
+        f".lock-{target.name}", target.name]
     assert not (target / "ours").exists() and len(seq) == TINY.n_frames
 
 

@@ -146,13 +146,14 @@ def _check_image_geometry(tiny_seq: Sequence, params: SyntheticParams) -> None:
         uvj = _project(K, X0 @ T_j0[:3, :3].T + T_j0[:3, 3])
         err = _photometric_error(img0, tiny_seq.frames.left(j), uv0, uvj)
         control = _photometric_error(img0, tiny_seq.frames.left(j), uv0, uvj + [2.5, 2.5])
-        assert err < 3.0 and control > 2 * err, (j, err, control)
+        # measured: err 1.61-1.82, control at least 5.9x err
+        assert err < 2.3 and control > 4.7 * err, (j, err, control)
     X1 = X0 - [tiny_seq.calib.baseline_m, 0.0, 0.0]
     uv1 = _project(K, X1)
     np.testing.assert_allclose(uv1[:, 1], uv0[:, 1])
     err = _photometric_error(img0, tiny_seq.frames.right(0), uv0, uv1)
     control = _photometric_error(img0, tiny_seq.frames.right(0), uv0, uv1 + [2.5, 0.0])
-    assert err < 3.0 and control > 2 * err, (err, control)
+    assert err < 1.8 and control > 4.5 * err, (err, control)  # 1.25-1.37, 5.6x
 
 
 def test_motion_is_car_like() -> None:
@@ -183,7 +184,7 @@ def _assert_imu_matches_motion(scene, dt: float) -> None:  # noqa: ANN001 - Synt
     g = np.array([0, 0, -GRAVITY_MPS2])
     a_meas = np.einsum("nij,nj->ni", R, scene.accel_mps2) + g
     a_fd = (p[2:] - 2 * p[1:-1] + p[:-2]) / dt**2
-    assert np.abs(a_meas[1:-1] - a_fd).max() < 0.05
+    assert np.abs(a_meas[1:-1] - a_fd).max() < 0.0056  # 0.0045 m/s^2
 
 
 def test_noise_free_imu_is_consistent_with_the_trajectory() -> None:
@@ -238,7 +239,7 @@ def test_full_size_frames_suit_stereo_and_feature_matching() -> None:
     true_disp = p.fx_px * p.baseline_m / depth0
     valid = (disp > 1) & (true_disp < 127)
     assert valid.mean() > 0.6
-    assert np.median(np.abs(disp - true_disp)[valid]) < 0.4
+    assert np.median(np.abs(disp - true_disp)[valid]) < 0.26  # 0.205 px
     orb = cv2.ORB_create(1500)
     k0, d0 = orb.detectAndCompute(L0, None)
     k1, d1 = orb.detectAndCompute(L1, None)
@@ -295,7 +296,7 @@ def test_noise_free_imu_is_consistent_with_grades_and_banking() -> None:
     _assert_imu_matches_motion(scene, dt)
     np.testing.assert_allclose(np.diff(p[:, 2]) / dt,
                                0.5 * (scene.motion.v_level_mps[1:, 2]
-                                      + scene.motion.v_level_mps[:-1, 2]), atol=2e-3)
+                                      + scene.motion.v_level_mps[:-1, 2]), atol=1.1e-4)
 
 
 def test_dead_reckoning_the_noise_free_imu_follows_the_hilly_truth() -> None:

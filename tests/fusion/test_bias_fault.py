@@ -39,7 +39,8 @@ def test_bias_step_is_detected_and_re_estimated(seed: int) -> None:
     assert res.info["n_bias_reopened"] >= 1
     # (a horizontal accelerometer bias trades off against roll/pitch on a level circle, so
     # only the gyro bias is checked; drive 0020's test checks both)
-    np.testing.assert_allclose(res.info["gyro_bias_radps"][-1, 2], 0.005, atol=0.001)
+    # off by 1.5e-4 / 3.2e-4 / 4.7e-4 rad/s (seeds 0, 1, 2)
+    np.testing.assert_allclose(res.info["gyro_bias_radps"][-1, 2], 0.005, atol=0.00059)
     # measured (seeds 0, 1, 2; pos_rw_mps 0.09): clean 0.307 / 0.142 / 0.187 m, with the fault
     # 0.417 / 0.233 / 0.352 m, without the fault test 2.09 / 1.74 / 1.48 m (ratio 0.20 / 0.13 /
     # 0.24)

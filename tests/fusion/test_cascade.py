@@ -72,7 +72,7 @@ def test_imu_gps_predicts_gps_stage_with_imu(inputs, drive) -> None:
     assert [s["stage"] for s in res.info["position_stage_outputs"]] == ["fused->gps"]
     assert res.info["orientation_source"] == "imu"
     err = rmse_2d_m(res.trajectory.p_world_m, drive.truth.p_world_m)
-    assert err < rmse_2d_m(inputs.imu_track.p_world_m, drive.truth.p_world_m)
+    assert err < 0.29 * rmse_2d_m(inputs.imu_track.p_world_m, drive.truth.p_world_m)  # 0.229
 
 
 def test_one_particle_zero_noise_equals_dead_reckoning(inputs) -> None:
@@ -126,7 +126,7 @@ def test_orientation_cascade_uses_so3(inputs, drive) -> None:
     from odofuse.core.geometry import angle_between_rotations
 
     err = angle_between_rotations(res.trajectory.R_world_body, drive.truth.R_world_body)
-    assert err.max() < 0.05
+    assert err.max() < 0.0085  # 0.0068 rad
 
 
 def test_gps_gaps_skip_updates(drive) -> None:

@@ -1,4 +1,4 @@
-"""Gap-filled inertial records, the RTS smoother and the initial position prior (issue 5)."""
+"""Gap-filled inertial records, the RTS smoother and the initial position prior."""
 
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ def test_gapfilled_imu_is_not_trusted(drive) -> None:
     assert skip.info["imu_gapfilled"][:13].all() and not skip.info["imu_gapfilled"][13:].any()
     e_skip = rmse_2d_m(skip.trajectory.p_world_m, truth)
     e_trust = rmse_2d_m(trust.trajectory.p_world_m, truth)
-    assert e_skip < 0.5 * e_trust
+    assert e_skip < 0.088 * e_trust  # 0.070
 
 
 def test_flagged_filled_samples_are_not_trusted(drive) -> None:
@@ -82,7 +82,7 @@ def test_flagged_filled_samples_are_not_trusted(drive) -> None:
     unflagged = run_joint(FusionInputs(inp.t_s, inp.init, inp.sigmas, **kw), JointParams(), vi)
     np.testing.assert_array_equal(flagged.info["imu_gapfilled"], flags)
     truth = drive.truth.p_world_m
-    assert rmse_2d_m(flagged.trajectory.p_world_m, truth) < 0.5 * rmse_2d_m(
+    assert rmse_2d_m(flagged.trajectory.p_world_m, truth) < 0.045 * rmse_2d_m(  # 0.036
         unflagged.trajectory.p_world_m, truth)
     with pytest.raises(Exception, match="imu_filled"):
         FusionInputs(inp.t_s, inp.init, inp.sigmas, imu_filled=flags[:-1], **kw)
@@ -95,7 +95,7 @@ def test_smoother_beats_filter_with_gps(drive) -> None:
     truth = drive.truth.p_world_m
     assert smooth.info["smoothed"] and not filt.info["smoothed"]
     np.testing.assert_allclose(smooth.info["T_level_imu_filtered"], filt.trajectory.T_world_body)
-    assert rmse_2d_m(smooth.trajectory.p_world_m, truth) < 0.7 * rmse_2d_m(
+    assert rmse_2d_m(smooth.trajectory.p_world_m, truth) < 0.39 * rmse_2d_m(  # 0.310
         filt.trajectory.p_world_m, truth)
     # the last frame has no future: smoothed = filtered there
     np.testing.assert_allclose(smooth.trajectory.T_world_body[-1], filt.trajectory.T_world_body[-1])
@@ -111,7 +111,7 @@ def test_smoother_with_vo_clones_keeps_exact_inputs_exact(drive) -> None:
     res = run_joint(inp, JointParams(), frozenset({"imu", "vision", "gps"}))
     assert res.info["smoothed"]
     err = np.linalg.norm(res.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
-    assert err.max() < 1e-3
+    assert err.max() < 4.4e-7  # 3.5e-7 m
 
 
 def test_tight_gps_with_offset_init_is_not_gated_out(drive) -> None:
@@ -123,7 +123,7 @@ def test_tight_gps_with_offset_init_is_not_gated_out(drive) -> None:
     inp = FusionInputs(inp.t_s, off, inp.sigmas, imu=inp.imu, gps=inp.gps)
     res = run_joint(inp, JointParams(), IMU_GPS)
     assert res.n_gps_rejected == 0
-    assert rmse_2d_m(res.trajectory.p_world_m[5:], drive.truth.p_world_m[5:]) < 0.05
+    assert rmse_2d_m(res.trajectory.p_world_m[5:], drive.truth.p_world_m[5:]) < 0.022  # 0.017
 
 
 @pytest.mark.kitti

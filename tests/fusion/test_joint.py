@@ -22,9 +22,9 @@ def test_imu_only_with_true_start_is_dead_reckoning(drive) -> None:
     inp = synth.inputs(drive, np.random.default_rng(0), vo=False)
     res = run_joint(inp, JointParams(nhc=False, zupt=False), frozenset({"imu"}))
     err = np.linalg.norm(res.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
-    assert err.max() < 0.05  # trapezoid on exact readings over 30 s / 300 m
+    assert err.max() < 0.005  # trapezoid on exact readings over 30 s / 300 m: 0.0040 m
     assert angle_between_rotations(res.trajectory.R_world_body,
-                                   drive.truth.R_world_body).max() < 1e-6
+                                   drive.truth.R_world_body).max() < 1.3e-7  # 9.7e-8 rad
 
 
 def test_gps_fusion_beats_gps(drive) -> None:
@@ -41,7 +41,7 @@ def test_gps_fusion_beats_gps(drive) -> None:
     res = run_joint(inp, JointParams(), frozenset({"imu", "gps"}))
     gps_err = rmse_2d_m(inp.gps.p_enu_m, drive.truth.p_world_m)
     err = rmse_2d_m(res.trajectory.p_world_m[50:], drive.truth.p_world_m[50:])
-    assert err < 0.35 * gps_err
+    assert err < 0.13 * gps_err  # 0.102
     assert res.n_gps_rejected == 0
     filtered = res.info["spread_filtered_m"]
     assert np.all(filtered[1:] <= filtered[0])
@@ -63,7 +63,7 @@ def test_gps_outliers_are_gated(drive) -> None:
     ungated = run_joint(inp, JointParams(gps_gate_prob=1.0), frozenset({"imu", "gps"}))
     assert ungated.n_gps_rejected == 0
     truth = drive.truth.p_world_m
-    assert rmse_2d_m(res.trajectory.p_world_m, truth) < 0.5 * rmse_2d_m(
+    assert rmse_2d_m(res.trajectory.p_world_m, truth) < 0.091 * rmse_2d_m(  # 0.0726
         ungated.trajectory.p_world_m, truth)
 
 
@@ -71,16 +71,16 @@ def test_vo_updates_track_truth(drive) -> None:
     inp = synth.inputs(drive, np.random.default_rng(3), vo_sigma_m=0.01, vo_sigma_rad=0.001)
     vo_only = run_joint(inp, JointParams(), frozenset({"vision"}))
     err = np.linalg.norm(vo_only.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
-    assert err.max() < 2.0  # constant-velocity model + VO over 300 m
+    assert err.max() < 1.8  # constant-velocity model + VO over 300 m: 1.42 m
     both = run_joint(inp, JointParams(), frozenset({"imu", "vision"}))
-    assert rmse_2d_m(both.trajectory.p_world_m, drive.truth.p_world_m) < 1.0
+    assert rmse_2d_m(both.trajectory.p_world_m, drive.truth.p_world_m) < 0.17  # 0.129 m
 
 
 def test_exact_vo_keeps_dead_reckoning_exact(drive) -> None:
     inp = synth.inputs(drive, np.random.default_rng(0), vo_sigma_m=0.0, vo_sigma_rad=0.0)
     res = run_joint(inp, JointParams(), frozenset({"imu", "vision"}))
     err = np.linalg.norm(res.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
-    assert err.max() < 1e-3
+    assert err.max() < 1.1e-5  # 8.2e-6 m
 
 
 def test_failed_vo_pairs_are_ignored(drive) -> None:
@@ -94,7 +94,7 @@ def test_failed_vo_pairs_are_ignored(drive) -> None:
                        vo_failed=failed, T_cam0_imu=inp.T_cam0_imu)
     res = run_joint(inp, JointParams(), frozenset({"imu", "vision"}))
     err = np.linalg.norm(res.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
-    assert err.max() < 1e-3
+    assert err.max() < 1.1e-5  # 8.3e-6 m
 
 
 def test_zero_velocity_update_when_standing() -> None:
@@ -110,9 +110,9 @@ def test_zero_velocity_update_when_standing() -> None:
     inp = FusionInputs(t, init, synth.sigmas(), imu=imu)
     res = run_joint(inp, JointParams(), frozenset({"imu"}))
     assert res.info["n_zupt"] > 90
-    assert np.linalg.norm(res.info["v_level_mps"][-1]) < 0.02
+    assert np.linalg.norm(res.info["v_level_mps"][-1]) < 2.5e-4  # 2.0e-4 m/s
     off = run_joint(inp, JointParams(zupt=False, nhc=False), frozenset({"imu"}))
-    assert np.linalg.norm(off.trajectory.p_world_m[-1]) > 2.0
+    assert np.linalg.norm(off.trajectory.p_world_m[-1]) > 2.3  # 2.87 m
 
 
 def test_deterministic_and_errors(drive) -> None:

@@ -32,7 +32,10 @@ def _online_track(inputs, sensors, params=None) -> np.ndarray:
             assert ep is None
             T = None if k == 0 or inputs.vo_failed[k - 1] else inputs.vo_T_prev_curr[k - 1]
             ep = online.add_vo(t, T)
+        assert not ep.imu_gap and ep.imu_gap_s == 0.0  # clean input: no interval bridged
+        assert ep.spread_m == np.sqrt(np.trace(ep.cov_pos_m2))
         out.append(ep.T_level_imu)
+    assert not online.skipped
     return np.array(out)
 
 

@@ -32,14 +32,14 @@ def test_peers_beat_gps(run, inputs, drive) -> None:
         inputs.gps.p_enu_m, drive.truth.p_world_m)
     assert res.spread_m.shape == (len(drive.truth),)
     vis = run(inputs, None, frozenset({"vision"}))
-    assert rmse_2d_m(vis.trajectory.p_world_m, drive.truth.p_world_m) < 3.0
+    assert rmse_2d_m(vis.trajectory.p_world_m, drive.truth.p_world_m) < 1.8  # 1.16 / 1.38 m
 
 
 def test_ekf_and_ukf_agree_closely(inputs) -> None:
     a = run_ekf(inputs, None, frozenset({"imu", "gps", "vision"}))
     b = run_ukf(inputs, None, frozenset({"imu", "gps", "vision"}))
     d = np.linalg.norm(a.trajectory.p_world_m - b.trajectory.p_world_m, axis=1)
-    assert np.median(d) < 0.3
+    assert np.median(d) < 0.0067  # 0.0053 m
 
 
 def test_gtsam_missing_gives_install_hint(inputs, monkeypatch) -> None:

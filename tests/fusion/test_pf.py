@@ -229,8 +229,8 @@ def test_one_particle_zero_noise_is_dead_reckoning() -> None:
 
 
 # --------------------------------------------------------------------------------------
-# Reference implementation: the filter step as it was before the speed work (issue 12,
-# item 5), kept verbatim here so that the optimised functions can be pinned against it.
+# Reference implementation: the plain filter step the optimised functions replace, kept
+# verbatim here so that the optimised functions can be pinned against it.
 def _ref_predict(particles, motion, noise_std, rng):
     std = np.broadcast_to(np.asarray(noise_std, dtype=float), (particles.shape[1],))
     if not np.any(std > 0):

@@ -1,4 +1,4 @@
-"""Vision + IMU on real KITTI data (issue 13 item 2): raw 2011_09_26_drive_0039.
+"""Vision + IMU on real KITTI data: raw 2011_09_26_drive_0039.
 
 160 synced stereo frames with their OXTS records (137 m). The first test needs no VO: it
 pins the finding that the OXTS rate of a synced record is the mean over the interval that
@@ -44,7 +44,7 @@ def test_oxts_rates_are_interval_means(kitti_root: Path) -> None:
     assert end <= 0.066 and trap >= 2.0 * end, (trap, end)
     trap = _gyro_vs_attitude_deg(kitti_root, "2011_09_30", "0020", 0.5, first=13)
     end = _gyro_vs_attitude_deg(kitti_root, "2011_09_30", "0020", 1.0, first=13)
-    assert end <= 0.030 and trap >= 2.0 * end, (trap, end)
+    assert end <= 0.030 and trap >= 2.4 * end, (trap, end)
 
 
 def test_vision_imu_rotation_beats_vision_on_drive_0039(kitti_root: Path) -> None:
@@ -106,5 +106,5 @@ def test_vision_imu_rotation_beats_vision_on_drive_0039(kitti_root: Path) -> Non
     # measured against the truth at the images' times: VO t_err 0.424 %, RPE rot 0.0461 deg;
     # fused 0.490 %, 0.0403 deg; the former defaults 0.140 deg (the gyro's trapezoid error)
     assert r_f < r_vo, (r_f, r_vo)
-    assert r_old > 2.0 * r_f, (r_old, r_f)
+    assert r_old > 2.7 * r_f, (r_old, r_f)  # 3.47
     assert t_f <= 1.25 * 0.490, t_f

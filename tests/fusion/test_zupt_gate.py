@@ -1,4 +1,4 @@
-"""Joint ESKF: zero-velocity detection at walking pace, and gate recovery (issue 11, item 5)."""
+"""Joint ESKF: zero-velocity detection at walking pace, and gate recovery."""
 
 from __future__ import annotations
 
@@ -53,7 +53,7 @@ def test_zupt_stops_when_the_car_pulls_away_at_walking_pace() -> None:
     moving = truth.t_s > 7.0
     assert np.abs(v[moving] - speed[moving]).max() < 0.15
     gps_err = rmse_2d_m(gps.p_enu_m, truth.p_world_m)
-    assert rmse_2d_m(res.trajectory.p_world_m, truth.p_world_m) < 0.5 * gps_err
+    assert rmse_2d_m(res.trajectory.p_world_m, truth.p_world_m) < 0.15 * gps_err  # 0.113
 
 
 def test_zupt_still_holds_a_standing_car() -> None:
@@ -65,7 +65,7 @@ def test_zupt_still_holds_a_standing_car() -> None:
                        synth.sigmas(gps_m=1.5), imu=imu, gps=gps)
     res = run_joint(inp, JointParams(), IMU_GPS)
     assert res.info["n_zupt"] >= len(truth) - 1
-    assert np.linalg.norm(res.info["v_level_mps"], axis=1).max() < 0.05
+    assert np.linalg.norm(res.info["v_level_mps"], axis=1).max() < 0.0011  # 0.00085 m/s
 
 
 def test_gate_recovery_reconverges_instead_of_locking_out() -> None:
@@ -83,10 +83,10 @@ def test_gate_recovery_reconverges_instead_of_locking_out() -> None:
     assert res.n_gps_rejected <= 3 * params.gps_max_rejects  # not a lock-out (~270)
     err = np.linalg.norm(res.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
     gps_err = rmse_2d_m(inp.gps.p_enu_m, drive.truth.p_world_m)
-    assert rmse_2d_m(res.trajectory.p_world_m[30:], drive.truth.p_world_m[30:]) < 0.5 * gps_err
-    assert err[-50:].max() < 1.0
+    assert rmse_2d_m(res.trajectory.p_world_m[30:], drive.truth.p_world_m[30:]) < 0.12 * gps_err
+    assert err[-50:].max() < 0.66  # 0.52 m (0.090 x GPS alone above)
     # the causal filter re-converges too
     causal = run_joint(inp, JointParams(init_pos_sigma_m=1.0, pos_rw_mps=0.0, smoother=False),
                        IMU_GPS)
     err_c = np.linalg.norm(causal.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
-    assert err_c[-100:].max() < 1.5
+    assert err_c[-100:].max() < 1.3  # 0.97 m

@@ -11,6 +11,7 @@ from odofuse.core.geometry import make_T, so3_exp
 from odofuse.core.types import Trajectory
 from odofuse.errors import DataFormatError
 from odofuse.io.trajectory_files import (
+    detect_trajectory_format,
     read_kitti_poses,
     read_kitti_trajectory,
     read_tum,
@@ -145,3 +146,26 @@ def test_tum_quaternion_is_normalised(tmp_path: Path) -> None:
     traj = read_tum(path)
     np.testing.assert_allclose(traj.R_world_body[0], np.eye(3))
     np.testing.assert_allclose(traj.R_world_body[1], [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-12)
+
+
+def test_format_detected_from_the_first_data_line(tmp_path: Path) -> None:
+    traj = _traj(3, 5)
+    write_kitti_poses(tmp_path / "k.txt", traj.T_world_body)
+    write_tum(tmp_path / "t.txt", traj)
+    assert detect_trajectory_format(tmp_path / "k.txt") == ("kitti", 1)
+    assert detect_trajectory_format(tmp_path / "t.txt") == ("tum", 1)
+    (tmp_path / "c.txt").write_text("# t x y z qx qy qz qw\n\n" + (tmp_path / "t.txt").read_text())
+    assert detect_trajectory_format(tmp_path / "c.txt") == ("tum", 3)
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    ("1 2 3\n", r"bad\.txt:1: line has 3 values: neither a KITTI pose file"),
+    ("# only a comment\n\n", r"bad\.txt: no trajectory rows"),
+    ("#h\n0,1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16\n", r"bad\.txt:2: line has 17 values"),
+])
+def test_format_detection_rejects_other_files(tmp_path: Path, text: str, match: str) -> None:
+    (tmp_path / "bad.txt").write_text(text)
+    with pytest.raises(DataFormatError, match=match):
+        detect_trajectory_format(tmp_path / "bad.txt")
+    with pytest.raises(DataFormatError, match=r"missing\.txt: cannot read trajectory file"):
+        detect_trajectory_format(tmp_path / "missing.txt")

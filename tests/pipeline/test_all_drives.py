@@ -1,8 +1,8 @@
-"""Issue 11 items 5 and 6 on every shared KITTI raw OXTS drive, through the pipeline.
+"""IMU+GPS and IMU alone on every shared KITTI raw OXTS drive, through the pipeline.
 
-Item 5: IMU+GPS (``sensors=imu_gps gps.sigma_m=1.5 seed=0``, default ``fusion=joint``, the
+IMU+GPS (``sensors=imu_gps gps.sigma_m=1.5 seed=0``, default ``fusion=joint``, the
 same settings everywhere) has a 2-D RMSE at most half of GPS alone's on every drive, and a
-median near the measured one. Item 6: on drive 0039 (starts at 7 m/s) IMU alone, initialised
+median near the measured one. On drive 0039 (starts at 7 m/s) IMU alone, initialised
 by in-motion alignment, stays within a few metres and never reverses.
 ``python benchmarks/bench_drives.py`` prints the same figures as a table.
 """
@@ -19,10 +19,9 @@ from tests.pipeline.conftest import compose_plain
 
 pytestmark = pytest.mark.kitti
 
-# measured 2026-12-21 (benchmarks/bench_drives.py, fusion.joint.pos_rw_mps=0.09): median
-# 0.299 m, worst ratio 0.261 (0.302 m and 0.356 with the earlier 0.05)
+# measured with benchmarks/bench_drives.py: median 0.299 m, worst ratio 0.261
 MEDIAN_BOUND_M = 0.37  # ~1.25 x measured
-RATIO_BOUND = 0.5  # the issue's bound, per drive
+RATIO_BOUND = 0.5  # at most half of GPS alone's error, per drive
 WORST_RATIO_BOUND = 0.33  # ~1.25 x measured
 IMU_0039_BOUND_M = 0.95  # ~1.25 x measured 0.753 m (was 39.0 m)
 

@@ -15,8 +15,8 @@ from tests.pipeline.test_preflight import _odometry_from_raw
 
 DATE, DRIVE = "2030_01_01", "0001"
 # keys no step reads by design: where outputs go, how fast, and the other modes' settings
-NOT_STEP_KEYS = ("mode", "paths.output_dir", "runtime.", "eval.", "report.run_dir",
-                 "experiment.description", "hydra")
+NOT_STEP_KEYS = ("mode", "paths.output_dir", "runtime.", "eval.", "report.run_dir", "cache.",
+                 "experiment.description", "sensors.name", "hydra")  # sensors.name: a label
 
 
 class _Recording(dict):

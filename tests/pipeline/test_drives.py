@@ -111,3 +111,56 @@ def test_drive_table_with_another_swept_key_has_a_block_per_setting() -> None:
     ekf = t[t["setting"] == "fusion=ekf"]
     assert ekf.at["worse than gps", "imu_gps"] == 2.0
     assert t[t["setting"] == "fusion=joint"].at["median", "imu_gps"] == 0.5
+
+
+def test_drives_survive_a_bad_drive(two_drives: Path, tmp_path: Path) -> None:
+    """A drive with a truncated OXTS record fails alone: the other drives run, its row in
+    summary.csv, drives.md and the page says why in one line, and the command exits 2."""
+    root = tmp_path / "raw"
+    shutil.copytree(two_drives, root)
+    bad = root / DATE / f"{DATE}_drive_0003_sync"
+    shutil.copytree(root / DATE / f"{DATE}_drive_0001_sync", bad)
+    rec = bad / "oxts" / "data" / "0000000020.txt"
+    rec.write_text(" ".join(rec.read_text().split()[:12]))
+    sweep = tmp_path / "sweep"
+    env = {**os.environ, "ODOFUSE_OUTPUT_DIR": str(tmp_path / "out"), "CI": "1"}
+    res = subprocess.run(
+        [sys.executable, "-m", "odofuse.drives", f"dataset.root={root}", "sensors=imu_gps",
+         "runtime.progress=false", f"hydra.sweep.dir={sweep}"], cwd=tmp_path, env=env,
+        capture_output=True, text=True, timeout=600)
+    assert res.returncode == 2, res.stderr[-3000:]
+    assert "Traceback" not in res.stderr
+    reason = f"{rec}:1: expected 30 values, got 12"
+    assert f"odofuse: ERROR: job 2 failed: {reason}" in res.stderr.splitlines()
+    assert len(list(sweep.glob("*/metrics.json"))) == 2
+    summary = pd.read_csv(sweep / "summary.csv")
+    failed = summary[summary["status"] == "failed"]
+    assert list(failed["dataset.drive"]) == [f"{DATE}/0003"]
+    assert list(failed["error"]) == [reason]
+    drives = pd.read_csv(sweep / "drives.csv", index_col=0)
+    assert drives.at[f"{DATE}/0003", "error"] == reason
+    assert drives.loc[[f"{DATE}/0001", f"{DATE}/0002"], "imu_gps"].notna().all()
+    md_rows = [ln for ln in (sweep / "drives.md").read_text().splitlines()
+               if ln.startswith(f"| {DATE}/0003")]
+    assert len(md_rows) == 1 and reason in md_rows[0]
+    page = (sweep / "summary.md").read_text()
+    assert any(reason in ln and "0003" in ln for ln in page.splitlines())
+
+
+@pytest.mark.parametrize(("args", "expected"), [
+    (["dataset.root=ROOT"], "odofuse-drives: error: dataset.root: no kitti_raw drive under "
+                            "ROOT (looked for <date>/<date>_drive_<drive>_sync/oxts); ROOT "
+                            "holds: notes.txt"),
+    (["dataset.root=ROOT", "sensors=lidar"], "odofuse-drives: error: In 'config': Could not "
+                                             "find 'sensors/lidar'; Available options in "
+                                             "'sensors': gps, imu"),
+])
+def test_drives_input_error_is_one_line(tmp_path: Path, args: list[str],
+                                        expected: str) -> None:
+    (tmp_path / "notes.txt").write_text("")
+    res = subprocess.run([sys.executable, "-m", "odofuse.drives",
+                          *[a.replace("ROOT", str(tmp_path)) for a in args]],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(expected.replace("ROOT", str(tmp_path)))

@@ -165,3 +165,27 @@ def test_sigma_from_ground_truth_needs_ground_truth_to_fuse(tiny_raw: Path,
     with pytest.raises(ConfigError, match="sigma.source=ground_truth"):
         check_dataset(plain, ["vision"], fused=True)
     check_dataset(plain, ["vision"], fused=False)
+
+
+def test_sequence_number_without_leading_zero_reads_that_sequence(tiny_raw: Path,
+                                                                  tmp_path: Path) -> None:
+    root = _odometry_from_raw(tiny_raw, tmp_path / "odo", "07", poses=True)
+    run = tmp_path / "run"
+    plain = compose_plain(tmp_path / "out", _odo(root, "7", "sensors=vision", "dataset.last=9"))
+    assert plain["dataset"]["sequence"] == "7"
+    run_and_write(plain, run)
+    doc = json.loads((run / "metrics.json").read_text())
+    assert doc["info"]["evaluation"].startswith("scored against")
+    assert "kitti_odometry/07" in (run / "report.md").read_text()
+
+
+def test_missing_sequence_is_named_not_blamed_on_the_sensors(tiny_raw: Path,
+                                                             tmp_path: Path) -> None:
+    root = _odometry_from_raw(tiny_raw, tmp_path / "odo", "07", poses=True)
+    calls: list[str] = []
+    plain = compose_plain(tmp_path / "out", _odo(root, "08", "sensors=vision"))
+    with pytest.raises(ConfigError) as err:
+        run_and_write(plain, tmp_path / "run", on_call=calls.append)
+    assert str(err.value) == (f"dataset.sequence: sequence 08 not found under "
+                              f"{root / 'dataset' / 'sequences'}; found: 07")
+    assert calls == [] and _no_cache_entries(tmp_path / "out" / "cache")

@@ -43,7 +43,7 @@ def test_fused_beats_every_single_sensor_on_seq06(kitti_root: Path, seq06_cache:
     imu = arts["imu"]
     assert imu.filled.sum() == 12 and imu.filled[:12].all()
     assert (imu.samples.gyro_radps[:12] == imu.samples.gyro_radps[12]).all()  # held
-    assert models["gps"]["position_rms_m"] < 0.1  # RTK fixes against poses/06: 0.058 m
+    assert models["gps"]["position_rms_m"] < 0.073  # RTK fixes against poses/06: 0.058 m
 
 
 @pytest.mark.kitti
@@ -62,12 +62,12 @@ def test_seq06_scored_against_real_truth_only(kitti_root: Path, seq06_cache: Pat
     assert "anchored at frame 12" in arts["report"]["report.md"].decode()  # said in the report
     assert len(metrics["ground_truth"]) == 39 and metrics["ground_truth"].t_s[0] > 1.0
     assert "anchored at frame 12" in metrics["info"]["evaluation"]
-    # the written tracks are as estimated: a relative one still starts at the identity
-    np.testing.assert_allclose(metrics["trajectories"]["vision"].T_world_body[0], np.eye(4),
-                               atol=1e-9)
+    # the written tracks are the scored ones: a relative one sits on the truth at frame 12
+    np.testing.assert_allclose(metrics["trajectories"]["vision"].T_world_body[12],
+                               metrics["ground_truth"].T_world_body[0], atol=1e-9)
     vision, fused = (models[m]["position_rms_common_m"] for m in ("vision", "vision_imu"))
     assert fused < vision, (fused, vision)
-    # measured 2026-12-21: vision 0.198 m, vision+IMU 0.160 m (0.231 / 0.278 scored from
+    # measured: vision 0.198 m, vision+IMU 0.160 m (0.231 / 0.278 scored from
     # frame 0 against the made-up truth)
     assert vision < 0.25 and fused < 0.20
     # the KITTI benchmark's way, every frame scored against poses/06.txt from frame 0

@@ -58,6 +58,7 @@ def _fake_run(n: int = 150, seed: int = 0) -> dict:
             "gps": {"position_m": 0.04},
         },
         "title": "Fake run <test>",
+        "estimator": "cascade",
     }
 
 
@@ -336,3 +337,128 @@ def test_sweep_summary_swept_values_on_the_first_screen(tmp_path: Path) -> None:
             if left >= 0 and top >= 0 and right <= doc["w"] and bottom <= doc["h"]}
     # every swept value has a cell within the first 1280x800 screen
     assert seen == {"joint", "ekf", "cascade"}, doc
+
+
+# ------------------------------------------------------------------- what ran, on the page
+def _render(sensors: list[str], estimator: str | None) -> dict[str, bytes]:
+    from types import SimpleNamespace
+
+    from odofuse.report.run_report import render_report
+
+    run = _fake_run(60, seed=7)
+    artefact = {"trajectories": run["trajectories"], "ground_truth": run["ground_truth"],
+                "models": run["metrics"], "spreads": run["spreads"], "info": {}}
+    sigmas = {"gps": SimpleNamespace(position_m=1.5, orientation_rad=None)}
+    cfg = {"report": {}, "sensors": {"name": "vision_imu_gps", "use": sensors},
+           "experiment": {"name": "default"}, "fusion.estimator": estimator}
+    return render_report("kitti_raw/2011_09_26_drive_0005", artefact, sigmas, cfg)
+
+
+def test_run_title_names_the_sensors_that_ran() -> None:
+    md = _render(["gps", "imu"], "joint")["report.md"].decode()
+    assert md.splitlines()[0] == ("# odofuse: kitti_raw/2011_09_26_drive_0005, sensors imu + gps,"
+                                  " fusion joint, experiment default")
+    one = _render(["gps"], "joint")["report.md"].decode().splitlines()[0]
+    assert one.endswith("sensors gps, experiment default")  # nothing fused: no estimator
+
+
+@pytest.mark.parametrize(("estimator", "plot", "title"), [
+    ("cascade", "particle_spread", "Particle cloud"),
+    ("joint", "position_std", "Kalman filter"),
+    ("ekf", "position_std", "Kalman filter"),
+    ("gtsam", None, None),  # a batch solution: no spread of its own
+    (None, None, None),
+])
+def test_spread_plot_only_for_the_estimator_it_describes(estimator: str | None,
+                                                         plot: str | None,
+                                                         title: str | None) -> None:
+    files = _render(["vision", "imu", "gps"], estimator)
+    spread_plots = {p for p in files if p in ("plots/particle_spread.png",
+                                              "plots/position_std.png")}
+    assert spread_plots == ({f"plots/{plot}.png"} if plot else set())
+    page = files["report.html"].decode() + files["report.md"].decode()
+    assert ("particle cloud" in page.lower()) == (estimator == "cascade")
+    if title:
+        assert title.lower() in page.lower()
+
+
+def test_a_filters_causal_spread_is_not_drawn_twice() -> None:
+    from odofuse.report.run_report import _spreads_to_plot
+
+    s = np.linspace(1.0, 2.0, 10)
+    same = _spreads_to_plot({"imu_gps": s, "imu_gps.causal": s.copy()})
+    assert list(same) == ["imu_gps"]
+    other = _spreads_to_plot({"imu_gps": s, "imu_gps.causal": 2 * s})
+    assert list(other) == ["imu_gps", "imu_gps.causal"]
+
+
+def _imu_gps_sweep(sensors: tuple[str, ...] = ("imu_gps",) * 3) -> pd.DataFrame:
+    """Three jobs; by GPS alone job 0 is best, by the fused imu_gps job 1, then 2, then 0."""
+    gps, fused = (1.0, 2.0, 3.0), (0.9, 0.1, 0.5)
+    rows = []
+    for j, s in enumerate(sensors):
+        figures = {"gps": gps[j], "imu": 5.0 + j, "imu_gps": fused[j],
+                   "imu_gps.causal": 2 * fused[j]}
+        models = [m for m in figures if set(m.split(".")[0].split("_")) <= set(s.split("_"))]
+        rows += [{"job": str(j), "sensors": s, "gps.sigma_m": str(1.0 + j), "model": m,
+                  "ate_rmse_m": figures[m]} for m in models]
+    return pd.DataFrame(rows)
+
+
+def test_imu_gps_sweep_is_ranked_by_the_fused_model_and_titled_by_its_sensors(
+        tmp_path: Path) -> None:
+    out = write_sweep_report(tmp_path / "sweep", _imu_gps_sweep())
+    md = out["summary.md"].read_text()
+    assert md.startswith("# odofuse sweep: 3 jobs, sensors imu + gps\n")
+    assert "ranked by `ate_rmse_m` of model `imu_gps` (fused)" in md
+    jobs = [ln.split("|")[1].strip() for ln in md.splitlines()
+            if ln.startswith("| ") and "| imu_gps |" in ln]
+    assert jobs == ["1", "2", "0"]
+    assert "<title>odofuse sweep: 3 jobs, sensors imu + gps</title>" in (
+        out["summary.html"].read_text())
+
+
+def test_sensor_set_sweep_ranks_each_job_by_its_fullest_model() -> None:
+    from odofuse.report.sweep_report import rank_jobs, sweep_title
+
+    table = _imu_gps_sweep(("imu", "gps", "imu_gps"))
+    assert sweep_title(table) == "odofuse sweep: 3 jobs, sensors imu / gps / imu + gps"
+    ranked, metric, used = rank_jobs(table)
+    assert used == "imu, gps, imu_gps"
+    # imu_gps 0.5 (job 2) < gps 2.0 (job 1) < imu 5.0 (job 0)
+    assert list(dict.fromkeys(ranked["job"])) == ["2", "1", "0"]
+    _, _, named = rank_jobs(table, model="gps")
+    assert named == "gps"
+
+
+def test_pipeline_report_of_an_imu_gps_joint_run(tmp_path: Path) -> None:
+    """A real (tiny synthetic) run with ``sensors.use=[imu,gps]`` under the default sensor
+    set's name and the joint filter: its page says imu + gps and shows the Kalman filter's
+    position std, no particle cloud; ``mode=report`` rebuilds the same page."""
+    from odofuse.pipeline.app import rebuild_report, run_and_write
+    from tests.pipeline.conftest import compose_plain
+
+    plain = compose_plain(tmp_path / "out", ["sensors.use=[imu,gps]", "fusion=joint"])
+    run = tmp_path / "run"
+    run_and_write(plain, run)
+    md = (run / "report.md").read_text()
+    title = md.splitlines()[0]
+    assert "sensors imu + gps, fusion joint" in title and "vision" not in title
+    assert (run / "plots" / "position_std.png").is_file()
+    assert not (run / "plots" / "particle_spread.png").exists()
+    (run / "report.md").unlink()
+    rebuild_report({**plain, "report": {**plain["report"], "run_dir": str(run)}})
+    assert (run / "report.md").read_text() == md
+
+
+def test_sweep_where_every_job_failed_lists_the_reasons() -> None:
+    from odofuse.report.sweep_report import render_sweep_report
+
+    table = pd.DataFrame([{"job": str(j), "dataset.drive": f"2011_09_28/{j:04d}",
+                           "status": "failed", "error": f"reason {j}"} for j in range(3)])
+    files = render_sweep_report(table)
+    assert set(files) == {"summary.csv", "summary.md", "summary.html"}
+    md = files["summary.md"].decode()
+    assert "Every job failed." in md
+    for j in range(3):
+        assert f"- job {j} (dataset.drive=2011_09_28/{j:04d}): reason {j}\n" in md

@@ -75,7 +75,7 @@ def test_row_search_and_sample_agree_on_shift() -> None:
     left, right = _textured_pair(9, seed=1)
     uv = np.array([[100.0, 50.0], [200.3, 60.0], [300.0, 80.0], [1.0, 1.0]])
     d = row_search_disparity_px(left, right, uv, DepthParams(num_disparities=32))
-    np.testing.assert_allclose(d[:3], 9.0, atol=0.15)
+    np.testing.assert_allclose(d[:3], 9.0, atol=0.029)  # off by 0.023 px at most
     assert np.isnan(d[3])  # too close to the border for a patch
     dmap = np.full(left.shape, 9.0, dtype=np.float32)
     dmap[0:5] = np.nan
@@ -92,7 +92,7 @@ def test_row_match_with_descriptors() -> None:
     d = row_match_disparity_px(left, right, uv, desc, ur, desc.copy(), DepthParams.fast())
     ok = np.isfinite(d)
     assert ok.mean() > 0.8
-    np.testing.assert_allclose(d[ok], 7.0, atol=0.15)
+    np.testing.assert_allclose(d[ok], 7.0, atol=0.03)  # 0.024 px
 
 
 def test_lk_disparity_recovers_shift_and_rejects_out_of_range() -> None:
@@ -104,7 +104,7 @@ def test_lk_disparity_recovers_shift_and_rejects_out_of_range() -> None:
     d = lk_disparity_px(left, right, uv, DepthParams.lk())
     ok = np.isfinite(d)
     assert ok.mean() > 0.8
-    np.testing.assert_allclose(d[ok], 11.0, atol=0.1)
+    np.testing.assert_allclose(d[ok], 11.0, atol=0.071)  # 0.057 px
     # a disparity range that excludes 11 px rejects every match
     assert np.isnan(lk_disparity_px(left, right, uv, DepthParams.lk().with_(
         num_disparities=16, min_disparity=16))).all()
@@ -123,7 +123,7 @@ def test_ncc_method_searches_rows_at_keypoints() -> None:
     d = keypoint_disparity_px(left, right, uv, DepthParams.ncc())
     ok = np.isfinite(d)
     assert ok.mean() > 0.8
-    np.testing.assert_allclose(d[ok], 13.0, atol=0.15)
+    np.testing.assert_allclose(d[ok], 13.0, atol=0.086)  # 0.068 px
     np.testing.assert_array_equal(d, row_search_disparity_px(left, right, uv, DepthParams.ncc()))
     with pytest.raises(ConfigError):
         disparity_px(left, right, DepthParams.ncc())
@@ -157,7 +157,7 @@ def test_ncc_subpixel_measures_the_disparity_at_the_keypoint_itself() -> None:
         slope[sub] = np.polyfit(rounding[ok], (d - truth)[ok], 1)[0]
     # the rounded search inherits the rounding error (slope ~1), the sub-pixel one does not
     assert slope[False] > 0.7, slope
-    assert abs(slope[True]) < 0.3, slope
+    assert abs(slope[True]) < 0.026, slope  # 0.020
 
 
 def test_ncc_left_right_check_keeps_consistent_matches_and_validates() -> None:

@@ -51,8 +51,9 @@ def test_pnp_recovers_known_motion_with_outliers(seed: int, refine: str) -> None
     T_curr_prev, inliers = estimate_pose_pnp(p_prev, uv, K, vo)
     assert T_curr_prev is not None
     T_est = inv_T(T_curr_prev)
-    assert np.linalg.norm(T_est[:3, 3] - T_prev_curr[:3, 3]) < 0.03
-    assert np.linalg.norm(so3_log(T_est[:3, :3].T @ T_prev_curr[:3, :3])) < 2e-3
+    # worst of the six cases: 2.7e-3 m, 1.4e-4 rad
+    assert np.linalg.norm(T_est[:3, 3] - T_prev_curr[:3, 3]) < 3.4e-3
+    assert np.linalg.norm(so3_log(T_est[:3, :3].T @ T_prev_curr[:3, :3])) < 1.8e-4
     assert len(np.intersect1d(inliers, bad)) <= 2
     assert len(inliers) > 180  # of 240 true inliers; RANSAC keeps the best hypothesis
 
@@ -152,7 +153,7 @@ def _rmse_drift(T_est: np.ndarray, T_gt: np.ndarray) -> tuple[float, float]:
 
 @pytest.mark.kitti
 def test_sift_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
-    """``vo=sift`` (SIFT+SGBM, the default until 2026-12-21)."""
+    """``vo=sift`` (SIFT+SGBM, the thesis recipe) meets its bounds on KITTI 06."""
     import cv2
 
     cv2.setNumThreads(2)
@@ -211,8 +212,8 @@ def test_fast_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
     res = run_vo(frames, calib, VoParams.fast(), DepthParams.fast())
     rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
     assert res.n_failed == 0
-    assert rmse_m <= 0.3, rmse_m
-    assert drift <= 0.01, drift
+    assert rmse_m <= 0.27, rmse_m  # 0.211 m
+    assert drift <= 0.0073, drift  # 0.58 %
 
 
 def test_klt_params_validation() -> None:
@@ -320,8 +321,8 @@ def test_feature_thread_errors_reach_the_caller(preset: str) -> None:
 
 # bounds about 1.25x what each measured: 06 RMSE, end drift; 0039 KITTI t_err, ATE after an
 # SE(3) alignment (truth at the images' times). klt_f2f (the default): 0.229 m, 0.434 %;
-# 0.494 %, 0.237 m. klt_dense: 0.229 m, 0.435 %; 0.474 %, 0.231 m. Issue 12's bars are
-# SIFT+SGBM's figures: 0.231 m, 0.444 %; 0.741 %, 0.313 m.
+# 0.494 %, 0.237 m. klt_dense: 0.229 m, 0.435 %; 0.474 %, 0.231 m. SIFT+SGBM's figures
+# (docs/decisions/0001-default-vo-klt-f2f.md): 0.231 m, 0.444 %; 0.741 %, 0.313 m.
 @pytest.mark.kitti
 @pytest.mark.parametrize(("preset", "bounds"), [
     ("klt_f2f", (0.286, 0.0054, 0.0061, 0.30)),

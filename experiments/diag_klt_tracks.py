@@ -1,6 +1,6 @@
 """Per-track error of KLT and SIFT against the synthetic renderer's truth (docs/vo_klt.md).
 
-Usage: ``python benchmarks/diag_klt_tracks.py [--seed 1] [--synthetic-cache DIR]
+Usage: ``python experiments/diag_klt_tracks.py [--seed 1] [--synthetic-cache DIR]
 [--win-px 11]``.
 
 On frames 40, 50, ..., 280 of the default synthetic drive rendered from ``--seed``, it

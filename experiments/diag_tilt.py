@@ -1,6 +1,6 @@
 """How much of a run's position error is one tilt, one heading offset and one scale.
 
-Usage: ``python benchmarks/diag_tilt.py RUN_DIR [MODEL ...]`` (RUN_DIR: a run's folder with
+Usage: ``python experiments/diag_tilt.py RUN_DIR [MODEL ...]`` (RUN_DIR: a run's folder with
 ``trajectories/ground_truth.kitti.txt``; models default to every ``*.kitti.txt`` there).
 
 For each model it fits, by least squares, a rotation about the first pose's x and y axes

@@ -1,7 +1,7 @@
 """How far the 10 Hz KITTI OXTS accelerations alone carry a car through a GPS outage.
 
-Issue 13 item 4 asks the causal IMU+GPS error inside the 40-60 s outage of drive
-2011_09_30_drive_0020 to stay <= 0.6 m. This diagnostic gives the inertial floor: it starts
+What error can a causal IMU+GPS filter reach inside the 40-60 s outage of drive
+2011_09_30_drive_0020? This diagnostic gives the inertial floor: it starts
 each 20 s window from the OXTS's own position and velocity, rotates the synced
 accelerations with the OXTS's own attitude (so no attitude error of a filter enters), and
 integrates them (trapezoid, and end sample) with the filter's gravity. The error is the
@@ -9,7 +9,7 @@ drift of the sampled accelerations alone. It then fits one constant acceleromete
 (IMU frame) per window, with the truth: a bias that changed sign between windows could
 not be learned from the GPS before an outage.
 
-    python benchmarks/diag_outage_floor.py [--root ../shared/data/kitti/raw]
+    python experiments/diag_outage_floor.py [--root ../shared/data/kitti/raw]
 """
 
 from __future__ import annotations

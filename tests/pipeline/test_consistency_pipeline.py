@@ -1,0 +1,67 @@
+"""Position covariance files and consistency figures of a run: written, scored as written."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from odofuse.core.consistency import position_consistency
+from odofuse.core.metrics import associate_by_time
+from odofuse.io.covariance_files import read_covariance
+from odofuse.io.trajectory_files import read_tum
+from odofuse.pipeline.app import run_and_write
+from tests.pipeline.conftest import compose_plain
+
+FUSED = ("vision_imu", "vision_imu.causal", "vision_imu_gps", "vision_imu_gps.causal")
+
+
+def test_every_fused_track_has_its_covariance_file_and_figures(shared_cache: Path,
+                                                               tmp_path: Path) -> None:
+    run_and_write(compose_plain(shared_cache), tmp_path)
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    traj = tmp_path / "trajectories"
+    gt = read_tum(traj / "ground_truth.tum.txt")
+    for model in FUSED:
+        cov = read_covariance(traj / f"{model}.cov.txt")
+        tum = read_tum(traj / f"{model}.tum.txt")
+        np.testing.assert_array_equal(cov.t_s, tum.t_s)
+        assert (cov.world, cov.body) == ("cam0_first", "cam0")
+        # a relative track's covariance is of its position relative to its first pose
+        relative = "gps" not in model
+        assert (cov.anchor_t_s == tum.t_s[0]) if relative else cov.anchor_t_s is None
+        if relative:
+            np.testing.assert_allclose(cov.cov_m2[0], 0.0, atol=1e-12)
+        # the figures are those of the written files (the anchor, whose error is zero by
+        # construction, left out)
+        est, ref = associate_by_time(tum, gt, max_diff_s=0.02)
+        keep = est.t_s != cov.anchor_t_s
+        pc = position_consistency((est.p_world_m - ref.p_world_m)[keep],
+                                  cov.cov_m2[np.searchsorted(tum.t_s, est.t_s[keep])])
+        assert pc.n_frames == len(est) - int(relative)
+        figures = doc["models"][model]
+        assert figures["nees_pos_mean"] == pytest.approx(pc.nees_mean, rel=1e-6)
+        assert figures["pos_3sigma_coverage"] == pytest.approx(pc.coverage_3sigma)
+    for model in ("vision", "imu", "gps"):  # single sensors state no covariance
+        assert "nees_pos_mean" not in doc["models"][model]
+        assert not (traj / f"{model}.cov.txt").exists()
+
+
+def test_synthetic_drive_imu_gps_consistency(tmp_path: Path) -> None:
+    """The default synthetic drive's IMU (a consumer MEMS: biases 0.05 m/s^2, 5e-4 rad/s)
+    under the IMU+GPS filter, which keeps the biases fixed by default (right for KITTI's
+    bias-compensated OXTS): its causal track is overconfident, measured NEES 3.90 and
+    3-sigma coverage 0.877; the smoothed track 1.62 and 1.000. Bounds near those."""
+    plain = compose_plain(tmp_path, ["dataset.synthetic.n_frames=300",
+                                     "dataset.synthetic.rest_start_s=3.0",
+                                     "dataset.synthetic.render_images=false",
+                                     "sensors=imu_gps"])
+    run_and_write(plain, tmp_path / "run")
+    models = json.loads((tmp_path / "run" / "metrics.json").read_text())["models"]
+    causal, smoothed = models["imu_gps.causal"], models["imu_gps"]
+    assert 0.84 <= causal["pos_3sigma_coverage"] <= 0.92
+    assert 3.1 <= causal["nees_pos_mean"] <= 4.9
+    assert smoothed["pos_3sigma_coverage"] >= 0.99
+    assert 1.3 <= smoothed["nees_pos_mean"] <= 2.0
