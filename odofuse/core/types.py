@@ -12,7 +12,7 @@ import numpy as np
 
 from odofuse.errors import OdofuseError
 
-__all__ = ["Trajectory", "ImuSamples", "GpsFixes", "StereoCalib"]
+__all__ = ["Trajectory", "ImuSamples", "GpsFixes", "SpeedSamples", "StereoCalib"]
 
 
 def _f64(a: object, shape_tail: tuple[int, ...], name: str) -> np.ndarray:
@@ -128,6 +128,7 @@ class GpsFixes:
     t_s: np.ndarray
     lla_deg_deg_m: np.ndarray
     p_enu_m: np.ndarray
+    cov_enu_m2: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = _f64(self.t_s, (), "GpsFixes.t_s")
@@ -139,13 +140,47 @@ class GpsFixes:
         object.__setattr__(self, "t_s", t)
         object.__setattr__(self, "lla_deg_deg_m", lla)
         object.__setattr__(self, "p_enu_m", enu)
+        if self.cov_enu_m2 is not None:
+            cov = np.asarray(self.cov_enu_m2, dtype=np.float64)
+            if cov.shape != (len(enu), 3, 3):
+                raise OdofuseError(f"GpsFixes.cov_enu_m2: shape {cov.shape}, expected "
+                                   f"({len(enu)}, 3, 3)")
+            if not np.all(np.isfinite(cov)):
+                raise OdofuseError("GpsFixes.cov_enu_m2: non-finite values")
+            object.__setattr__(self, "cov_enu_m2", cov)
 
     def __len__(self) -> int:
         return len(self.t_s)
 
     def slice(self, idx: slice | np.ndarray) -> GpsFixes:
         """New fixes with those selected by ``idx`` (a slice, indices or a bool mask)."""
-        return GpsFixes(self.t_s[idx], self.lla_deg_deg_m[idx], self.p_enu_m[idx])
+        cov = None if self.cov_enu_m2 is None else self.cov_enu_m2[idx]
+        return GpsFixes(self.t_s[idx], self.lla_deg_deg_m[idx], self.p_enu_m[idx], cov)
+
+
+@dataclass(frozen=True)
+class SpeedSamples:
+    """Forward speed of the vehicle (wheel odometry, CAN bus), the car's x axis.
+
+    Attributes
+    ----------
+    t_s : (N,) seconds. speed_mps : (N,) forward speed (m/s; negative when reversing).
+    """
+
+    t_s: np.ndarray
+    speed_mps: np.ndarray
+
+    def __post_init__(self) -> None:
+        t = _f64(self.t_s, (), "SpeedSamples.t_s")
+        v = _f64(self.speed_mps, (), "SpeedSamples.speed_mps")
+        _check_time(t, "SpeedSamples", len(v))
+        if not np.all(np.isfinite(v)):
+            raise OdofuseError("SpeedSamples.speed_mps: non-finite values")
+        object.__setattr__(self, "t_s", t)
+        object.__setattr__(self, "speed_mps", v)
+
+    def __len__(self) -> int:
+        return len(self.t_s)
 
 
 @dataclass(frozen=True)

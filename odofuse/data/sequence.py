@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from odofuse.core.types import GpsFixes, ImuSamples, StereoCalib, Trajectory
+from odofuse.core.types import GpsFixes, ImuSamples, SpeedSamples, StereoCalib, Trajectory
 from odofuse.errors import MissingDataError
 
 __all__ = ["StereoFrames", "Sequence", "OxtsExtra"]
@@ -99,6 +99,7 @@ class Sequence:
         ``ground_truth`` is ``T_cam0first_cam0`` when the dataset has cameras, else
         ``T_level_imu`` (local level ENU frame at the first fix).
     oxts : extra OXTS fields (true attitude, velocity) where available.
+    speed : forward speed of the vehicle (wheel odometry, CAN bus) where recorded.
     fingerprint : sha256 over the raw files read (content, not mtimes), for the cache.
     source : free-form provenance, e.g. the root folder and frame range.
     """
@@ -113,6 +114,7 @@ class Sequence:
     oxts: OxtsExtra | None = None
     fingerprint: str = ""
     source: str = ""
+    speed: SpeedSamples | None = None
 
     def __len__(self) -> int:
         return len(self.t_s)
