@@ -2,7 +2,6 @@
 # misspelt key or a wrong type fails at compose time.
 defaults:
   - base_config
-  - dataset: synthetic
   - sensors: vision_imu_gps
   - sigma: ground_truth
   - calibration: same_sequence
@@ -14,6 +13,9 @@ defaults:
   - faults: none
   - metrics: default
   - paths: default
+  # after the sensor groups, so that a dataset can choose their options (dataset=euroc:
+  # imu=truth_start); before experiment, whose choices win
+  - dataset: synthetic
   - experiment: null
   - override hydra/launcher: local
   - override hydra/job_logging: odofuse

@@ -50,7 +50,8 @@ steps:
     params:
       gps: odofuse.core.gnss:GpsParams
       faults.gps: odofuse.core.faults:GpsFaults
-    version: 3
+    key: odofuse.pipeline.steps:gps_key_config  # and the NMEA log's content (gps.nmea_path)
+    version: 4
     requires: [gps, imu]  # the IMU's initial position and heading come from the fixes
   imu:
     fn: odofuse.pipeline.steps:imu_step

@@ -67,7 +67,8 @@ def substitutions(kitti: Path | None, run_dir: Path, tmp: Path) -> list[tuple[st
             ("est.txt", str(run_dir / "trajectories" / "vision.kitti.txt")),
             ("poses/00.txt", str(run_dir / "trajectories" / "ground_truth.kitti.txt")),
             ("/shared/odofuse-cache", str(tmp / "cache")),
-            ("outputs/runs/evo-example", str(tmp / "evo-example"))]
+            ("outputs/runs/evo-example", str(tmp / "evo-example")),
+            ("/data/bags", str(tmp / "bags"))]
     if kitti is not None:
         subs.append(("/data/kitti", str(kitti)))
     return subs

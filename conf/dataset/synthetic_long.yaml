@@ -23,3 +23,6 @@ synthetic:
   max_bank_pct: 4.0
   imu: oxts_rt3003
   frame_jitter_std_s: 0.003
+  # wheel speed (sensors=imu_gps_speed): 1 % scale error, 0.05 m/s white noise per sample
+  speed_scale_error: 0.01
+  speed_noise_mps: 0.05

@@ -2,3 +2,4 @@
 service: SBAS
 accuracy_unit: RMS
 sigma_m: null
+simulate: null  # null: noise added to fixes that are a truth (KITTI, synthetic), none to real ones

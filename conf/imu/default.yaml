@@ -5,3 +5,9 @@
 bias: rest
 init_source: gps
 integration: trapezoid
+# The IMU's rotation in the car: `given` (mount_rpy_deg, roll/pitch/yaw in deg; zero = the
+# IMU's axes are the car's) or `estimate` (in-motion alignment: roll/pitch from gravity, yaw
+# from the GPS course and the non-holonomic constraint; needs GPS). The samples are turned
+# into the car frame before use; metrics.json info.imu_mounting records the rotation.
+mounting: given
+mount_rpy_deg: [0.0, 0.0, 0.0]

@@ -194,7 +194,7 @@ def apply_gps_faults(fixes: GpsFixes, faults: GpsFaults, t0_s: float,
     angle = rng.uniform(-np.pi, np.pi, size=len(t))
     enu[jumped, 0] += faults.jump_m * np.cos(angle[jumped])
     enu[jumped, 1] += faults.jump_m * np.sin(angle[jumped])
-    return GpsFixes(t, lla, enu), jumped
+    return GpsFixes(t, lla, enu, kept.cov_enu_m2), jumped
 
 
 def apply_imu_faults(imu: ImuSamples, faults: ImuFaults, rng: np.random.Generator) -> ImuSamples:

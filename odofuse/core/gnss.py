@@ -18,6 +18,11 @@ Pure numpy: no files, no OpenCV, no Hydra.
   start at random, a Poisson process, and last some seconds).
 * :func:`gps_trajectory` is the "GPS alone" sensor: positions from the fixes, yaw from the
   course over ground, roll = pitch = 0.
+* Real fixes (a bag's ``NavSatFix``, an NMEA log) are used as recorded
+  (``GpsParams.simulate`` False, :func:`recorded_gps`: only the outage windows apply);
+  :func:`resolve_simulate` gives the default per dataset. :mod:`odofuse.core.gnss_fixes`
+  reads what such fixes state (their per-fix covariance) and puts geodetic fixes in a
+  dataset's level frame.
 
 Frames: ``p_enu_m`` is east, north, up about the dataset's first fix, which is the
 navigation frame ``"level"`` of every odofuse track; the GPS body is the IMU (``"imu"``),
@@ -47,6 +52,9 @@ __all__ = [
     "local_to_enu",
     "GpsParams",
     "GPS_ERROR_MODELS",
+    "TRUTH_GRADE_DATASETS",
+    "resolve_simulate",
+    "recorded_gps",
     "outage_mask",
     "drop_fixes_at",
     "gps_errors",
@@ -85,6 +93,13 @@ CONVERSION: Mapping[str, Mapping[str, float]] = MappingProxyType(
 
 #: Values of ``gps.error_model``.
 GPS_ERROR_MODELS: tuple[str, ...] = ("white", "gauss_markov")
+
+#: Dataset kinds (``Sequence.name`` up to its first ``/``) whose fixes are the truth:
+#: KITTI's OXTS (RTK-grade, the reference of the benchmark) and odofuse's synthetic drives.
+#: ``gps.simulate=null`` adds the error model to these and to no other.
+TRUTH_GRADE_DATASETS: tuple[str, ...] = ("kitti_raw", "kitti_odometry", "synthetic")
+
+_NMEA_BAD_POLICIES = ("error", "skip")  # odofuse.io.nmea.NMEA_BAD_POLICIES
 
 # WGS-84, for the first-order lla update of simulated fixes.
 _WGS84_A_M = 6378137.0
@@ -202,6 +217,16 @@ class GpsParams:
     multipath_rate_hz : mean rate of multipath jumps (per second; 0: none), either model.
     multipath_m : horizontal size of a jump (m; each jump draws ``U(0.5, 1.5) x`` it, in a
         random direction). multipath_duration_s : how long a jump's offset lasts (s).
+    simulate : add the error model above to the fixes (True: the fixes are a truth to
+        degrade, KITTI's OXTS), or use them as recorded (False: a real receiver's fixes);
+        None: by the dataset (:func:`resolve_simulate`). With False, ``sigma_m`` is the
+        filter's figure for fixes that state no covariance, and the service class is unused.
+    nmea_path : an NMEA 0183 log (GGA, RMC for the date) whose fixes replace the dataset's
+        (``odofuse.io.nmea``); None: the dataset's own.
+    nmea_t0_unix_s : the UTC time (s since the Unix epoch) of the dataset's ``t_s = 0``;
+        None: the dataset's own (``Sequence.t0_unix_s``).
+    nmea_on_bad_sentence : ``"error"`` (a malformed line stops the run, naming the file and
+        line) or ``"skip"`` (it is left out and counted).
     """
 
     service: str = "SPS"
@@ -214,6 +239,10 @@ class GpsParams:
     multipath_rate_hz: float = 0.0
     multipath_m: float = 3.0
     multipath_duration_s: float = 5.0
+    simulate: bool | None = None
+    nmea_path: str | None = None
+    nmea_t0_unix_s: float | None = None
+    nmea_on_bad_sentence: str = "error"
 
     def __post_init__(self) -> None:
         sigma_per_axis_m(self.service, self.accuracy_unit, self.sigma_m)  # validates
@@ -237,6 +266,13 @@ class GpsParams:
             if not (np.isfinite(a) and np.isfinite(b)) or b <= a:
                 raise ConfigError(f"gps.outages_s: window ({a}, {b}) must have start < end")
         object.__setattr__(self, "outages_s", windows)
+        if self.nmea_on_bad_sentence not in _NMEA_BAD_POLICIES:
+            raise ConfigError(f"gps.nmea_on_bad_sentence: {self.nmea_on_bad_sentence!r} is not "
+                              f"one of {', '.join(_NMEA_BAD_POLICIES)}")
+        if self.nmea_t0_unix_s is not None and not np.isfinite(self.nmea_t0_unix_s):
+            raise ConfigError(f"gps.nmea_t0_unix_s: must be finite, got {self.nmea_t0_unix_s!r}")
+        if self.nmea_path is not None and not str(self.nmea_path).strip():
+            raise ConfigError("gps.nmea_path: empty (null uses the dataset's own fixes)")
 
     @property
     def sigma_horizontal_m(self) -> float:
@@ -248,6 +284,24 @@ class GpsParams:
         """(3,) per-axis sigma (m) of east, north, up."""
         s = self.sigma_horizontal_m
         return np.array([s, s, s * self.vertical_factor])
+
+
+def resolve_simulate(simulate: bool | None, dataset_kind: str, from_nmea: bool = False) -> bool:
+    """Whether the error model is added to the fixes (``gps.simulate``).
+
+    An explicit ``simulate`` wins. None: True for the fixes of the datasets in
+    :data:`TRUTH_GRADE_DATASETS` (``dataset_kind``, e.g. ``"kitti_raw"``), False for any
+    other dataset (a bag) and for an NMEA log (``from_nmea``): a real receiver's fixes.
+    """
+    if simulate is not None:
+        return bool(simulate)
+    return not from_nmea and dataset_kind in TRUTH_GRADE_DATASETS
+
+
+def recorded_gps(fixes: GpsFixes, params: GpsParams) -> GpsFixes:
+    """Real fixes used as recorded (``gps.simulate=false``): no error added; the fixes
+    inside ``params.outages_s`` are removed (a planned outage, like :func:`simulate_gps`'s)."""
+    return fixes.slice(~outage_mask(fixes.t_s, params.outages_s))
 
 
 def drop_fixes_at(fixes: GpsFixes, t_drop_s: np.ndarray) -> GpsFixes:

@@ -9,6 +9,9 @@ Frames and conventions
 * Navigation frame ``"level"``: ENU axes, origin at the dataset's first fix.
 * Attitude ``R_level_imu``; Euler angles through ``odofuse.core.geometry.rpy_from_rot``
   (KITTI order ``Rz(yaw) Ry(pitch) Rx(roll)``).
+* Mounting (``ImuParams.mounting``, :func:`imu_mounting`): an IMU turned in the car has its
+  samples turned into the car frame first (:mod:`odofuse.core.mounting`), so that ``"imu"``
+  above is the car's frame (x along the direction of travel) for everything after.
 
 Integration (``ImuParams.integration``)
 ---------------------------------------
@@ -68,6 +71,7 @@ from odofuse.core.geometry import (
     wrap_angle,
 )
 from odofuse.core.gnss import course_over_ground
+from odofuse.core.mounting import Mounting, estimate_mounting, given_mounting
 from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.errors import ConfigError, FusionError, MissingDataError
 
@@ -88,6 +92,7 @@ __all__ = [
     "integrate_imu",
     "dead_reckon",
     "run_dead_reckoning",
+    "imu_mounting",
 ]
 
 _E_UP = np.array([0.0, 0.0, 1.0])
@@ -139,6 +144,14 @@ class ImuParams:
     align_window_s : seconds of fixes that fit uses.
     align_tilt_prior_rad : prior std of the roll/pitch correction of that fit (about the
         levelling of the first ``level_window_s``); it keeps short drives on the levelling.
+    mounting : the IMU's rotation in the car (:mod:`odofuse.core.mounting`): ``"given"``
+        (``mount_rpy_deg``; zero: the IMU's axes are the car's) or ``"estimate"`` (from
+        gravity, the GPS course and the non-holonomic constraint,
+        :func:`odofuse.core.mounting.estimate_mounting`). The samples are turned into the
+        car frame before anything else uses them.
+    mount_rpy_deg : roll, pitch, yaw (deg) of ``R_car_imu`` with ``mounting="given"``.
+    mount_window_s : seconds per window of the estimate's attitude fit.
+    mount_min_speed_mps : speed above which the direction of travel enters the estimate.
     """
 
     bias: str = "rest"
@@ -161,18 +174,28 @@ class ImuParams:
     motion_align: bool = True
     align_window_s: float = 15.0
     align_tilt_prior_rad: float = 0.02
+    mounting: str = "given"
+    mount_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mount_window_s: float = 30.0
+    mount_min_speed_mps: float = 2.0
 
     def __post_init__(self) -> None:
         _choice(self.bias, ("rest", "none"), "imu.bias")
         _choice(self.init_source, ("gps", "ground_truth", "rest"), "imu.init_source")
         _choice(self.integration, ("trapezoid", "thesis"), "imu.integration")
+        _choice(self.mounting, ("given", "estimate"), "imu.mounting")
+        mount = np.asarray(self.mount_rpy_deg, dtype=float)
+        if mount.shape != (3,) or not np.all(np.isfinite(mount)) or np.any(np.abs(mount) > 180):
+            raise ConfigError(f"imu.mount_rpy_deg: need [roll, pitch, yaw] in degrees within "
+                              f"+-180, got {self.mount_rpy_deg!r}")
         if self.rest_s is not None:
             _positive(self.rest_s, "imu.rest_s")
         for key in ("gravity_mps2", "rest_window_s", "rest_accel_std_mps2",
                     "rest_gyro_std_radps", "rest_gyro_max_radps", "rest_min_s",
                     "rest_max_gps_speed_mps",
                     "level_window_s", "gps_window_s", "course_window_s",
-                    "heading_horizon_s", "align_window_s", "align_tilt_prior_rad"):
+                    "heading_horizon_s", "align_window_s", "align_tilt_prior_rad",
+                    "mount_window_s", "mount_min_speed_mps"):
             _positive(getattr(self, key), f"imu.{key}")
         _positive(self.min_speed_mps, "imu.min_speed_mps", allow_zero=True)
 
@@ -228,6 +251,8 @@ class DeadReckoning:
     accel_bias_mps2, gyro_bias_radps : (3,) biases subtracted.
     rest : ``(i0, i1)`` sample range used as rest (``i1`` exclusive), or ``None``.
     bias_detail : how the biases were obtained.
+    mounting : the IMU's rotation in the car frame the samples were turned into
+        (:func:`imu_mounting`), or None when not stated.
     """
 
     trajectory: Trajectory
@@ -237,6 +262,7 @@ class DeadReckoning:
     gyro_bias_radps: np.ndarray
     rest: tuple[int, int] | None = field(default=None)
     bias_detail: str = ""
+    mounting: Mounting | None = None
 
 
 def _window_bounds(t_s: np.ndarray, half_window_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -841,3 +867,40 @@ def run_dead_reckoning(
     traj = Trajectory(imu.t_s, make_T(R, p), world="level", body="imu")
     v.setflags(write=False)
     return DeadReckoning(traj, v, init, b_a, b_g, rest, bias_detail)
+
+
+def imu_mounting(imu: ImuSamples, params: ImuParams, gps: GpsFixes | None = None) -> Mounting:
+    """The IMU's rotation in the car frame (``params.mounting``).
+
+    ``"given"``: ``params.mount_rpy_deg``. ``"estimate"``: rest interval and biases of the
+    samples as they are, roll/pitch levelling and a course heading as the first guess, then
+    :func:`odofuse.core.mounting.estimate_mounting` (the IMU's heading is fitted to the
+    accelerations the GPS track shows, so the guess's assumption of no mounting yaw does
+    not stay in the result).
+
+    Raises
+    ------
+    MissingDataError : ``"estimate"`` without GPS fixes, or with too few of them.
+    """
+    if params.mounting == "given":
+        return given_mounting(params.mount_rpy_deg)
+    if gps is None or len(gps) < 8:
+        raise MissingDataError("imu.mounting=estimate needs GPS fixes (the sensor set needs "
+                               "gps, or set imu.mounting=given)")
+    rest, b_a, b_g, _ = _rest_and_bias(imu, params, gps)
+    at_rest = rest is not None and rest[0] == 0
+    if at_rest:
+        assert rest is not None  # at_rest says so
+        f = imu.accel_mps2[rest[0]:rest[1]].mean(axis=0) - b_a
+    else:
+        n = max(1, int(np.searchsorted(imu.t_s - imu.t_s[0], params.level_window_s, "right")))
+        f = imu.accel_mps2[:n].mean(axis=0) - b_a
+    R_lev = level_attitude(f)
+    zero = InitialState(np.zeros(3), np.zeros(3), R_lev, "gps")
+    R_rel, _, _ = _integrate(imu, zero, b_a, b_g, params)
+    yaw0, _, _ = gps_heading(imu, gps, R_rel, params)
+    sigma = gps_noise_m(gps)
+    return estimate_mounting(
+        imu, gps, rest, b_a, b_g, sigma if np.isfinite(sigma) else 1.0,
+        params.mount_window_s, params.mount_min_speed_mps, params.gravity_mps2,
+        rot_z(yaw0)[0] @ R_lev)

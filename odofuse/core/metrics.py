@@ -47,10 +47,21 @@ __all__ = [
     "thesis_metrics",
     "truth_quality",
     "MetricsParams",
+    "POSITION_KEYS",
 ]
 
 AlignMode = Literal["none", "origin", "se3", "sim3"]
 KITTI_SEGMENT_LENGTHS_M: tuple[float, ...] = (100, 200, 300, 400, 500, 600, 700, 800)
+POSITION_KEYS: frozenset[str] = frozenset(
+    ["n_poses", "path_length_m", "ate_rmse_m", "ate_mean_m", "ate_median_m", "ate_max_m",
+     "ate_rmse_2d_m", "position_rms_m", "position_rms_2d_m", "position_err_std_m",
+     "position_err_std_2d_m"]
+    + [f"ate_{a}_{s}_m" for a in ("se3", "sim3")
+       for s in ("rmse", "mean", "median", "std", "min", "max", "rmse_2d")]
+    + ["ate_se3_scale", "ate_sim3_scale"])
+"""The keys of :func:`standard_metrics` that depend on the reference's positions alone
+(its orientation enters no other: the RPE and KITTI segment errors compare motions in the
+reference's body frame, the origin alignment and drift turn by its first attitude)."""
 
 
 # --------------------------------------------------------------------------- helpers
@@ -549,6 +560,7 @@ def standard_metrics(
     est: Trajectory, ref: Trajectory, vertical_axis: int | None = None,
     rpe_delta_frames: int = 1,
     kitti_lengths_m: tuple[float, ...] = KITTI_SEGMENT_LENGTHS_M,
+    orientation: bool = True,
 ) -> dict[str, float]:
     """Every headline metric of one index-associated pair, keys with units.
 
@@ -558,8 +570,12 @@ def standard_metrics(
     ``rpe_trans_rmse_m``, ``rpe_rot_rmse_deg`` (delta = ``rpe_delta_frames`` frames, evo's
     RPE); ``kitti_t_err_pct``, ``kitti_r_err_deg_per_100m`` over segments of
     ``kitti_lengths_m`` (the devkit's 100-800 m; NaN when the reference path is shorter than
-    the shortest); ``drift_pct``; ``path_length_m``; ``n_poses``; and
-    :func:`thesis_metrics`. Alignments that are impossible (< 3 poses, collinear) give NaN.
+    the shortest); ``drift_pct``; ``path_length_m``; ``n_poses``;
+    ``heading_end_error_deg`` (absolute heading error at the last pose,
+    :func:`heading_error_rad`: what a drive ends with); and :func:`thesis_metrics`.
+    Alignments that are impossible (< 3 poses, collinear) give NaN.
+    ``orientation=False`` (a reference of positions only: its rotations are not a truth)
+    keeps the :data:`POSITION_KEYS` alone.
     """
     _check_pair(est, ref)
     v_axis = infer_vertical_axis(ref) if vertical_axis is None else vertical_axis
@@ -593,6 +609,11 @@ def standard_metrics(
     out["kitti_r_err_deg_per_100m"] = seg.r_err_deg_per_100m
     out["drift_pct"] = drift_pct(est, ref)
     out.update(thesis_metrics(est, ref, v_axis))
+    end = slice(-1, None)  # the last pose alone
+    out["heading_end_error_deg"] = float(np.degrees(abs(
+        heading_error_rad(est.slice(end), ref.slice(end), v_axis)[0])))
+    if not orientation:
+        return {k: v for k, v in out.items() if k in POSITION_KEYS}
     return out
 
 

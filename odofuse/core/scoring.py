@@ -8,6 +8,7 @@ from odofuse.core.consistency import PositionCovariance, consistency_figures
 from odofuse.core.faults import FaultParams, window_errors
 from odofuse.core.metrics import (
     KITTI_SEGMENT_LENGTHS_M,
+    POSITION_KEYS,
     associate_by_time,
     common_frame_rms,
     standard_metrics,
@@ -28,6 +29,7 @@ def score_models(tracks: Mapping[str, Trajectory], gt: Trajectory | None,
                  rpe_delta_frames: int = 1,
                  kitti_lengths_m: tuple[float, ...] = KITTI_SEGMENT_LENGTHS_M,
                  covariances: Mapping[str, PositionCovariance] | None = None,
+                 truth_orientation: bool = True,
                  ) -> dict[str, dict[str, float]]:
     """Every model's figures: ``extra``, and against ``gt`` (when there is one) the standard
     metrics, the fault-window errors (windows in seconds from ``t0_s``) and the RMS over the
@@ -42,6 +44,8 @@ def score_models(tracks: Mapping[str, Trajectory], gt: Trajectory | None,
     covariances : model -> its position covariance on its track's poses (same world and
         body); those models get ``nees_pos_mean`` and ``pos_3sigma_coverage``
         (:func:`~odofuse.core.consistency.consistency_figures`).
+    truth_orientation : False where ``gt`` holds positions only: no figure that needs its
+        orientation is computed (``standard_metrics(orientation=False)``).
     """
     models: dict[str, dict[str, float]] = {}
     pairs = {}
@@ -51,7 +55,8 @@ def score_models(tracks: Mapping[str, Trajectory], gt: Trajectory | None,
             est, ref = associate_by_time(traj, gt, max_diff_s=ASSOCIATION_MAX_DIFF_S)
             pairs[model] = (est, ref)
             figures.update(standard_metrics(est, ref, rpe_delta_frames=rpe_delta_frames,
-                                            kitti_lengths_m=kitti_lengths_m))
+                                            kitti_lengths_m=kitti_lengths_m,
+                                            orientation=truth_orientation))
             figures.update(window_errors(est, ref, windows, t0_s))
             if covariances and covariances.get(model) is not None:
                 figures.update(consistency_figures(traj, covariances[model], gt,
@@ -64,7 +69,8 @@ def score_models(tracks: Mapping[str, Trajectory], gt: Trajectory | None,
     return models
 
 
-def evo_commands(vertical_axis: int, rpe_delta_frames: int = 1) -> dict[str, str]:
+def evo_commands(vertical_axis: int, rpe_delta_frames: int = 1,
+                 truth_orientation: bool = True) -> dict[str, str]:
     """The evo command that reproduces each figure of :func:`score_models` from a run folder.
 
     Each command is run in the run folder, with ``{model}`` replaced by the model's name; it
@@ -77,6 +83,8 @@ def evo_commands(vertical_axis: int, rpe_delta_frames: int = 1) -> dict[str, str
     vertical_axis : the world axis along gravity (1 for camera worlds, 2 for z-up worlds, as
         :func:`~odofuse.core.metrics.infer_vertical_axis`): the 2-D figures drop it.
     rpe_delta_frames : the RPE frame delta the figures were computed with.
+    truth_orientation : False for a reference of positions only: the figures that need its
+        orientation (not computed) get no command.
 
     Returns
     -------
@@ -99,4 +107,6 @@ def evo_commands(vertical_axis: int, rpe_delta_frames: int = 1) -> dict[str, str
         out[f"ate_{mode}_rot_rmse_deg"] = ape + flags + " -r angle_deg"
     out["rpe_trans_rmse_m"] = rpe + delta + " -r trans_part"
     out["rpe_rot_rmse_deg"] = rpe + delta + " -r angle_deg"
+    if not truth_orientation:
+        return {k: v for k, v in out.items() if k in POSITION_KEYS}
     return out

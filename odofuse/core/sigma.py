@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from odofuse.core.geometry import relative_T, so3_log
+from odofuse.core.geometry import interpolate_poses, relative_T, so3_log
 from odofuse.core.gnss import convert_accuracy
 from odofuse.core.timing import associate
 from odofuse.core.types import Trajectory
@@ -59,7 +59,7 @@ __all__ = [
     "DEFAULT_VO_ROT_DRIFT_DEG_PER_M",
 ]
 
-_SOURCES = ("ground_truth", "manufacturer")
+_SOURCES = ("ground_truth", "manufacturer", "estimated")
 _KINDS = ("relative", "absolute")
 
 #: Illustrative accelerometer white noise, 100 ug/sqrt(Hz) (a good automotive MEMS part),
@@ -81,7 +81,9 @@ class SensorSigma:
     position_m : per-axis position sigma (m): per step for relative sensors, per fix for
         absolute ones.
     orientation_rad : per-axis orientation sigma (rad, per step), or ``None``.
-    source : ``"ground_truth"`` or ``"manufacturer"``.
+    source : ``"ground_truth"``, ``"manufacturer"`` (a stated figure: a datasheet, the
+        config, a receiver's covariance) or ``"estimated"`` (from the filter's innovations,
+        :mod:`odofuse.fusion.gps_sigma`).
     detail : how it was obtained (kind, drives, per-axis values, datasheet figure).
     position_axes_m : (3,) the position std of each axis (m), in the sensor's own body
         frame for a relative sensor (vision: cam0 x right, y down, z forward), where it was
@@ -334,7 +336,7 @@ def vo_sigma_from_spec(
 def tracks_vs_truth(
     vo: Trajectory | None, gt_cam0: Trajectory | None, imu: Trajectory | None,
     gps: Trajectory | None, gps_jumped: np.ndarray | None, truth_level: Trajectory | None,
-    real: np.ndarray | None = None,
+    real: np.ndarray | None = None, gps_truth: Trajectory | None = None,
 ) -> dict[str, tuple[Trajectory, Trajectory, str]]:
     """Per sensor, ``(track, ground truth on the same timestamps, kind)`` to calibrate on.
 
@@ -346,6 +348,9 @@ def tracks_vs_truth(
     truth_level : the OXTS truth (level/imu), or None (then no IMU or GPS entry).
     real : (N,) bool over ``truth_level``, False for records the logger filled in (their
         truth is made up, so the IMU is not calibrated on them).
+    gps_truth : the truth the GPS is compared with where there is no ``truth_level``: a
+        truth of positions only (level/imu, rotations not a truth), which calibrates the
+        GPS (absolute positions) but no relative sensor (its increments need the attitude).
 
     Kinds: ``"relative"`` for VO and IMU (per-step increments), ``"absolute"`` for GPS. The
     IMU is matched to the nearest truth pose within half a sample (injected timestamp jitter
@@ -359,13 +364,28 @@ def tracks_vs_truth(
         tol_s = 0.5 * float(np.min(np.diff(truth_level.t_s))) if len(truth_level) > 1 else 1e-3
         ref = truth_level.slice(real) if real is not None else truth_level
         out["imu"] = (*match_times(imu, ref, tol_s=tol_s), "relative")
-    if gps is not None and truth_level is not None:
+    gps_ref = truth_level if truth_level is not None else gps_truth
+    if gps is not None and gps_ref is not None:
         track = gps
         if gps_jumped is not None and gps_jumped.any() and len(gps_jumped) == len(gps) \
                 and (~gps_jumped).sum() >= 2:
             track = gps.slice(~gps_jumped)
-        out["gps"] = (*match_times(track, truth_level), "absolute")
+        out["gps"] = (*_gps_vs_truth(track, gps_ref), "absolute")
     return out
+
+
+def _gps_vs_truth(track: Trajectory, truth: Trajectory) -> tuple[Trajectory, Trajectory]:
+    """The GPS track and the truth at its times: fixes stamped on the truth's records are
+    matched to them (:func:`match_times`); where some are not (an NMEA log's fixes, on the
+    receiver's clock) the truth is interpolated at the fixes inside its time span."""
+    i, _ = associate(track.t_s, truth.t_s, 1e-3)
+    if len(i) == len(track):
+        return match_times(track, truth)
+    sub = track.slice((track.t_s >= truth.t_s[0]) & (track.t_s <= truth.t_s[-1]))
+    if len(sub) < 2:
+        raise FusionError("sigma: fewer than two GPS fixes inside the ground truth's time span")
+    T = interpolate_poses(truth.t_s, truth.T_world_body, sub.t_s)
+    return sub, Trajectory(sub.t_s, T, truth.world, truth.body)
 
 
 def calibrate_on_drives(

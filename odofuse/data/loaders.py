@@ -23,7 +23,7 @@ import numpy as np
 
 from odofuse.core.geodesy import lla_to_level_m, oxts_to_T_level_imu
 from odofuse.core.geometry import interpolate_poses, inv_T
-from odofuse.core.types import GpsFixes, ImuSamples, StereoCalib, Trajectory
+from odofuse.core.types import GpsFixes, ImuSamples, SpeedSamples, StereoCalib, Trajectory
 from odofuse.data.sequence import OxtsExtra, Sequence, StereoFrames
 from odofuse.data.synthetic import (
     CAMERA_POSES_FILE,
@@ -35,6 +35,7 @@ from odofuse.errors import ConfigError, DataFormatError, MissingDataError
 from odofuse.io import kitti
 from odofuse.io.listing import found_in, holds
 from odofuse.io.locks import hold_shared
+from odofuse.io.speed_files import SPEED_FILE, read_speed
 from odofuse.vision.image_io import png_size_px, read_gray
 
 __all__ = [
@@ -84,14 +85,19 @@ ODOMETRY_TO_RAW: dict[str, RawDriveRange] = {
 class DatasetContents:
     """What a drive on disk provides, from its folder layout alone (nothing is read).
 
-    ``missing`` says, per absent kind (``"images"``, ``"imu_gps"``, ``"ground_truth"``), why
-    it is absent, naming the folder or file looked for.
+    ``missing`` says, per absent kind (``"images"``, ``"imu_gps"``, ``"ground_truth"``,
+    ``"speed"``), why it is absent, naming the folder or file looked for. ``speed``: a
+    vehicle-speed sensor (the synthetic drive's wheel speed; KITTI has none). ``imu``: IMU
+    samples, for a dataset that records them without GPS (EuRoC); None where IMU and GPS
+    come together (``imu_gps``).
     """
 
     images: bool
     imu_gps: bool
     ground_truth: bool
     missing: dict[str, str] = dataclasses.field(default_factory=dict)
+    speed: bool = False
+    imu: bool | None = None
 
 
 def odometry_base(root: Path) -> Path:
@@ -142,7 +148,10 @@ def raw_contents(root: Path, date: str, drive: str) -> DatasetContents:
     if not oxts:
         missing["imu_gps"] = missing["ground_truth"] = \
             f"no {drive_dir / 'oxts'} ({drive_dir} {holds(drive_dir)})"
-    return DatasetContents(images, oxts, oxts, missing)
+    speed = (drive_dir / SPEED_FILE).is_file()
+    if not speed:
+        missing["speed"] = f"no {drive_dir / SPEED_FILE} (KITTI records no vehicle speed)"
+    return DatasetContents(images, oxts, oxts, missing, speed=speed)
 
 
 def list_raw_drives(root: Path) -> list[str]:
@@ -350,7 +359,9 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
     ``frames`` is None, ``t_s`` comes from the OXTS timestamps, ``calib`` is read when the
     calibration files exist (else None, or without ``T_cam0_imu``), and the ground truth is
     ``T_level_imu`` (world ``"level"``, body ``"imu"``) of :func:`oxts_to_T_level_imu` over
-    the selected records. IMU and GPS share ``t_s`` (one record per frame, 10 Hz).
+    the selected records. IMU and GPS share ``t_s`` (one record per frame, 10 Hz). A
+    ``speed/speed.txt`` (vehicle speed, :mod:`odofuse.io.speed_files`: the synthetic drive
+    writes one) is read into ``speed``.
     """
     root = Path(root)
     date_dir = root / date
@@ -390,9 +401,13 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
         T_level_imu = oxts_to_T_level_imu(rec[:, 0:3], rec[:, 3:6])
         gt = Trajectory(t_s, T_level_imu, "level", "imu")
     imu, gps, extra = _oxts_sensors(rec, t_s)
+    speed = _wheel_speed(drive_dir, t_ns, idx)
+    if speed is not None:
+        fp.file(drive_dir / SPEED_FILE)
     return Sequence(name=f"kitti_raw/{date}_drive_{drive}", t_s=t_s, frames=frames, calib=calib,
                     imu=imu, gps=gps, ground_truth=gt, oxts=extra, fingerprint=fp.hexdigest(),
-                    source=f"{drive_dir} frames {idx[0]}..{idx[-1]} step {step}")
+                    source=f"{drive_dir} frames {idx[0]}..{idx[-1]} step {step}", speed=speed,
+                    t0_unix_s=float(t_ns[idx[0]]) * 1e-9)
 
 
 def _truth_at_camera_times(rec: np.ndarray, oxts_t_ns: np.ndarray,
@@ -502,6 +517,23 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
     idx = first + step * np.arange(len(seq.t_s))  # the selection load_kitti_raw checked
     seq = _camera_time_truth(seq, drive_dir / CAMERA_POSES_FILE, idx)
     return dataclasses.replace(seq, name=f"synthetic/seed{seed}", source=f"{target}")
+
+
+def _wheel_speed(drive_dir: Path, frame_ns: np.ndarray, idx: np.ndarray) -> SpeedSamples | None:
+    """The drive's speed records (``speed/speed.txt``, :mod:`odofuse.io.speed_files`; the
+    synthetic drive writes them, KITTI has none) over the selected frames' time span, on the
+    clock of ``t_s`` (origin: frame ``idx[0]``'s timestamp in ``frame_ns``), or None."""
+    path = drive_dir / SPEED_FILE
+    if not path.is_file():
+        return None
+    t_ns, v = read_speed(path)
+    t0, t1 = frame_ns[int(idx[0])], frame_ns[int(idx[-1])]
+    half = int(np.median(np.diff(frame_ns))) // 2 if len(frame_ns) > 1 else 0
+    keep = (t_ns >= t0 - half) & (t_ns <= t1 + half)
+    if not keep.any():
+        raise DataFormatError(f"no speed record within the selected frames' times "
+                              f"({t0}..{t1} ns)", path)
+    return SpeedSamples((t_ns[keep] - t0).astype(float) * 1e-9, v[keep])
 
 
 def _touch(folder: Path) -> None:

@@ -51,6 +51,19 @@ def open_dataset(ds: Mapping[str, Any], cache_dir: Path,
                              n_jobs=n_jobs, first=ds["first"], last=ds["last"],
                              step=ds["step"], progress=progress)
         return _check_nonempty(seq)
+    if name == "rosbag":
+        from odofuse.data.rosbag import load_rosbag
+
+        bag = Path(str(ds["path"]))
+        return _check_nonempty(_reading(bag, lambda: load_rosbag(
+            bag, ds["topics"], ds["kalibr"], ds["first"], ds["last"], ds["step"],
+            str(ds.get("on_bad_sample") or "error"))))
+    if name == "euroc":
+        from odofuse.data.euroc import load_euroc
+
+        asl = Path(str(ds["path"]))
+        return _check_nonempty(_reading(asl, lambda: load_euroc(
+            asl, ds["first"], ds["last"], ds["step"])))
     check_location(ds)
     root = Path(ds["root"])
     if name == "kitti_odometry":
@@ -69,9 +82,19 @@ def _check_keys(ds: Mapping[str, Any]) -> str:
     name = ds["name"]
     if name == "synthetic":
         return name
+    if name == "rosbag":
+        if not ds.get("path") or not str(ds["path"]).strip():
+            raise ConfigError("dataset.path: unset; dataset=rosbag needs the bag (a ROS 1 "
+                              ".bag file or a ROS 2 bag folder), e.g. dataset.path=drive.bag")
+        return name
+    if name == "euroc":
+        if not ds.get("path") or not str(ds["path"]).strip():
+            raise ConfigError("dataset.path: unset; dataset=euroc needs the sequence's ASL "
+                              "folder (the one holding mav0), e.g. dataset.path=MH_01_easy")
+        return name
     if name not in ("kitti_odometry", "kitti_raw"):
         raise ConfigError(f"dataset.name: unknown dataset {name!r}; use synthetic, "
-                          "kitti_odometry or kitti_raw")
+                          "kitti_odometry, kitti_raw, rosbag or euroc")
     if not ds["root"] or not str(ds["root"]).strip():
         layout = ("the one holding dataset/sequences/NN" if name == "kitti_odometry" else
                   "the one holding <date>/<date>_drive_<drive>_sync")
@@ -96,7 +119,15 @@ def dataset_contents(ds: Mapping[str, Any]) -> DatasetContents:
     """
     name = _check_keys(ds)
     if name == "synthetic":
-        return DatasetContents(True, True, True)
+        return DatasetContents(True, True, True, speed=True)
+    if name == "rosbag":
+        from odofuse.data.rosbag import rosbag_contents
+
+        return rosbag_contents(Path(str(ds["path"])), ds["topics"])
+    if name == "euroc":
+        from odofuse.data.euroc import euroc_contents
+
+        return euroc_contents(Path(str(ds["path"])))
     check_location(ds)
     root = Path(ds["root"])
     if name == "kitti_odometry":

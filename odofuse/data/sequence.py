@@ -100,8 +100,20 @@ class Sequence:
         ``T_level_imu`` (local level ENU frame at the first fix).
     oxts : extra OXTS fields (true attitude, velocity) where available.
     speed : forward speed of the vehicle (wheel odometry, CAN bus) where recorded.
+    t0_unix_s : the time of ``t_s = 0`` on the Unix clock (s, UTC as the dataset states it),
+        or None where the dataset keeps no absolute time (it puts an NMEA log's fixes on
+        the drive's clock, ``gps.nmea_path``).
     fingerprint : sha256 over the raw files read (content, not mtimes), for the cache.
     source : free-form provenance, e.g. the root folder and frame range.
+    truth_has_orientation : False where ``ground_truth`` holds positions only (a reference
+        receiver's fixes): its rotations are the identity, not a truth, and no rotation
+        figure may be taken from them.
+    platform : what carries the sensors: ``"car"`` (KITTI, the synthetic drives, bags), or
+        ``"mav"`` (EuRoC's micro aerial vehicle), for which the fusion step turns the
+        car-only constraints (non-holonomic, zero-velocity updates, mounting angles) off.
+    truth_level : the true ``T_level_imu`` (gravity-aligned world, origin at the first
+        frame's IMU) where the dataset's truth gives one without GPS fixes (EuRoC), else
+        None (with GPS it comes from the fixes and ``oxts``).
     """
 
     name: str
@@ -115,6 +127,10 @@ class Sequence:
     fingerprint: str = ""
     source: str = ""
     speed: SpeedSamples | None = None
+    t0_unix_s: float | None = None
+    truth_has_orientation: bool = True
+    platform: str = "car"
+    truth_level: Trajectory | None = None
 
     def __len__(self) -> int:
         return len(self.t_s)

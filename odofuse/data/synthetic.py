@@ -35,6 +35,12 @@ Choices (documented here, checked in tests):
   :data:`odofuse.core.noise.IMU_GRADES` its datasheet white noise, a turn-on bias and a
   Gauss-Markov bias random walk (correlation time ``imu_bias_tau_s``). The OXTS record
   stores these readings; position, attitude and velocity in it are the truth.
+- IMU mounting (``imu_mount_rpy_deg``, default zero): the IMU is turned in the car by
+  ``R_car_imu = Rz(yaw) Ry(pitch) Rx(roll)``; its readings (true specific force and rate,
+  then the errors) are in its own axes, ``R_car_imu^T`` times the car's. Everything else
+  stays in the car frame (the frame "imu" of the tracks, :mod:`odofuse.core.mounting`):
+  the OXTS poses, velocities and forward/left/up columns, the ground truth and
+  ``T_cam0_imu``.
 - Position to lat/lon/alt: inverse of the devkit's Mercator about the origin, so the
   reader's ground truth equals the generated trajectory to rounding.
 - OXTS/IMU samples are exactly ``1 / rate_hz`` apart. Images share those timestamps unless
@@ -44,13 +50,18 @@ Choices (documented here, checked in tests):
   drive also holds ``poses_cam0.txt`` (KITTI poses format, ``T_cam0first_cam0`` at the camera
   times), the ground truth that :func:`odofuse.data.loaders.load_synthetic` reads instead
   of the OXTS poses.
+- Wheel speed: the forward speed of the car (its x axis, ``(R_level_imu^T v_level)_x``
+  of the motion, which is in the car frame) at the OXTS times, times
+  ``1 + speed_scale_error``, plus white noise ``N(0, speed_noise_mps^2)``; exactly 0 at
+  standstill (as a wheel encoder reads). Written to ``speed/speed.txt``
+  (:mod:`odofuse.io.speed_files`).
 - Images: :func:`odofuse.vision.render.render_view` of both cameras (cam1 = cam0 shifted by
   ``+baseline_m`` along cam0 x, rectified, ``R_rect_00 = I``) plus Gaussian sensor noise.
 
-Independent random streams (``rng.spawn``) feed the motion, the IMU errors, the world and
-the image noise, so :func:`synthetic_scene` rebuilds the same scene from the same seed;
-the terrain and the frame jitter have streams of their own (children of the motion's), so
-switching them on leaves every other draw as it was.
+Independent random streams (``rng.spawn``) feed the motion, the IMU errors, the world,
+the image noise and the wheel speed's noise, so :func:`synthetic_scene` rebuilds the same
+scene from the same seed; the terrain and the frame jitter have streams of their own
+(children of the motion's), so switching them on leaves every other draw as it was.
 """
 
 from __future__ import annotations
@@ -67,6 +78,7 @@ from odofuse.core.noise import IMU_GRADES, imu_errors, imu_grade
 from odofuse.data._scene import build_world
 from odofuse.errors import ConfigError
 from odofuse.io import kitti
+from odofuse.io.speed_files import SPEED_FILE, write_speed
 from odofuse.vision.image_io import write_gray_png
 from odofuse.vision.render import BoxWorld, Terrain, render_view
 
@@ -80,6 +92,7 @@ __all__ = [
     "simulate_motion",
     "imu_readings",
     "oxts_records",
+    "wheel_speed",
     "synthetic_scene",
     "render_stereo",
     "generate_drive",
@@ -91,7 +104,7 @@ _CHUNK_FRAMES = 10  # stereo frames per render task (the progress bar's step)
 CAMERA_POSES_FILE = "poses_cam0.txt"
 """Ground truth at the camera times of a drive with frame jitter (in the drive folder)."""
 
-GENERATOR_VERSION = "2"  # 2: each frame's image noise from its own stream
+GENERATOR_VERSION = "3"  # 2: each frame's image noise from its own stream; 3: wheel speed
 """Bump whenever the generator's output for the same parameters and seed changes."""
 
 GRAVITY_MPS2 = 9.81
@@ -118,7 +131,10 @@ class SyntheticParams:
     figures and a bias random walk (Gauss-Markov, correlation time ``imu_bias_tau_s``).
     Realism options (off by default): ``legs`` (repeats of drive-brake-stop),
     ``max_grade_pct`` (road grade bound, %), ``max_bank_pct`` (superelevation in curves,
-    %), ``frame_jitter_std_s`` (camera time jitter, s); see the module docstring.
+    %), ``frame_jitter_std_s`` (camera time jitter, s), ``imu_mount_rpy_deg`` (the IMU
+    turned in the car, deg); see the module docstring.
+    The wheel-speed sensor reads ``1 + speed_scale_error`` times the true forward speed
+    plus white noise of std ``speed_noise_mps`` (m/s) per sample.
     """
 
     n_frames: int = 300
@@ -153,6 +169,9 @@ class SyntheticParams:
     imu: str = "custom"
     imu_bias_tau_s: float = 600.0
     frame_jitter_std_s: float = 0.0
+    imu_mount_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    speed_scale_error: float = 0.01
+    speed_noise_mps: float = 0.05
 
     def __post_init__(self) -> None:
         if self.n_frames < 2 or self.rate_hz <= 0:
@@ -173,6 +192,16 @@ class SyntheticParams:
         if not (np.isfinite(jit) and 0.0 <= jit <= 0.1 / self.rate_hz):
             raise ConfigError(f"{key}.frame_jitter_std_s: must be within 0..{0.1 / self.rate_hz:g}"
                               f" s (a tenth of the frame interval), got {jit!r}")
+        if not (np.isfinite(self.speed_scale_error) and abs(self.speed_scale_error) < 0.5):
+            raise ConfigError(f"{key}.speed_scale_error: must be finite and within -0.5..0.5, "
+                              f"got {self.speed_scale_error!r}")
+        if not (np.isfinite(self.speed_noise_mps) and self.speed_noise_mps >= 0):
+            raise ConfigError(f"{key}.speed_noise_mps: must be finite and >= 0 (m/s), got "
+                              f"{self.speed_noise_mps!r}")
+        mount = np.asarray(self.imu_mount_rpy_deg, dtype=float)
+        if mount.shape != (3,) or not np.all(np.isfinite(mount)) or np.any(np.abs(mount) > 45):
+            raise ConfigError(f"{key}.imu_mount_rpy_deg: need [roll, pitch, yaw] in degrees "
+                              f"within +-45, got {self.imu_mount_rpy_deg!r}")
         if self.image_width_px < 8 or self.image_height_px < 8 or self.baseline_m <= 0:
             raise ConfigError("SyntheticParams: image too small or baseline_m <= 0")
         if self.texture_size_px & (self.texture_size_px - 1) or self.texture_size_px < 64:
@@ -228,6 +257,7 @@ class SyntheticScene:
     T_cam0_imu: np.ndarray
     world: BoxWorld | None
     noise_rng: np.random.Generator
+    speed_mps: np.ndarray | None = None
 
     @property
     def T_level_cam0(self) -> np.ndarray:
@@ -432,19 +462,29 @@ def _poses_at(t: np.ndarray, p: np.ndarray, v: np.ndarray, rpy: np.ndarray,
     return make_T(rot_from_rpy(ang[:, 0], ang[:, 1], ang[:, 2]), pos)
 
 
+def _R_car_imu(params: SyntheticParams) -> np.ndarray:
+    """(3, 3) the IMU's mounting in the car (``imu_mount_rpy_deg``)."""
+    return rot_from_rpy(*np.radians(np.asarray(params.imu_mount_rpy_deg, dtype=float)))[0]
+
+
 def imu_readings(motion: TrueMotion, params: SyntheticParams,
                  rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Measured ``(accel_mps2, gyro_radps)``, (N, 3) each, in the IMU frame."""
+    """Measured ``(accel_mps2, gyro_radps)``, (N, 3) each, in the IMU's own axes (the car
+    frame's turned by ``imu_mount_rpy_deg``)."""
     R = motion.T_level_imu[:, :3, :3]
     g = np.array([0.0, 0.0, -GRAVITY_MPS2])
     f_true = np.einsum("nji,nj->ni", R, motion.a_level_mps2 - g)
+    omega = motion.omega_imu_radps
+    if any(params.imu_mount_rpy_deg):
+        R_car_imu = _R_car_imu(params)
+        f_true, omega = f_true @ R_car_imu, omega @ R_car_imu  # R^T x, row-wise
     n = len(f_true)
     if params.imu in IMU_GRADES:
         da, dg = imu_errors(motion.t_s, IMU_GRADES[params.imu], params.imu_bias_tau_s, rng)
-        return f_true + da, motion.omega_imu_radps + dg
+        return f_true + da, omega + dg
     accel = (f_true + rng.normal(0, params.accel_bias_mps2, 3)
              + rng.normal(0, params.accel_noise_mps2, (n, 3)))
-    gyro = (motion.omega_imu_radps + rng.normal(0, params.gyro_bias_radps, 3)
+    gyro = (omega + rng.normal(0, params.gyro_bias_radps, 3)
             + rng.normal(0, params.gyro_noise_radps, (n, 3)))
     return accel, gyro
 
@@ -461,25 +501,44 @@ def oxts_records(motion: TrueMotion, accel_mps2: np.ndarray, gyro_radps: np.ndar
     vf = v[:, 0] * np.cos(yaw) + v[:, 1] * np.sin(yaw)
     vl = -v[:, 0] * np.sin(yaw) + v[:, 1] * np.cos(yaw)
     R_tilt = rot_from_rpy(rpy[:, 0], rpy[:, 1], np.zeros(len(rpy)))  # body -> yaw-only frame
-    a_flu = np.einsum("nij,nj->ni", R_tilt, accel_mps2)
-    w_flu = np.einsum("nij,nj->ni", R_tilt, gyro_radps)
+    a_car, w_car = accel_mps2, gyro_radps
+    if any(params.imu_mount_rpy_deg):  # forward/left/up are the car's axes
+        R_car_imu = _R_car_imu(params)
+        a_car, w_car = accel_mps2 @ R_car_imu.T, gyro_radps @ R_car_imu.T
+    a_flu = np.einsum("nij,nj->ni", R_tilt, a_car)
+    w_flu = np.einsum("nij,nj->ni", R_tilt, w_car)
     n = len(lla)
     status = np.tile([0.02, 0.01, 4.0, 10.0, 4.0, 4.0, 4.0], (n, 1))
     return np.column_stack([lla, rpy, v[:, 1], v[:, 0], vf, vl, v[:, 2], accel_mps2, a_flu,
                             gyro_radps, w_flu, status])
 
 
+def wheel_speed(motion: TrueMotion, params: SyntheticParams,
+                rng: np.random.Generator) -> np.ndarray:
+    """(N,) measured forward speed (m/s) at the frame (OXTS) times: the true speed along
+    the car's x axis times ``1 + speed_scale_error`` plus ``N(0, speed_noise_mps^2)``;
+    0 where the car stands still."""
+    R = motion.T_level_imu[:, :3, :3]
+    v_fwd = np.einsum("nj,nj->n", R[:, :, 0], motion.v_level_mps)
+    noise = rng.normal(0.0, params.speed_noise_mps, len(v_fwd))
+    return np.where(np.abs(v_fwd) < 1e-6, 0.0,
+                    v_fwd * (1.0 + params.speed_scale_error) + noise)
+
+
 # ----------------------------------------------------------------------- scene, render
 def synthetic_scene(params: SyntheticParams, rng: np.random.Generator) -> SyntheticScene:
     """Build the drive's motion, IMU readings and world (no files written)."""
-    r_motion, r_imu, r_world, r_noise = rng.spawn(4)
+    # the fifth child (the wheel speed) leaves the first four as they were
+    r_motion, r_imu, r_world, r_noise, r_speed = rng.spawn(5)
     motion = simulate_motion(params, r_motion)
     accel, gyro = imu_readings(motion, params, r_imu)
+    speed = wheel_speed(motion, params, r_speed)
     world = None
     if params.render_images:
         world = build_world(motion.path_xy_m, -params.imu_height_m, r_world,
                             params.texture_size_px, terrain=motion.terrain)
-    return SyntheticScene(params, motion, accel, gyro, synthetic_T_cam0_imu(), world, r_noise)
+    return SyntheticScene(params, motion, accel, gyro, synthetic_T_cam0_imu(), world, r_noise,
+                          speed)
 
 
 def render_stereo(scene: SyntheticScene, k: int) -> tuple[np.ndarray, ...]:
@@ -550,7 +609,8 @@ def _write_images(scene: SyntheticScene, dirs: list[Path], n_jobs: int,
 
 def generate_drive(out_dir: Path, params: SyntheticParams, rng: np.random.Generator,
                    n_jobs: int = 1, progress: Callable[[int], None] | None = None) -> None:
-    """Write a complete KITTI-raw drive (calibration, OXTS, stereo images) under ``out_dir``.
+    """Write a complete KITTI-raw drive (calibration, OXTS, wheel speed, stereo images)
+    under ``out_dir``.
 
     The same ``params`` and seed of ``rng`` give byte-identical files, whatever ``n_jobs``
     (processes that render the images). ``progress(n)`` is told each time ``n`` more
@@ -565,6 +625,8 @@ def generate_drive(out_dir: Path, params: SyntheticParams, rng: np.random.Genera
     t_ns = t0_ns + np.rint(scene.motion.t_s * 1e9).astype(np.int64)
     rec = oxts_records(scene.motion, scene.accel_mps2, scene.gyro_radps, params)
     kitti.write_oxts(drive_dir / "oxts", rec, t_ns)
+    if scene.speed_mps is not None:
+        write_speed(drive_dir / SPEED_FILE, t_ns, scene.speed_mps)
     if scene.world is None:
         return
     if scene.motion.t_cam_s is not None:

@@ -114,7 +114,8 @@ def run_fusion(
     ----------
     inputs : estimator inputs. estimator : one of :data:`ESTIMATORS`.
     params : that estimator's settings (mapping or its params dataclass; None: defaults).
-    sensors : subset of {"imu", "vision", "gps"}; None uses every sensor present.
+    sensors : subset of {"imu", "vision", "gps", "speed"}; None uses every sensor present
+        (``speed``: the joint estimator only, with ``imu``).
     rng : random generator (needed by "cascade"; the Kalman filters are deterministic).
 
     Raises
@@ -124,7 +125,12 @@ def run_fusion(
     prm = make_params(estimator, params)
     if sensors is not None:
         sensors = frozenset(sensors)
-        bad = sensors - {"imu", "vision", "gps"}
+        bad = sensors - {"imu", "vision", "gps", "speed"}
         if bad:
-            raise ConfigError(f"fusion.sensors: unknown {sorted(bad)}; use imu, vision, gps")
+            raise ConfigError(f"fusion.sensors: unknown {sorted(bad)}; use imu, vision, gps, "
+                              "speed")
+        if "speed" in sensors and estimator != "joint":
+            raise ConfigError(f"fusion.estimator={estimator}: the speed sensor is fused by the "
+                              "joint estimator only; use fusion=joint or a sensor set without "
+                              "speed")
     return ESTIMATORS[estimator].run(inputs, prm, sensors, rng)

@@ -2,9 +2,11 @@
 
 Nominal state: ``p_level_m`` (3), ``v_level_mps`` (3), ``R_level_imu`` (3x3),
 ``accel_bias_mps2`` (3), ``gyro_bias_radps`` (3), ``mount_rad`` (2: pitch and yaw of the
-vehicle's direction of travel in the IMU frame), and, with VO, a clone of the previous pose
-(``clone_p``, ``clone_R``). Error state (17, or 23 with the clone): ``[dp, dv, dtheta, dba,
-dbg, dmount, dclone_p, dclone_theta]``, attitude errors in the level frame (``R_true =
+vehicle's direction of travel in the IMU frame), with VO a clone of the previous pose
+(``clone_p``, ``clone_R``), and with a speed sensor its scale-factor error ``speed_scale``
+(1: the sensor reads ``(1 + s)`` times the forward speed). Error state (17; 23 with the
+clone; one more with the speed scale, last): ``[dp, dv, dtheta, dba, dbg, dmount,
+dclone_p, dclone_theta, ds]``, attitude errors in the level frame (``R_true =
 exp(dtheta) R``). :func:`boxplus` / :func:`boxminus` map between the two; propagation
 returns its transition so that a smoother (:func:`odofuse.fusion.smoother.rts_smoother`)
 can use it. Pure numpy (Sola 2017, "Quaternion kinematics for the error-state Kalman
@@ -22,7 +24,8 @@ from odofuse.core.geometry import so3_exp, so3_log
 if TYPE_CHECKING:
     from odofuse.fusion.joint import JointParams
 
-__all__ = ["EskfState", "boxplus", "boxminus", "N_BASE", "N_CLONE", "POS", "VEL", "ATT"]
+__all__ = ["EskfState", "boxplus", "boxminus", "N_BASE", "N_CLONE", "POS", "VEL", "ATT",
+           "has_speed_scale"]
 
 _P, _V, _TH, _BA, _BG = (slice(3 * i, 3 * i + 3) for i in range(5))
 _MT = slice(15, 17)  # mounting pitch, yaw of the vehicle frame in the IMU frame (rad)
@@ -32,16 +35,26 @@ POS, VEL, ATT = _P, _V, _TH
 """Slices of the position, velocity and attitude errors in the error state."""
 
 
+def has_speed_scale(n: int) -> bool:
+    """Whether an error state of size ``n`` ends with the speed scale factor (18 or 24)."""
+    return n in (N_BASE + 1, N_CLONE + 1)
+
+
+def _has_clone(n: int) -> bool:
+    return n >= N_CLONE
+
+
 def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class EskfState:
-    """Nominal state + error covariance (17, or 23 with the pose clone)."""
+    """Nominal state + error covariance (17, or 23 with the pose clone; +1 with the speed
+    scale)."""
 
     def __init__(self, p_level_m: np.ndarray, v_level_mps: np.ndarray,
                  R_level_imu: np.ndarray, sigma0: np.ndarray, params: JointParams,
-                 use_vo: bool) -> None:
+                 use_vo: bool, use_speed: bool = False) -> None:
         """Start at the given pose and velocity with a diagonal error covariance.
 
         Parameters
@@ -51,6 +64,8 @@ class EskfState:
             order ``[dp, dv, dtheta, dba, dbg, dmount]``.
         params : the filter settings (noise figures, constraints' sigmas).
         use_vo : carry a clone of the previous pose (6 more error states) for VO updates.
+        use_speed : carry the speed sensor's scale factor (one more error state, prior std
+            ``params.speed_scale_sigma``, random walk ``params.speed_scale_rw_per_sqrt_s``).
         """
         self.prm = params
         self.p = np.asarray(p_level_m, float).copy()
@@ -60,7 +75,9 @@ class EskfState:
         self.bg = np.zeros(3)
         self.g = np.array([0.0, 0.0, -params.gravity_mps2])
         self.mount = np.zeros(2)
-        self.n = N_CLONE if use_vo else N_BASE
+        self.n = (N_CLONE if use_vo else N_BASE) + int(use_speed)
+        self.use_speed = use_speed
+        self.speed_scale = np.zeros(1)
         # the gyro's quadrature and noise: with VO its per-frame error is weighed against
         # VO's rotation (JointParams.vo_gyro_end_weight, vo_gyro_noise_radps)
         self.gyro_end_weight = params.vo_gyro_end_weight if use_vo else params.gyro_end_weight
@@ -69,6 +86,10 @@ class EskfState:
         self.q_mount = np.where(d[15:17] > 0, params.mount_rw_rad**2, 0.0)
         self.P = np.zeros((self.n, self.n))
         self.P[:N_BASE, :N_BASE] = np.diag(d**2)
+        self.q_scale = 0.0
+        if use_speed:
+            self.P[-1, -1] = params.speed_scale_sigma**2
+            self.q_scale = params.speed_scale_rw_per_sqrt_s**2
         self.clone_p, self.clone_R = self.p.copy(), self.R.copy()
         if use_vo:
             self.clone_pose()
@@ -105,6 +126,8 @@ class EskfState:
         q[_BA] = prm.accel_bias_rw_mps2**2 * dt
         q[_BG] = prm.gyro_bias_rw_radps**2 * dt
         q[_MT] = self.q_mount * dt
+        if self.use_speed:
+            q[-1] = self.q_scale * dt
         self.R = R1
         self.P = F @ self.P @ F.T + np.diag(q)
         return F
@@ -122,6 +145,8 @@ class EskfState:
         q[_BA] = prm.accel_bias_rw_mps2**2 * dt
         q[_BG] = prm.gyro_bias_rw_radps**2 * dt
         q[_MT] = self.q_mount * dt
+        if self.use_speed:
+            q[-1] = self.q_scale * dt
         self.P = F @ self.P @ F.T + np.diag(q)
         return F
 
@@ -142,14 +167,18 @@ class EskfState:
         return True, d2
 
     def _inject(self, dx: np.ndarray) -> None:
+        x = boxplus(self.nominal(), dx)
         (self.p, self.v, self.R, self.ba, self.bg, self.mount, self.clone_p,
-         self.clone_R) = boxplus((self.p, self.v, self.R, self.ba, self.bg, self.mount,
-                                  self.clone_p, self.clone_R), dx)
+         self.clone_R) = x[:8]
+        if self.use_speed:
+            self.speed_scale = x[8]
 
     def nominal(self) -> tuple[np.ndarray, ...]:
-        """Copy of the nominal state ``(p, v, R, ba, bg, mount, clone_p, clone_R)``."""
-        return (self.p.copy(), self.v.copy(), self.R.copy(), self.ba.copy(), self.bg.copy(),
-                self.mount.copy(), self.clone_p.copy(), self.clone_R.copy())
+        """Copy of the nominal state ``(p, v, R, ba, bg, mount, clone_p, clone_R)``, and
+        ``speed_scale`` (1,) last with the speed sensor."""
+        x = (self.p.copy(), self.v.copy(), self.R.copy(), self.ba.copy(), self.bg.copy(),
+             self.mount.copy(), self.clone_p.copy(), self.clone_R.copy())
+        return x + (self.speed_scale.copy(),) if self.use_speed else x
 
     def clone_pose(self) -> np.ndarray:
         """Copy the current pose (and its covariance) into the clone slots.
@@ -211,6 +240,31 @@ class EskfState:
         H[1, 15] = vb[0]
         self.update(-h[rows], H[rows], np.diag(sig**2))
 
+    def update_speed(self, speed_mps: float, sigma_mps: float) -> tuple[bool, float]:
+        """Forward-speed update: ``z = (1 + s) (R^T v)_x`` (the IMU's x axis, the car's
+        forward axis to first order in the mounting angles), ``s`` the scale factor.
+
+        The Jacobians follow :meth:`update_nhc`: ``d(R^T v)/dtheta = R^T [v]_x``.
+        Returns (applied, squared Mahalanobis)."""
+        h, H = self.speed_model()
+        r = np.array([float(speed_mps) - h])
+        return self.update(r, H, np.array([[sigma_mps**2]]))
+
+    def speed_model(self) -> tuple[float, np.ndarray]:
+        """The predicted forward-speed reading ``(1 + s) (R^T v)_x`` (m/s) and its (1, n)
+        Jacobian in the error state (:meth:`update_speed`)."""
+        if not self.use_speed:
+            raise ValueError("EskfState.speed_model: the state has no speed scale "
+                             "(use_speed=False)")
+        Rt = self.R.T
+        vb = Rt @ self.v
+        k = 1.0 + float(self.speed_scale[0])
+        H = np.zeros((1, self.n))
+        H[0, _V] = k * Rt[0]
+        H[0, _TH] = k * (Rt @ _skew(self.v))[0]
+        H[0, -1] = vb[0]
+        return k * float(vb[0]), H
+
     def update_zupt(self) -> None:
         H = np.zeros((3, self.n))
         H[:, _V] = np.eye(3)
@@ -246,15 +300,20 @@ def boxminus(a: tuple[np.ndarray, ...], b: tuple[np.ndarray, ...], n: int) -> np
     dx[_P], dx[_V] = a[0] - b[0], a[1] - b[1]
     dx[_TH] = so3_log(a[2] @ b[2].T)
     dx[_BA], dx[_BG], dx[_MT] = a[3] - b[3], a[4] - b[4], a[5] - b[5]
-    if n == N_CLONE:
+    if _has_clone(n):
         dx[_CP], dx[_CT] = a[6] - b[6], so3_log(a[7] @ b[7].T)
+    if has_speed_scale(n):
+        dx[-1] = a[8][0] - b[8][0]
     return dx
 
 
 def boxplus(x: tuple[np.ndarray, ...], dx: np.ndarray) -> tuple[np.ndarray, ...]:
     """Nominal state ``x (+) dx`` (the injection of an update)."""
+    n = len(dx)
     out = [x[0] + dx[_P], x[1] + dx[_V], so3_exp(dx[_TH]) @ x[2], x[3] + dx[_BA],
-           x[4] + dx[_BG], x[5] + dx[_MT], x[6], x[7]]
-    if len(dx) == N_CLONE:
+           x[4] + dx[_BG], x[5] + dx[_MT], x[6], x[7], *x[8:]]
+    if _has_clone(n):
         out[6], out[7] = x[6] + dx[_CP], so3_exp(dx[_CT]) @ x[7]
+    if has_speed_scale(n):
+        out[8] = x[8] + dx[-1:]
     return tuple(out)

@@ -13,16 +13,17 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 
 from odofuse.core.geometry import inv_T
+from odofuse.core.gnss_fixes import known_covariance
 from odofuse.core.timing import associate
-from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
+from odofuse.core.types import GpsFixes, ImuSamples, SpeedSamples, Trajectory
 from odofuse.errors import FusionError
 
 if TYPE_CHECKING:
     from odofuse.core.imu import InitialState
     from odofuse.core.sigma import SensorSigma
 
-__all__ = ["SigmaLike", "InitLike", "FusionInputs", "FusionResult", "align_gps",
-           "gapfilled_imu_samples"]
+__all__ = ["SigmaLike", "InitLike", "FusionInputs", "FusionResult", "align_gps", "align_gps_cov",
+           "align_speed", "gapfilled_imu_samples", "vo_cov_in_imu"]
 
 
 @runtime_checkable
@@ -72,6 +73,10 @@ class FusionInputs:
     init : initial state (from the first GPS fixes / accelerometer, never ground truth).
     imu_filled : (N,) bool, IMU samples of records the logger filled in (no measurement), or
         None (then only :func:`gapfilled_imu_samples` finds such samples).
+    speed : forward speed of the vehicle (wheel speed, CAN bus; the time origin of
+        ``t_s``), or None.
+    vo_cov_prev_curr : (N-1, 6, 6) covariance of each VO step's ``[dt (m), phi (rad)]`` in
+        cam0 axes (``odofuse.vision.vo.VoResult.cov_prev_curr``; NaN where unknown), or None.
     """
 
     t_s: np.ndarray
@@ -84,6 +89,8 @@ class FusionInputs:
     T_cam0_imu: np.ndarray | None = None
     gps: GpsFixes | None = None
     imu_filled: np.ndarray | None = None
+    speed: SpeedSamples | None = None
+    vo_cov_prev_curr: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = _arr(self.t_s, (None,), "t_s")
@@ -114,6 +121,9 @@ class FusionInputs:
             object.__setattr__(self, "vo_failed", failed)
             if self.T_cam0_imu is None:
                 raise FusionError("FusionInputs: vo_T_prev_curr given without T_cam0_imu")
+            if self.vo_cov_prev_curr is not None:
+                object.__setattr__(self, "vo_cov_prev_curr", _arr(
+                    self.vo_cov_prev_curr, (n - 1, 6, 6), "vo_cov_prev_curr"))
         if self.T_cam0_imu is not None:
             object.__setattr__(self, "T_cam0_imu", _arr(self.T_cam0_imu, (4, 4), "T_cam0_imu"))
         for key in self.sigmas:
@@ -130,7 +140,8 @@ class FusionInputs:
         return len(self.t_s)
 
     def available(self) -> frozenset[str]:
-        """Sensors present in these inputs (``"imu"``, ``"vision"``, ``"gps"``)."""
+        """Sensors present in these inputs (``"imu"``, ``"vision"``, ``"gps"``,
+        ``"speed"``)."""
         have = set()
         if self.imu is not None or self.imu_track is not None:
             have.add("imu")
@@ -138,6 +149,8 @@ class FusionInputs:
             have.add("vision")
         if self.gps is not None and len(self.gps) > 0:
             have.add("gps")
+        if self.speed is not None and len(self.speed) > 0:
+            have.add("speed")
         return frozenset(have)
 
     def sigma(self, sensor: str) -> Any:
@@ -168,6 +181,17 @@ class FusionInputs:
             raise FusionError("FusionInputs: no visual odometry")
         return vo_noise_imu(self.sigma("vision"), self.T_cam0_imu)
 
+    def vo_noise_imu_per_frame(self) -> np.ndarray:
+        """(N-1, 6, 6) covariance of each VO step in the IMU frame (:func:`vo_cov_in_imu` of
+        :attr:`vo_cov_prev_curr`; NaN where the VO gave none)."""
+        if self.vo_T_prev_curr is None or self.T_cam0_imu is None:
+            raise FusionError("FusionInputs: no visual odometry")
+        if self.vo_cov_prev_curr is None:
+            raise FusionError("FusionInputs.vo_cov_prev_curr: the VO track has no per-frame "
+                              "covariance (fusion.joint.vo_noise=per_frame needs one; "
+                              "recompute the vo step)")
+        return vo_cov_in_imu(self.vo_cov_prev_curr, self.vo_T_prev_curr, self.T_cam0_imu)
+
     def T_level_imu0(self) -> np.ndarray:
         """(4, 4) initial pose from :attr:`init`."""
         T = np.eye(4)
@@ -182,14 +206,49 @@ def align_gps(t_s: np.ndarray, gps: GpsFixes | None, tol_s: float | None = None)
     A fix is assigned to the nearest frame when within ``tol_s`` (default: half the median
     frame interval), by :func:`odofuse.core.timing.associate` (one fix per frame).
     """
-    t_s = np.asarray(t_s, float)
-    out = np.full((len(t_s), 3), np.nan)
     if gps is None or len(gps) == 0:
-        return out
+        return np.full((len(t_s), 3), np.nan)
+    return _on_frames(t_s, gps.t_s, gps.p_enu_m, tol_s)
+
+
+def _on_frames(t_s: np.ndarray, t_src_s: np.ndarray, values: np.ndarray,
+               tol_s: float | None) -> np.ndarray:
+    """``values`` (M, ...) sampled at ``t_src_s`` put on the frame clock ``t_s`` (N, ...),
+    NaN where no sample is within ``tol_s`` (default half the median frame interval) of a
+    frame; one sample per frame (:func:`odofuse.core.timing.associate`)."""
+    t_s = np.asarray(t_s, float)
+    values = np.asarray(values, float)
+    out = np.full((len(t_s), *values.shape[1:]), np.nan)
     tol = 0.5 * float(np.median(np.diff(t_s))) if tol_s is None else tol_s
-    i_fix, i_frame = associate(gps.t_s, t_s, tol)
-    out[i_frame] = gps.p_enu_m[i_fix]
+    i_src, i_frame = associate(np.asarray(t_src_s, float), t_s, tol)
+    out[i_frame] = values[i_src]
     return out
+
+
+def align_gps_cov(t_s: np.ndarray, gps: GpsFixes | None,
+                  tol_s: float | None = None) -> np.ndarray | None:
+    """The fixes' stated ENU covariances on the frame clock (:func:`align_gps`): (N, 3, 3)
+    m^2, NaN where no fix or where the fix states none (not positive definite: a receiver
+    that does not know it states zeros); None when no fix states one."""
+    if gps is None or gps.cov_enu_m2 is None:
+        return None
+    known = known_covariance(gps.cov_enu_m2)
+    if not known.any():
+        return None
+    cov = np.where(known[:, None, None], gps.cov_enu_m2, np.nan)
+    return _on_frames(t_s, gps.t_s, cov, tol_s)
+
+
+def align_speed(t_s: np.ndarray, speed: SpeedSamples | None,
+                tol_s: float | None = None) -> np.ndarray:
+    """Forward speeds on the frame clock: (N,) m/s, NaN where no sample.
+
+    Like :func:`align_gps`: a sample is assigned to the nearest frame when within ``tol_s``
+    (default: half the median frame interval), one sample per frame.
+    """
+    if speed is None or len(speed) == 0:
+        return np.full(len(t_s), np.nan)
+    return _on_frames(t_s, speed.t_s, speed.speed_mps, tol_s)
 
 
 @dataclass(frozen=True)
@@ -331,3 +390,31 @@ def vo_noise_imu(sigma: Any, T_cam0_imu: np.ndarray) -> np.ndarray:
     out[:3, :3] = R_cam0_imu.T @ np.diag(s_p**2) @ R_cam0_imu
     out[3:, 3:] = np.eye(3) * float(sigma.orientation_rad) ** 2
     return out
+
+
+def vo_cov_in_imu(cov_cam0: np.ndarray, T_prev_curr_cam0: np.ndarray,
+                  T_cam0_imu: np.ndarray) -> np.ndarray:
+    """Covariance of VO steps turned from cam0 into the IMU frame, cross terms included.
+
+    A cam0 step error ``T_vo = [R exp(phi), t + dt]`` moves the IMU step
+    (:func:`vo_in_imu`) by ``phi_imu = R_ci^T phi`` and ``dt_imu = R_ci^T (dt - R [p]_x
+    phi)``, with ``R_ci``, ``p`` the rotation and translation of ``T_cam0_imu`` (the lever
+    arm term ``R [p]_x phi`` is the IMU origin swung by the rotation error). So ``C_imu =
+    B C B^T`` with ``B = [[R_ci^T, -R_ci^T R [p]_x], [0, R_ci^T]]``.
+
+    Parameters
+    ----------
+    cov_cam0 : (..., 6, 6) covariances of ``[dt (m, previous cam0), phi (rad)]``.
+    T_prev_curr_cam0 : (..., 4, 4) the cam0 steps. T_cam0_imu : (4, 4) IMU to cam0.
+    """
+    T_ci = np.asarray(T_cam0_imu, float)
+    Rt = T_ci[:3, :3].T
+    p = T_ci[:3, 3]
+    px = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+    R = np.asarray(T_prev_curr_cam0, float)[..., :3, :3]
+    B = np.zeros(R.shape[:-2] + (6, 6))
+    B[..., :3, :3] = Rt
+    B[..., 3:, 3:] = Rt
+    B[..., :3, 3:] = -Rt @ R @ px
+    C = B @ np.asarray(cov_cam0, float) @ np.swapaxes(B, -1, -2)
+    return 0.5 * (C + np.swapaxes(C, -1, -2))

@@ -5,7 +5,8 @@ state and its propagation live in :mod:`odofuse.fusion.eskf`) is driven by the I
 (trapezoid over the samples bounding each frame interval; constant velocity without an
 IMU or over gap-filled records), updated by VO relative poses (stochastic cloning of the
 previous pose), by GPS positions behind a chi-square innovation gate with gate recovery,
-by non-holonomic constraints and by zero-velocity updates, and smoothed by a
+by non-holonomic constraints, by zero-velocity updates and, with a speed sensor, by the
+forward speed (with its scale factor as one more state), and smoothed by a
 Rauch-Tung-Striebel pass (:func:`odofuse.fusion.smoother.rts_smoother`; the forward,
 causal track stays in ``info["T_level_imu_filtered"]``). ``docs/joint_filter.md`` gives
 the design reasons, ``docs/decisions/`` the measured choices behind the defaults.
@@ -13,9 +14,10 @@ the design reasons, ``docs/decisions/`` the measured choices behind the defaults
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
-from typing import Any, cast
+from typing import Any, Literal, cast
 
 import numpy as np
 
@@ -33,6 +35,8 @@ from odofuse.fusion.inputs import (
     FusionInputs,
     FusionResult,
     align_gps,
+    align_gps_cov,
+    align_speed,
     gapfilled_imu_samples,
     vo_noise_imu,
 )
@@ -85,6 +89,16 @@ class JointParams:
         (0.5 = trapezoid, 1.0 = end sample) without VO [0005].
     vo_gyro_end_weight, vo_gyro_noise_radps : the gyro's end-sample weight and white noise
         when VO is fused [0005].
+    vo_gyro_priors : ``"vo"`` (default): with VO the gyro's white noise is
+        ``vo_gyro_noise_radps`` and its bias prior at least ``vo_gyro_bias_sigma_radps``;
+        ``"imu"``: the same as without VO (``gyro_noise_radps``,
+        ``init_gyro_bias_sigma_radps``), the IMU's own grade.
+    vo_noise : the covariance of a VO step: ``"calibrated"`` (default) from the vision
+        sigma (:func:`odofuse.fusion.inputs.vo_noise_imu`, the same for every frame);
+        ``"per_frame"``: each pair's PnP covariance (``FusionInputs.vo_cov_prev_curr``,
+        cross terms included, :func:`odofuse.fusion.inputs.vo_cov_in_imu`) times
+        ``vo_noise_scale`` (the calibrated one where a pair has none).
+    vo_noise_scale : factor (> 0) on the per-frame VO covariance (a variance factor).
     gps_gate_prob : chi-square gate probability (3 dof); 1.0 disables gating.
     gps_max_rejects : consecutive rejections after which the filter re-converges (gate
         recovery) [0009].
@@ -101,6 +115,10 @@ class JointParams:
         GPS fixes stamped on them [0012].
     smoother, smooth_without_gps : output the RTS-smoothed track (with GPS; and without
         GPS unless ``smooth_without_gps`` is False).
+    speed_sigma_mps : std of one forward-speed sample (wheel speed, CAN bus; m/s), used
+        when ``speed`` is fused.
+    speed_scale_sigma, speed_scale_rw_per_sqrt_s : prior std and random walk of the speed
+        sensor's scale-factor error (a fraction: 0.02 = 2 %).
     """
 
     gravity_mps2: float = 9.81
@@ -137,6 +155,9 @@ class JointParams:
     accel_end_weight: float = 0.5
     vo_gyro_end_weight: float = 1.0
     vo_gyro_noise_radps: float = 0.001
+    vo_gyro_priors: Literal["vo", "imu"] = "vo"
+    vo_noise: Literal["calibrated", "per_frame"] = "calibrated"
+    vo_noise_scale: float = 1.0
     gps_gate_prob: float = 0.9999
     gps_max_rejects: int = 10
     gps_vertical_factor: float = 1.5
@@ -152,6 +173,9 @@ class JointParams:
     skip_gapfilled_gps: bool = True
     smoother: bool = True
     smooth_without_gps: bool = True
+    speed_sigma_mps: float = 0.1
+    speed_scale_sigma: float = 0.02
+    speed_scale_rw_per_sqrt_s: float = 1e-5
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -160,9 +184,30 @@ class JointParams:
         if self.bias_fault_window < 0 or not 0.0 < self.bias_fault_prob < 1.0:
             raise FusionError(f"JointParams.bias_fault_window / bias_fault_prob: need >= 0 and "
                               f"(0, 1), got {self.bias_fault_window}, {self.bias_fault_prob}")
+        if not self.speed_sigma_mps > 0:
+            raise FusionError(f"JointParams.speed_sigma_mps: must be > 0, got "
+                              f"{self.speed_sigma_mps}")
+        if self.vo_gyro_priors not in ("vo", "imu"):
+            raise FusionError(f"JointParams.vo_gyro_priors: {self.vo_gyro_priors!r} is not "
+                              "'vo' or 'imu'")
+        if self.vo_noise not in ("calibrated", "per_frame"):
+            raise FusionError(f"JointParams.vo_noise: {self.vo_noise!r} is not 'calibrated' "
+                              "or 'per_frame'")
+        if not self.vo_noise_scale > 0:
+            raise FusionError(f"JointParams.vo_noise_scale: must be > 0, got "
+                              f"{self.vo_noise_scale}")
         if not 0.0 < self.gps_gate_prob <= 1.0:
             raise FusionError(f"JointParams.gps_gate_prob: must be in (0, 1], got "
                               f"{self.gps_gate_prob}")
+
+
+def _with_gyro_priors(params: JointParams) -> JointParams:
+    """``params`` with the VO gyro settings of ``params.vo_gyro_priors`` (``"imu"``: the
+    gyro noise and bias prior without VO)."""
+    if params.vo_gyro_priors == "vo":
+        return params
+    return dataclasses.replace(params, vo_gyro_noise_radps=params.gyro_noise_radps,
+                               vo_gyro_bias_sigma_radps=params.init_gyro_bias_sigma_radps)
 
 
 def _initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,
@@ -265,6 +310,8 @@ class JointFilter:
     vo_sigma_pos_m, vo_sigma_rot_rad : per-step VO stds, required with ``use_vo``.
     vo_noise : (6, 6) covariance of a VO step in the IMU frame
         (:func:`odofuse.fusion.inputs.vo_noise_imu`); None: isotropic from the two stds.
+    use_speed : fuse forward-speed samples (``step(..., speed_mps=)``) with a scale-factor
+        state (needs ``use_imu``: the speed is along the IMU's x axis).
     record : keep the posteriors/predictions/transitions for :meth:`smoothed`.
     """
 
@@ -273,13 +320,20 @@ class JointFilter:
     def __init__(self, init: Any, params: JointParams, *, use_imu: bool, use_vo: bool,
                  use_gps: bool, gps_sigma_m: float | None = None,
                  vo_sigma_pos_m: float | None = None, vo_sigma_rot_rad: float | None = None,
-                 vo_noise: np.ndarray | None = None, record: bool = False) -> None:
+                 vo_noise: np.ndarray | None = None, record: bool = False,
+                 use_speed: bool = False) -> None:
+        if use_speed and not use_imu:
+            raise FusionError("JointFilter: use_speed needs use_imu (the forward speed is "
+                              "along the IMU's x axis)")
         if use_gps and gps_sigma_m is None:
             raise FusionError("JointFilter: use_gps needs gps_sigma_m")
         if use_vo and (vo_sigma_pos_m is None or vo_sigma_rot_rad is None):
             raise FusionError("JointFilter: use_vo needs vo_sigma_pos_m and vo_sigma_rot_rad")
+        params = _with_gyro_priors(params)
         self.params = params
         self.use_imu, self.use_vo, self.use_gps = use_imu, use_vo, use_gps
+        self.use_speed = use_speed
+        self.n_speed = 0
         self.vo_sigma = cast("tuple[float, float]", (vo_sigma_pos_m, vo_sigma_rot_rad))  # use_vo
         self.vo_noise = None if vo_noise is None else np.asarray(vo_noise, float)
         self.gate = None if params.gps_gate_prob >= 1.0 else chi2_quantile(
@@ -287,7 +341,8 @@ class JointFilter:
         self.gps_sig = None if gps_sigma_m is None else gps_sigma_m * np.array(
             [1.0, 1.0, params.gps_vertical_factor])
         self.kf = EskfState(init.p_level_m, init.v_level_mps, init.R_level_imu,
-                            _initial_sigmas(init, params, gps_sigma_m, use_vo), params, use_vo)
+                            _initial_sigmas(init, params, gps_sigma_m, use_vo), params, use_vo,
+                            use_speed)
         self.record = record
         self.x_f: list[Any] = []
         self.P_f: list[Any] = []
@@ -311,7 +366,9 @@ class JointFilter:
              gyro_radps: np.ndarray | None = None, imu_gapfilled: bool = False,
              vo_T_imuprev_imucurr: np.ndarray | None = None,
              gps_p_level_m: np.ndarray | None = None, gps_gapfilled: bool = False,
-             imu_gap: bool = False) -> JointEpoch:
+             imu_gap: bool = False, speed_mps: float | None = None,
+             vo_noise: np.ndarray | None = None,
+             gps_cov_m2: np.ndarray | None = None) -> JointEpoch:
         """Process one frame: propagate from the previous one, then apply its updates.
 
         Parameters
@@ -325,6 +382,12 @@ class JointFilter:
         gps_gapfilled : the fix belongs to a gap-filled record (skipped).
         imu_gap : the IMU stream has a gap since the previous frame: propagate the interval
             with the constant-velocity model, not one IMU step across it.
+        speed_mps : forward speed at the frame (m/s), or None / NaN (used with
+            ``use_speed``).
+        vo_noise : (6, 6) covariance of this frame's VO step (IMU frame), or None (the
+            filter's ``vo_noise``).
+        gps_cov_m2 : (3, 3) ENU covariance the fix states (m^2), its measurement noise; None
+            or non-finite: the filter's GPS sigma (``gps_sigma_m``, ``gps_vertical_factor``).
         """
         prm, kf = self.params, self.kf
         t_s = float(t_s)
@@ -350,7 +413,7 @@ class JointFilter:
                 self.F_p.append(F @ self._J_prev)
             if self.use_vo and vo_T_imuprev_imucurr is not None:
                 kf.update_vo(np.asarray(vo_T_imuprev_imucurr, float), *self.vo_sigma,
-                             self.vo_noise)
+                             self.vo_noise if vo_noise is None else vo_noise)
         if (self.use_imu and prm.zupt and f is not None and not filled
                 and _stationary(f, cast(np.ndarray, w), kf.R, kf.ba, float(np.linalg.norm(kf.v)),
                                 prm)):
@@ -358,10 +421,13 @@ class JointFilter:
             self.n_zupt += 1
         elif prm.nhc and (self.use_imu or self.use_vo):
             kf.update_nhc()
+        if self.use_speed and speed_mps is not None and np.isfinite(speed_mps):
+            kf.update_speed(float(speed_mps), prm.speed_sigma_mps)
+            self.n_speed += 1
         gps_used = None
         if (self.use_gps and gps_p_level_m is not None
                 and np.all(np.isfinite(gps_p_level_m)) and not gps_gapfilled):
-            gps_used = self._update_gps(np.asarray(gps_p_level_m, float), t_s)
+            gps_used = self._update_gps(np.asarray(gps_p_level_m, float), t_s, gps_cov_m2)
         if self.record:
             self.x_f.append(kf.nominal())
             self.P_f.append(kf.P.copy())
@@ -372,10 +438,13 @@ class JointFilter:
         return JointEpoch(t_s, make_T(kf.R, kf.p), kf.v.copy(),
                           float(np.sqrt(np.trace(kf.P[POS, POS]))), gps_used)
 
-    def _update_gps(self, z: np.ndarray, t_s: float) -> bool:
-        """GPS update behind the gate, with gate recovery (``docs/joint_filter.md``)."""
+    def _update_gps(self, z: np.ndarray, t_s: float, cov_m2: np.ndarray | None = None) -> bool:
+        """GPS update behind the gate, with gate recovery (``docs/joint_filter.md``); the
+        noise is the fix's stated covariance ``cov_m2`` where finite, else the GPS sigma."""
         prm, kf = self.params, self.kf
         assert self.gps_sig is not None  # use_gps: checked in __init__
+        R = None if cov_m2 is None or not np.all(np.isfinite(cov_m2)) else np.asarray(
+            cov_m2, float)
         forced = self.gate is not None and self._streak >= prm.gps_max_rejects
         if forced and self._n_forced > 0:
             assert self._t_streak is not None  # set by the first step
@@ -387,11 +456,17 @@ class JointFilter:
             self.n_recover += 1
         # the innovation covariance of z (a re-opening of the biases leaves P's position
         # block as it is, so it holds for the fault check and the update alike)
-        S = kf.P[POS, POS] + np.diag(self.gps_sig**2)
+        S = kf.P[POS, POS] + (np.diag(self.gps_sig**2) if R is None else R)
         if prm.bias_fault_window > 0 and not forced:
             self._bias_fault_check(z, S)
         logdet_S = float(np.linalg.slogdet(S)[1])
-        ok, d2 = kf.update_position(z, self.gps_sig, None if forced else self.gate)
+        gate = None if forced else self.gate
+        if R is None:
+            ok, d2 = kf.update_position(z, self.gps_sig, gate)
+        else:
+            H = np.zeros((3, kf.n))
+            H[:, POS] = np.eye(3)
+            ok, d2 = kf.update(z - kf.p, H, R, gate)
         self.d2.append(d2)
         self.gps_loglik += -0.5 * (d2 + logdet_S + 3.0 * np.log(2.0 * np.pi))
         self.n_rejected += int(not ok)
@@ -463,7 +538,7 @@ class JointFilter:
 def make_filter(init: Any, params: JointParams, *, use_imu: bool, use_vo: bool, use_gps: bool,
                 gps_sigma: Any = None, vo_sigma: Any = None,
                 T_cam0_imu: np.ndarray | None = None, record: bool = False,
-                who: str = "run_joint") -> JointFilter:
+                who: str = "run_joint", use_speed: bool = False) -> JointFilter:
     """A :class:`JointFilter` from the sensors' ``SensorSigma`` (batch and online share it).
 
     Parameters
@@ -471,7 +546,8 @@ def make_filter(init: Any, params: JointParams, *, use_imu: bool, use_vo: bool, 
     gps_sigma, vo_sigma : ``SensorSigma``-like of GPS (``position_m``) and vision
         (``position_m``, ``orientation_rad``, optional ``position_axes_m``), needed with
         ``use_gps`` / ``use_vo``. T_cam0_imu : (4, 4) IMU to cam0, needed with ``use_vo``.
-    who : the caller, named in errors.
+    who : the caller, named in errors. use_speed : fuse forward speed
+        (:class:`JointFilter`).
     """
     gps_m = (_positive_sigma(gps_sigma, "gps", "position_m", "GPS updates", who)
              if use_gps else None)
@@ -484,7 +560,7 @@ def make_filter(init: Any, params: JointParams, *, use_imu: bool, use_vo: bool, 
         vo_noise = vo_noise_imu(vo_sigma, T_cam0_imu)
     return JointFilter(init, params, use_imu=use_imu, use_vo=use_vo, use_gps=use_gps,
                        gps_sigma_m=gps_m, vo_sigma_pos_m=vo_pos, vo_sigma_rot_rad=vo_rot,
-                       vo_noise=vo_noise, record=record)
+                       vo_noise=vo_noise, record=record, use_speed=use_speed)
 
 
 def filter_for(inputs: FusionInputs, params: JointParams, sensors: frozenset[str],
@@ -497,7 +573,18 @@ def filter_for(inputs: FusionInputs, params: JointParams, sensors: frozenset[str
     return make_filter(inputs.init, params, use_imu="imu" in sensors, use_vo=use_vo,
                        use_gps=use_gps, gps_sigma=inputs.sigma("gps") if use_gps else None,
                        vo_sigma=inputs.sigma("vision") if use_vo else None,
-                       T_cam0_imu=inputs.T_cam0_imu, record=record)
+                       T_cam0_imu=inputs.T_cam0_imu, record=record,
+                       use_speed="speed" in sensors)
+
+
+def _per_frame_vo_noise(inputs: FusionInputs,
+                        params: JointParams) -> list[np.ndarray | None] | None:
+    """The (6, 6) VO noise of each step with ``vo_noise="per_frame"`` (None for a step
+    whose VO gave no covariance: the calibrated noise), else None."""
+    if params.vo_noise != "per_frame":
+        return None
+    C = inputs.vo_noise_imu_per_frame() * params.vo_noise_scale
+    return [c if np.all(np.isfinite(c)) else None for c in C]
 
 
 def run_joint(
@@ -511,7 +598,8 @@ def run_joint(
     Parameters
     ----------
     inputs : estimator inputs (level frame). params : filter settings (defaults if None).
-    sensors : subset of {"imu", "vision", "gps"}; None uses every sensor present.
+    sensors : subset of {"imu", "vision", "gps", "speed"}; None uses every sensor present
+        (``speed`` needs ``imu``).
     rng : unused (the filter is deterministic); accepted for a uniform estimator API.
 
     Returns
@@ -539,13 +627,17 @@ def run_joint(
     filt = filter_for(inputs, params, sensors, record=smooth)
     use_imu, use_vo, use_gps = filt.use_imu, filt.use_vo, filt.use_gps
     vo_T = inputs.vo_T_imuprev_imucurr() if use_vo else None
+    vo_C = _per_frame_vo_noise(inputs, params) if use_vo else None
     z_gps = align_gps(inputs.t_s, inputs.gps) if use_gps else None
+    c_gps = align_gps_cov(inputs.t_s, inputs.gps) if use_gps else None
+    z_speed = align_speed(inputs.t_s, inputs.speed) if filt.use_speed else None
     f = inputs.imu.accel_mps2 if use_imu and inputs.imu is not None else None
     w = inputs.imu.gyro_radps if use_imu and inputs.imu is not None else None
     n = inputs.n
     T = np.empty((n, 4, 4))
     v_out, ba_out, bg_out = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     mount_out = np.empty((n, 2))
+    scale_out = np.zeros(n)  # the speed sensor's scale-factor error, with speed
     spread = np.empty(n)
     cov = np.empty((n, 6, 6))  # [position, attitude] covariance per frame
     detected = np.zeros(n, bool)
@@ -569,10 +661,14 @@ def run_joint(
             vo_k = vo_T[k - 1]
         ep = filt.step(inputs.t_s[k], None if f is None else f[k], None if w is None else w[k],
                        bool(gapfilled[k]), vo_k, None if z_gps is None else z_gps[k],
-                       bool(gps_gapfilled[k]))
+                       bool(gps_gapfilled[k]),
+                       speed_mps=None if z_speed is None else float(z_speed[k]),
+                       vo_noise=None if vo_C is None or vo_k is None else vo_C[k - 1],
+                       gps_cov_m2=None if c_gps is None else c_gps[k])
         T[k] = ep.T_level_imu
         v_out[k], ba_out[k], bg_out[k] = kf.v, kf.ba, kf.bg
         mount_out[k] = kf.mount
+        scale_out[k] = kf.speed_scale[0]
         spread[k] = ep.spread_m
         cov[k] = kf.P[_POS_ATT]
     filtered_T, filtered_spread, filtered_cov = T.copy(), spread.copy(), cov.copy()
@@ -581,6 +677,8 @@ def run_joint(
         for k, (x, P) in enumerate(zip(x_s, P_s)):
             T[k] = make_T(x[2], x[0])
             v_out[k], ba_out[k], bg_out[k], mount_out[k] = x[1], x[3], x[4], x[5]
+            if filt.use_speed:
+                scale_out[k] = x[8][0]
             spread[k] = np.sqrt(max(float(np.trace(P[POS, POS])), 0.0))
             cov[k] = P[_POS_ATT]
     cross = {}
@@ -620,6 +718,9 @@ def run_joint(
     }
     if use_gps:
         info["gps_loglik"] = float(filt.gps_loglik)
+    if filt.use_speed:
+        info["n_speed_updates"] = filt.n_speed
+        info["speed_scale"] = scale_out
     traj = Trajectory(inputs.t_s, T, world="level", body="imu")
     return FusionResult(traj, spread, n_gps_rejected=filt.n_rejected, info=info,
                         pos_att_cov=cov)

@@ -9,17 +9,24 @@ import numpy as np
 
 from odofuse.core.types import Trajectory
 
-__all__ = ["CAUSAL", "causal_track", "fused_models"]
+__all__ = ["CAUSAL", "SENSORS", "causal_track", "fused_models"]
+
+
+SENSORS = ("vision", "imu", "gps", "speed")
+"""The sensor names, in the order model names join them (``vision_imu_gps_speed``)."""
 
 
 def fused_models(sensors: Iterable[str]) -> list[str]:
-    """Fused sensor models of a run: the full set, and vision_imu inside vision_imu_gps."""
+    """Fused sensor models of a run: the full set, and vision_imu inside vision_imu_gps.
+
+    ``speed`` (the vehicle's forward speed) is fused by the joint filter with the IMU: it
+    makes no model on its own (``imu_gps_speed``, ``vision_imu_gps_speed``)."""
     sensors = set(sensors)
-    order = [s for s in ("vision", "imu", "gps") if s in sensors]
+    order = [s for s in SENSORS if s in sensors]
     models = []
     if {"vision", "imu", "gps"} <= set(order):
         models.append("vision_imu")
-    if len(order) > 1:
+    if len([s for s in order if s != "speed"]) > 1 or {"imu", "speed"} <= set(order):
         models.append("_".join(order))
     return models
 

@@ -3,7 +3,8 @@
 Readers accept blank lines and ``#`` comment lines, values separated by spaces, tabs or
 commas; any other malformed line raises :class:`~odofuse.errors.DataFormatError` naming
 the file and the 1-based line number. Writers use the shortest text that round-trips every
-double exactly (``repr``), so evo reads the same numbers back.
+double exactly (``repr``), so evo reads the same numbers back. A TUM file of a truth of
+positions only opens with :data:`POSITIONS_ONLY_HEADER` (:func:`positions_only`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,9 @@ from odofuse.core.types import Trajectory
 from odofuse.errors import DataFormatError, OdofuseError
 
 __all__ = [
+    "POSITIONS_ONLY_HEADER",
     "detect_trajectory_format",
+    "positions_only",
     "kitti_poses_text",
     "tum_text",
     "read_kitti_poses",
@@ -28,6 +31,15 @@ __all__ = [
 ]
 
 _SPLIT = re.compile(r"[\s,]+")
+
+POSITIONS_ONLY_HEADER = "# positions only: the orientation (identity here) is not known"
+"""First line of the TUM file of a truth whose orientation is not known (a NavSatFix)."""
+
+
+def positions_only(path: Path) -> bool:
+    """Whether the trajectory file ``path`` opens with :data:`POSITIONS_ONLY_HEADER`."""
+    with Path(path).open(encoding="utf-8", errors="replace") as fh:
+        return fh.readline().rstrip("\r\n") == POSITIONS_ONLY_HEADER
 
 
 def _read_rows(path: Path, n_values: int, what: str) -> tuple[np.ndarray, list[int]]:

@@ -213,6 +213,10 @@ def print_summary(metrics: Mapping[str, Any], thesis: bool) -> None:
     if note.startswith("no ground truth"):
         print(note)
         print()
+    truth = metrics.get("info", {}).get("truth")  # a truth of positions only says so
+    if truth:
+        print(f"ground truth: {truth}")
+        print()
     tables = [standard_table(metrics["models"])]
     if thesis:
         tables = [sigma_table(metrics.get("sigmas")), rms_table(metrics["models"]), *tables]
@@ -246,21 +250,27 @@ def _one_pose_per_frame(traj: Any, frame_t_s: Any) -> bool:
 def _trajectory_files(metrics: Mapping[str, Any]) -> dict[str, bytes]:
     """``trajectories/<model>.tum.txt`` for every model and the ground truth, and
     ``<model>.kitti.txt`` (no timestamps: line k is frame k) only for those with one pose per
-    frame; a model with gaps (GPS alone where fixes are missing) is written as TUM only.
+    frame; a model with gaps (GPS alone where fixes are missing) is written as TUM only, and
+    so is a truth of positions only (its TUM file opens with a ``#`` line saying so).
     These are the tracks scored. For a drive with GPS (``metrics["geo"]``), every track in
     WGS84 too: ``trajectories/tracks.geojson`` and ``tracks.kml``."""
-    from odofuse.io.trajectory_files import kitti_poses_text, tum_text
+    from odofuse.io.trajectory_files import POSITIONS_ONLY_HEADER, kitti_poses_text, tum_text
 
     files: dict[str, bytes] = {}
     frame_t_s = metrics.get("frame_t_s")
     tracks = dict(metrics.get("trajectories", {}))
     if metrics.get("ground_truth") is not None:
         tracks["ground_truth"] = metrics["ground_truth"]
+    # a truth of positions only: its identity rotations are no truth, so its TUM file says
+    # so and it gets no KITTI file (whose errors need the attitude)
+    positions_only = not metrics.get("info", {}).get("truth_has_orientation", True)
     for model, traj in tracks.items():
-        if _one_pose_per_frame(traj, frame_t_s):
+        bare = positions_only and model == "ground_truth"
+        if _one_pose_per_frame(traj, frame_t_s) and not bare:
             files[f"trajectories/{model}.kitti.txt"] = kitti_poses_text(
                 traj.T_world_body).encode()
-        files[f"trajectories/{model}.tum.txt"] = tum_text(traj).encode()
+        head = POSITIONS_ONLY_HEADER + "\n" if bare else ""
+        files[f"trajectories/{model}.tum.txt"] = (head + tum_text(traj)).encode()
     if metrics.get("geo") is not None:
         from odofuse.io.geo_files import map_files
 

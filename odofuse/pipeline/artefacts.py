@@ -25,13 +25,21 @@ class VoTrack:
 
 @dataclass(frozen=True)
 class GpsTrack:
-    """The ``gps`` step: degraded fixes (level frame), the GPS-alone track, its sigma."""
+    """The ``gps`` step: the fixes used (level frame), the GPS-alone track, its sigma.
+
+    ``sigma_enu_m``: the error model's sigma of simulated fixes, the sigma the recorded
+    fixes state (their covariance, or ``gps.sigma_m``), or NaN where they state none.
+    ``info``: ``simulate`` (bool), ``source`` (``"dataset"`` or ``"nmea"``),
+    ``sigma_source`` (``"simulated"``, ``"covariance"``, ``"config"`` or ``"unknown"``),
+    and for an NMEA log its path and counts.
+    """
 
     fixes: GpsFixes
     trajectory: Trajectory
     sigma_enu_m: np.ndarray
     jumped: np.ndarray
     detail: str = ""
+    info: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

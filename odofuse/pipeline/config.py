@@ -24,7 +24,7 @@ from odofuse.pipeline.schema import (
 
 __all__ = ["register_configs", "DATASET_KINDS"]
 
-DATASET_KINDS = ("synthetic", "kitti_odometry", "kitti_raw")
+DATASET_KINDS = ("synthetic", "kitti_odometry", "kitti_raw", "rosbag", "euroc")
 
 
 @dataclass
@@ -42,6 +42,28 @@ class SigmaConf:
     imu_position_m: float = 0.05
     imu_position_unit: str = "RMS"
     imu_orientation_rad: float = 0.0005
+
+
+@dataclass
+class BagTopicsConf:
+    """``dataset.topics`` of ``dataset=rosbag`` (None or a topic the bag lacks: absent)."""
+
+    left: Optional[str] = None  # noqa: UP045
+    right: Optional[str] = None  # noqa: UP045
+    left_info: Optional[str] = None  # noqa: UP045
+    right_info: Optional[str] = None  # noqa: UP045
+    imu: Optional[str] = None  # noqa: UP045
+    gnss: Optional[str] = None  # noqa: UP045
+    speed: Optional[str] = None  # noqa: UP045
+    truth: Optional[str] = None  # noqa: UP045
+
+
+@dataclass
+class KalibrConf:
+    """``dataset.kalibr``: Kalibr files used where a bag has no CameraInfo/``/tf_static``."""
+
+    camchain: Optional[str] = None  # noqa: UP045
+    imu: Optional[str] = None  # noqa: UP045
 
 
 @dataclass
@@ -67,6 +89,10 @@ def _build_base() -> type:
         ("date", Optional[str], field(default=None)),  # noqa: UP045
         ("drive", Optional[str], field(default=None)),  # noqa: UP045
         ("raw_root", Optional[str], field(default=None)),  # noqa: UP045
+        ("path", Optional[str], field(default=None)),  # noqa: UP045 - rosbag, euroc
+        ("topics", BagTopicsConf, field(default_factory=BagTopicsConf)),
+        ("kalibr", KalibrConf, field(default_factory=KalibrConf)),
+        ("on_bad_sample", str, field(default="error")),  # dataset=rosbag: error | skip
         ("first", int, field(default=0)),
         ("last", Optional[int], field(default=None)),  # noqa: UP045
         ("step", int, field(default=1)),

@@ -24,10 +24,11 @@ from typing import Any, Optional
 from odofuse.errors import ConfigError
 from odofuse.fusion import ESTIMATORS
 from odofuse.fusion.cascade import CascadeParams
+from odofuse.fusion.joint import JointParams
 from odofuse.pipeline.schema import schema_of, to_params
 
 __all__ = ["FusionParams", "fusion_params", "fusion_schemas", "fusion_key_config",
-           "SHORTCUTS"]
+           "platform_settings", "SHORTCUTS"]
 
 SHORTCUTS = ("particles", "resampling", "ess_threshold")
 """Keys every fusion option accepts; only the cascade (particle filters) reads them."""
@@ -108,3 +109,23 @@ def fusion_key_config(sub: Mapping[str, Any]) -> dict[str, Any]:
     stochastic = ESTIMATORS[params.estimator].stochastic
     return {"fusion": {"estimator": params.estimator, "settings": _plain(params.settings)},
             "sensors": sub["sensors"], "seed": sub["seed"] if stochastic else None}
+
+
+def platform_settings(params: FusionParams, platform: str
+                      ) -> tuple[FusionParams, dict[str, Any]]:
+    """The fusion settings for the dataset's platform (``Sequence.platform``), and the
+    record of the car-only constraints used. A car keeps the settings as configured; on
+    another platform (EuRoC's MAV) the joint filter's non-holonomic constraint,
+    zero-velocity updates and mounting angles (observed only through the non-holonomic
+    constraint) are off. The other estimators apply no vehicle constraint."""
+    s = params.settings
+    if not isinstance(s, JointParams):
+        return params, {"platform": platform, "nhc": False, "zupt": False,
+                        "mounting_angles": False}
+    if platform != "car":
+        s = dataclasses.replace(s, nhc=False, zupt=False, init_mount_pitch_sigma_rad=0.0,
+                                init_mount_yaw_sigma_rad=0.0)
+        params = dataclasses.replace(params, settings=s)
+    return params, {"platform": platform, "nhc": s.nhc, "zupt": s.zupt,
+                    "mounting_angles": bool(s.init_mount_pitch_sigma_rad > 0
+                                            or s.init_mount_yaw_sigma_rad > 0)}

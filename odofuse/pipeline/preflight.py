@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 from odofuse.errors import ConfigError, OdofuseError
@@ -23,9 +24,9 @@ from odofuse.pipeline.schema import to_params
 
 __all__ = ["preflight", "validate_settings", "check_dataset"]
 
-_NEEDS = {"vision": "images", "imu": "imu_gps", "gps": "imu_gps"}
-_WHAT = {"images": "stereo images", "imu_gps": "IMU and GPS (OXTS)",
-         "ground_truth": "ground truth"}
+_NEEDS = {"vision": "images", "imu": "imu_gps", "gps": "imu_gps", "speed": "speed"}
+_WHAT = {"images": "stereo images", "imu_gps": "IMU and GPS (OXTS)", "imu": "IMU samples",
+         "ground_truth": "ground truth", "speed": "vehicle speed"}
 
 
 def validate_settings(dag: Dag, cfg: Mapping[str, Any], steps: Iterable[str]) -> None:
@@ -67,15 +68,25 @@ def check_dataset(cfg: Mapping[str, Any], sensors: Iterable[str], fused: bool) -
     sensors = list(sensors)
     label = f"sensors={cfg['sensors']['name']} ({', '.join(sensors)})"
     where = _where(ds)
-    for kind in dict.fromkeys(_NEEDS[s] for s in sensors if s in _NEEDS):
+    nmea = (cfg.get("gps") or {}).get("nmea_path")
+    if nmea and not Path(nmea).is_file():
+        raise ConfigError(f"gps.nmea_path: no NMEA log at {nmea}")
+    # an NMEA log (gps.nmea_path) stands in for the dataset's GPS fixes; a dataset that
+    # records an IMU without GPS (contents.imu not None: EuRoC) is asked for the IMU alone
+    needs = {s: "imu" if s == "imu" and contents.imu is not None else _NEEDS[s]
+             for s in sensors if s in _NEEDS and not (s == "gps" and nmea)}
+    for kind in dict.fromkeys(needs.values()):
         if not getattr(contents, kind):
-            users = [s for s in sensors if _NEEDS.get(s) == kind]
+            users = [s for s, k in needs.items() if k == kind]
             hint = ("set dataset.raw_root to the KITTI raw root" if
                     ds["name"] == "kitti_odometry" and kind == "imu_gps" else
                     "choose a sensor set without " + "/".join(users))
             verb = "needs" if len(users) == 1 else "need"
+            why = contents.missing.get(kind, "it records no vehicle speed" if kind == "speed"
+                                       else "absent")
             raise ConfigError(f"{label}: {'/'.join(users)} {verb} {_WHAT[kind]}, but {where} "
-                              f"has none: {contents.missing.get(kind, 'absent')}; {hint}")
+                              f"has none: {why}; {hint}")
+    _check_imu_start(cfg, contents, sensors, where, bool(nmea))
     others = cfg.get("calibration", {}).get("sequences") or []
     if (fused and cfg["sigma"]["source"] == "ground_truth" and not others
             and not contents.ground_truth):
@@ -83,6 +94,24 @@ def check_dataset(cfg: Mapping[str, Any], sensors: Iterable[str], fused: bool) -
                           f"measured against ground truth, but {where} has none "
                           f"({contents.missing.get('ground_truth', 'absent')}); use "
                           "sigma=manufacturer or calibration.sequences=[...]")
+
+
+def _check_imu_start(cfg: Mapping[str, Any], contents: Any, sensors: list[str], where: str,
+                     nmea: bool) -> None:
+    """The IMU's start (``imu.init_source``) needs GPS fixes or a ground truth the dataset
+    has (a dataset without GPS: ``imu=truth_start``)."""
+    source = (cfg.get("imu") or {}).get("init_source")
+    if "imu" not in sensors:
+        return
+    if source == "gps" and not contents.imu_gps and not nmea:
+        raise ConfigError(f"imu.init_source=gps: the IMU's initial heading and velocity come "
+                          f"from GPS fixes, but {where} has none "
+                          f"({contents.missing.get('imu_gps', 'absent')}); use imu=truth_start "
+                          "(imu.init_source=ground_truth) or imu.init_source=rest")
+    if source == "ground_truth" and not contents.ground_truth:
+        raise ConfigError(f"imu.init_source=ground_truth: {where} has no ground truth "
+                          f"({contents.missing.get('ground_truth', 'absent')}); use "
+                          "imu.init_source=rest")
 
 
 def _where(ds: Mapping[str, Any]) -> str:
@@ -95,6 +124,10 @@ def _where(ds: Mapping[str, Any]) -> str:
 
         date, drive = raw_drive(ds)
         return f"kitti_raw drive {date}_drive_{drive} ({ds['root']})"
+    if ds["name"] == "rosbag":
+        return f"rosbag {ds['path']}"
+    if ds["name"] == "euroc":
+        return f"euroc {ds['path']}"
     return f"dataset {ds['name']}"
 
 
@@ -102,14 +135,22 @@ def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
               wanted: Iterable[str]) -> list[str]:
     """All checks of a run that will compute; returns the active steps in run order."""
     from odofuse.data.loaders import check_selection
-    from odofuse.fusion.models import fused_models
+    from odofuse.fusion.models import SENSORS, fused_models
 
     sensors = list(sensors)
-    known = ("vision", "imu", "gps")
-    bad = [s for s in sensors if s not in known]
+    bad = [s for s in sensors if s not in SENSORS]
     if bad or not sensors:
         raise ConfigError(f"sensors.use: {sensors} must be a non-empty subset of "
-                          f"{', '.join(known)} (unknown: {bad})")
+                          f"{', '.join(SENSORS)} (unknown: {bad})")
+    if "speed" in sensors:
+        if "imu" not in sensors:
+            raise ConfigError(f"sensors.use: {sensors}: speed is fused with the IMU (its "
+                              "forward axis); add imu")
+        estimator = cfg.get("fusion", {}).get("estimator", "joint")
+        if estimator != "joint":
+            raise ConfigError(f"fusion.estimator={estimator}: the speed sensor is fused by the "
+                              "joint estimator only; use fusion=joint or a sensor set "
+                              "without speed")
     ds = cfg["dataset"]
     check_selection(ds["first"], ds["last"], ds["step"])
     active = dag.active(sensors, wanted)

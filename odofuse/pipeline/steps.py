@@ -30,11 +30,21 @@ from odofuse.core.faults import (
 )
 from odofuse.core.frames import geo_reference, level_truth, register_truths, to_output_frame
 from odofuse.core.geometry import inv_T
-from odofuse.core.gnss import GpsParams, drop_fixes_at, gps_trajectory, simulate_gps
-from odofuse.core.imu import ImuParams, hold_filled_samples, run_dead_reckoning
+from odofuse.core.gnss import (
+    GpsParams,
+    drop_fixes_at,
+    gps_trajectory,
+    recorded_gps,
+    resolve_simulate,
+    simulate_gps,
+)
+from odofuse.core.gnss_fixes import covariance_sigma_enu_m, fixes_in_level_frame, known_covariance
+from odofuse.core.imu import ImuParams, hold_filled_samples, imu_mounting, run_dead_reckoning
 from odofuse.core.metrics import MetricsParams, anchor_at_first, infer_vertical_axis, truth_quality
+from odofuse.core.mounting import to_car_frame
 from odofuse.core.scoring import evo_commands, score_models
 from odofuse.core.sigma import (
+    SensorSigma,
     calibrate_on_drives,
     manufacturer_sigmas,
     sigma_from_ground_truth,
@@ -43,11 +53,11 @@ from odofuse.core.sigma import (
 from odofuse.core.types import Trajectory
 from odofuse.data.open import open_dataset
 from odofuse.data.sequence import Sequence
-from odofuse.errors import ConfigError, MissingDataError
+from odofuse.errors import ConfigError, DataFormatError, MissingDataError
 from odofuse.fusion.models import CAUSAL, causal_track, fused_models
 from odofuse.pipeline.artefacts import Calibration, GpsTrack, ImuTrack, VoTrack
 from odofuse.pipeline.codehash import module_fingerprint
-from odofuse.pipeline.fusion_params import fusion_params
+from odofuse.pipeline.fusion_params import fusion_params, platform_settings
 from odofuse.pipeline.runner import StepContext
 from odofuse.pipeline.schema import to_params
 from odofuse.vision.source import StereoFeatureSource
@@ -147,12 +157,27 @@ def vo_step(dataset: Sequence, depth: StereoFeatureSource, cfg: Mapping[str, Any
 
 
 # --------------------------------------------------------------------------------- gps
-def gps_step(dataset: Sequence, cfg: Mapping[str, Any], ctx: StepContext) -> GpsTrack:
-    """``gps``: degrade the dataset's (RTK-grade) fixes to the configured service class."""
-    truth = dataset.require_gps()
+def gps_step(dataset: Sequence, cfg: Mapping[str, Any], ctx: StepContext) -> GpsTrack | None:
+    """``gps``: the fixes the filters use. The dataset's, or an NMEA log's
+    (``gps.nmea_path``); degraded to the configured service class where they are a truth
+    (``gps.simulate``, by default for KITTI and the synthetic drives), else used as
+    recorded. Outages and injected faults apply either way. None for a dataset without
+    GPS (EuRoC), where the run has no gps sensor and the IMU starts from another source
+    (both checked before the run)."""
     params = to_params(GpsParams, cfg["gps"])
-    noisy = simulate_gps(truth, params, _rng(cfg["seed"], "gps"))
-    filled = _filled(dataset)
+    nmea: dict[str, Any] | None = None
+    if params.nmea_path is not None:
+        truth, nmea = _nmea_fixes(dataset, params)
+    elif dataset.gps is None:
+        return None
+    else:
+        truth = dataset.require_gps()
+    simulate = resolve_simulate(params.simulate, dataset.name.split("/")[0], nmea is not None)
+    if simulate:
+        noisy = simulate_gps(truth, params, _rng(cfg["seed"], "gps"))
+    else:
+        noisy = recorded_gps(truth, params)
+    filled = _filled(dataset) if nmea is None else np.zeros(len(dataset.t_s), bool)
     if filled.any():
         # a record the logger filled in is not a fix: the receiver had none to report
         noisy = drop_fixes_at(noisy, truth.t_s[filled])
@@ -161,11 +186,90 @@ def gps_step(dataset: Sequence, cfg: Mapping[str, Any], ctx: StepContext) -> Gps
                                      _rng(cfg["seed"], "gps_faults"))
     if len(noisy) < 2:
         raise MissingDataError("gps: fewer than 2 fixes left after outages")
-    detail = (f"{params.service} quoted in {params.accuracy_unit}: per-axis sigma "
-              f"{params.sigma_horizontal_m:.3f} m; {len(truth) - len(noisy)} fixes removed "
-              f"({int(filled.sum())} of records the logger filled in); "
-              f"{int(jumped.sum())} jumps")
-    return GpsTrack(noisy, gps_trajectory(noisy), params.sigma_enu_m, jumped, detail)
+    removed = (f"{len(truth) - len(noisy)} fixes removed ({int(filled.sum())} of records the "
+               f"logger filled in); {int(jumped.sum())} jumps")
+    info: dict[str, Any] = {"simulate": simulate, "source": "dataset" if nmea is None
+                            else "nmea"}
+    if nmea is not None:
+        info["nmea"] = nmea
+    if simulate:
+        detail = (f"{params.service} quoted in {params.accuracy_unit}: per-axis sigma "
+                  f"{params.sigma_horizontal_m:.3f} m; {removed}")
+        info["sigma_source"] = "simulated"
+        return GpsTrack(noisy, gps_trajectory(noisy), params.sigma_enu_m, jumped, detail, info)
+    sigma, info["sigma_source"], info["n_with_covariance"] = _recorded_sigma(noisy, params)
+    stated = {"covariance": "the median of the fixes' stated covariances",
+              "config": "gps.sigma_m", "unknown": "none stated"}[info["sigma_source"]]
+    detail = (f"{info['source']} fixes used as recorded ({info['n_with_covariance']} with a "
+              f"stated covariance); per-axis sigma {stated}"
+              + ("" if np.isnan(sigma[0]) else f": {sigma[0]:.3f} m") + f"; {removed}")
+    return GpsTrack(noisy, gps_trajectory(noisy), sigma, jumped, detail, info)
+
+
+def _recorded_sigma(fixes: Any, params: GpsParams) -> tuple[np.ndarray, str, int]:
+    """(3,) ENU sigma of recorded fixes (for those stating no covariance, and for the
+    estimators that take one sigma), its source and how many fixes state a covariance:
+    ``gps.sigma_m`` where given, else the median of the stated covariances, else unknown
+    (NaN: from ground truth or the innovations, :func:`calibration_step`, :func:`fusion_step`)."""
+    n_cov = int(known_covariance(fixes.cov_enu_m2).sum())
+    if params.sigma_m is not None:
+        return params.sigma_enu_m, "config", n_cov
+    stated = covariance_sigma_enu_m(fixes.cov_enu_m2)
+    if stated is not None:
+        return stated, "covariance", n_cov
+    return np.full(3, np.nan), "unknown", n_cov
+
+
+def _nmea_fixes(dataset: Sequence, params: GpsParams) -> tuple[Any, dict[str, Any]]:
+    """The fixes of the NMEA log ``gps.nmea_path`` on the dataset's clock and in its level
+    frame (about the dataset's first fix; the log's first fix without one), those inside
+    the drive's time span (half a frame either side), and a record of the reading."""
+    from odofuse.io.nmea import read_nmea
+
+    nmea = read_nmea(str(params.nmea_path), params.nmea_on_bad_sentence)
+    t0 = params.nmea_t0_unix_s if params.nmea_t0_unix_s is not None else dataset.t0_unix_s
+    if t0 is None:
+        raise ConfigError(f"gps.nmea_t0_unix_s: {dataset.name} keeps no absolute time, so the "
+                          f"fixes of {nmea.path} (UTC) cannot be put on its clock; give the UTC "
+                          "time (s since the Unix epoch) of its first frame")
+    t = nmea.t_unix_s - float(t0)
+    t_s = np.asarray(dataset.t_s, float)
+    half = 0.5 * float(np.median(np.diff(t_s))) if len(t_s) > 1 else 0.0
+    inside = (t >= t_s[0] - half) & (t <= t_s[-1] + half)
+    if inside.sum() < 2:
+        raise MissingDataError(
+            f"gps.nmea_path: {int(inside.sum())} of the {len(nmea)} fixes of {nmea.path} fall "
+            f"inside the drive ({float(t0) + t_s[0]:.2f}-{float(t0) + t_s[-1]:.2f} s UTC; the "
+            f"log covers {nmea.t_unix_s[0]:.2f}-{nmea.t_unix_s[-1]:.2f} s): check "
+            "gps.nmea_t0_unix_s")
+    own = dataset.gps is not None and len(dataset.gps) > 0
+    origin = (dataset.gps.lla_deg_deg_m[0] if dataset.gps is not None and own
+              else nmea.lla_deg_deg_m[inside][0])
+    fixes = fixes_in_level_frame(t[inside], nmea.lla_deg_deg_m[inside], origin)
+    record = {"path": nmea.path, "t0_unix_s": float(t0), "counts": dict(nmea.counts),
+              "outside_drive": int((~inside).sum()), "bad_lines": list(nmea.bad_lines),
+              "origin": "the dataset's first fix" if own else "the log's first fix"}
+    log.info("gps: %s: %d fixes inside the drive, %d outside, %d without a fix, %d bad lines "
+             "skipped", nmea.path, len(fixes), record["outside_drive"], nmea.counts["no_fix"],
+             nmea.counts["bad"])
+    return fixes, record
+
+
+def gps_key_config(sub: Mapping[str, Any]) -> dict[str, Any]:
+    """The gps step's key: its config, and the content (sha256) of the NMEA log
+    ``gps.nmea_path`` when one is given (an edited log is a new key)."""
+    import hashlib
+
+    out = dict(sub)
+    path = (sub.get("gps") or {}).get("nmea_path")
+    if path:
+        try:
+            digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        except OSError as exc:
+            raise DataFormatError(f"gps.nmea_path: cannot read the NMEA log: "
+                                  f"{exc.strerror or exc}", path) from exc
+        out["nmea_sha256"] = digest
+    return out
 
 
 # --------------------------------------------------------------------------------- imu
@@ -176,13 +280,22 @@ def _filled(dataset: Sequence) -> np.ndarray:
     return dataset.oxts.filled_mask()
 
 
+def _truth_orientation(dataset: Sequence) -> bool:
+    """Whether the dataset's truth has an orientation (``Sequence.truth_has_orientation``)."""
+    return bool(getattr(dataset, "truth_has_orientation", True))
+
+
+NO_ORIENTATION_TRUTH = "positions only: no orientation truth"
+"""``metrics.json`` ``info.truth`` of a truth of positions only (a NavSatFix reference)."""
+
+
 def _level_truth(dataset: Sequence) -> Trajectory | None:
     if dataset.gps is None or dataset.oxts is None:
-        return None
+        return dataset.truth_level  # a truth without GPS (EuRoC), or None
     return level_truth(dataset.gps, dataset.oxts.rpy_rad)
 
 
-def imu_step(dataset: Sequence, gps: GpsTrack, cfg: Mapping[str, Any],
+def imu_step(dataset: Sequence, gps: GpsTrack | None, cfg: Mapping[str, Any],
              ctx: StepContext) -> ImuTrack:
     """``imu``: rest bias, initial state from the stated source, dead reckoning."""
     params = to_params(ImuParams, cfg["imu"])
@@ -196,9 +309,16 @@ def imu_step(dataset: Sequence, gps: GpsTrack, cfg: Mapping[str, Any],
     if params.init_source == "ground_truth":
         gt = _level_truth(dataset)
         if gt is None:
-            raise MissingDataError("imu.init_source=ground_truth: the dataset has no OXTS truth")
-        v_enu = dataset.oxts.v_enu_mps
-    dr = run_dead_reckoning(samples, params, gps=gps.fixes, ground_truth=gt, v_enu_mps=v_enu)
+            raise MissingDataError("imu.init_source=ground_truth: the dataset has no OXTS truth"
+                                   + ("" if _truth_orientation(dataset) else
+                                      f" ({NO_ORIENTATION_TRUTH})"))
+        v_enu = dataset.oxts.v_enu_mps if dataset.oxts is not None else None
+    fixes = gps.fixes if gps is not None else None
+    # the samples in the car frame (the frame of the tracks): given or estimated mounting
+    mounting = imu_mounting(samples, params, fixes)
+    samples = to_car_frame(samples, mounting)
+    dr = run_dead_reckoning(samples, params, gps=fixes, ground_truth=gt, v_enu_mps=v_enu)
+    dr = dataclasses.replace(dr, mounting=mounting)
     return ImuTrack(samples, dr, filled if filled.any() else None)
 
 
@@ -212,7 +332,8 @@ def _tracks_vs_truth(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
         imu.dead_reckoning.trajectory if imu is not None else None,
         gps.trajectory if gps is not None else None,
         np.asarray(gps.jumped, dtype=bool) if gps is not None else None,
-        _level_truth(dataset), ~_filled(dataset))
+        _level_truth(dataset), ~_filled(dataset),
+        None if _truth_orientation(dataset) else dataset.ground_truth)
 
 
 def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
@@ -225,6 +346,11 @@ def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
     dead reckoning, absolute errors for GPS. ``others`` holds the upstream artefacts of the
     drives named by ``calibration.sequences`` (a declared input of the DAG): calibrating on
     them leaks no ground truth of the evaluated drive.
+
+    Fixes used as recorded (``gps.simulate=false``) take their GPS sigma, first to last,
+    from: their stated covariance or ``gps.sigma_m`` (:func:`_recorded_sigma`), then the
+    ground truth (``sigma=ground_truth``, where the drive has a truth to compare the fixes
+    with), then the filter's innovations (no GPS sigma here: :func:`fusion_step`).
     """
     sensors = set(cfg["sensors"]["use"])
     source = cfg["sigma"]["source"]
@@ -233,25 +359,49 @@ def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
         return Calibration({}, "none", (), leakage=False,
                            detail={"note": "no ground truth: no sigma measured"})
     if source == "manufacturer":
-        sigmas = manufacturer_sigmas(cfg["sigma"], None if gps is None else float(
-            gps.sigma_enu_m[0]), gps.detail if gps is not None else "")
+        stated = None if gps is None or np.isnan(gps.sigma_enu_m[0]) else float(
+            gps.sigma_enu_m[0])
+        sigmas = manufacturer_sigmas(cfg["sigma"], stated, gps.detail if gps is not None else "")
         return Calibration(sigmas, "manufacturer", (), leakage=False)
     if source != "ground_truth":
         raise ConfigError(f"sigma.source: {source!r} is not ground_truth or manufacturer")
     if others:
         tracks = {name: _tracks_vs_truth(a["dataset"], a.get("vo"), a.get("imu"), a.get("gps"))
                   for name, a in others.items()}
-        sigmas = calibrate_on_drives(tracks, dataset.name, keep=sensors | {"gps"})
+        sigmas = _stated_gps_sigma(calibrate_on_drives(tracks, dataset.name,
+                                                       keep=sensors | {"gps"}), gps)
         return Calibration(sigmas, "ground_truth", tuple(others), leakage=False)
     sigmas = {s: sigma_from_ground_truth(est, ref, kind)
               for s, (est, ref, kind) in _tracks_vs_truth(dataset, vo, imu, gps).items()}
+    sigmas = _stated_gps_sigma(sigmas, gps)
+    note = "calibrated on the evaluated drive (thesis practice)"
+    if not _truth_orientation(dataset):
+        note += (f"; {NO_ORIENTATION_TRUTH}: the GPS is calibrated on its positions, the "
+                 "IMU and vision (per-step increments, which need the attitude) are not")
     return Calibration(sigmas, "ground_truth", (dataset.name,), leakage=True,
-                       detail={"note": "calibrated on the evaluated drive (thesis practice)"})
+                       detail={"note": note})
+
+
+def _stated_gps_sigma(sigmas: dict[str, Any], gps: GpsTrack | None) -> dict[str, Any]:
+    """``sigmas`` with the GPS sigma that recorded fixes state (their covariance,
+    ``gps.sigma_m``) in place of the one measured against ground truth; without one, a
+    measured sigma of 0 (fixes that are the truth itself, e.g. KITTI's with
+    ``gps.simulate=false``) is left out, so the fusion step estimates one."""
+    info = {} if gps is None else gps.info
+    if gps is None or info.get("simulate", True):
+        return sigmas
+    if info.get("sigma_source") in ("covariance", "config"):
+        return {**sigmas, "gps": SensorSigma(float(gps.sigma_enu_m[0]), None, "manufacturer",
+                                             gps.detail)}
+    if "gps" in sigmas and not sigmas["gps"].position_m > 0:
+        return {k: v for k, v in sigmas.items() if k != "gps"}
+    return sigmas
 
 
 # ------------------------------------------------------------------------------ fusion
 def _fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
-                   gps: GpsTrack | None, calibration: Calibration) -> Any:
+                   gps: GpsTrack | None, calibration: Calibration,
+                   use_speed: bool = False) -> Any:
     from odofuse.core.imu import ImuParams, initial_state
     from odofuse.fusion.inputs import FusionInputs
 
@@ -266,27 +416,65 @@ def _fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
         imu_track=imu.dead_reckoning.trajectory if imu is not None else None,
         vo_T_prev_curr=vo.result.T_prev_curr if vo is not None else None,
         vo_failed=vo.result.failed if vo is not None else None,
+        vo_cov_prev_curr=vo.result.cov_prev_curr if vo is not None else None,
         T_cam0_imu=T_cam0_imu, gps=gps.fixes if gps is not None else None,
-        imu_filled=imu.filled if imu is not None else None)
+        imu_filled=imu.filled if imu is not None else None,
+        speed=dataset.speed if use_speed else None)
 
 
 def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                 gps: GpsTrack | None, calibration: Calibration, cfg: Mapping[str, Any],
                 ctx: StepContext) -> dict:
-    """``fusion``: one estimate per fused sensor model (``fusion.estimator`` chooses how)."""
+    """``fusion``: one estimate per fused sensor model (``fusion.estimator`` chooses how).
+
+    Where the calibration gives no GPS sigma (recorded fixes that state none, on a drive
+    without a truth to measure one against), it is estimated first
+    (:func:`_estimated_gps_sigma`) and recorded in each result's
+    ``info["gps_sigma_estimate"]``."""
     from odofuse.fusion import run_fusion
 
-    params = fusion_params(cfg["fusion"])
+    params, constraints = platform_settings(fusion_params(cfg["fusion"]), dataset.platform)
     sensors = list(cfg["sensors"]["use"])
     if not fused_models(sensors):
         return {}  # one sensor: nothing to fuse
-    inputs = _fusion_inputs(dataset, vo, imu, gps, calibration)
+    if "speed" in sensors and dataset.speed is None:
+        raise MissingDataError(f"{dataset.name}: sensors.use has speed, but the dataset has "
+                               "no vehicle-speed records")
+    inputs = _fusion_inputs(dataset, vo, imu, gps, calibration, "speed" in sensors)
+    with_gps = [m for m in fused_models(sensors) if "gps" in m.split("_")]
+    estimate = None
+    if with_gps and gps is not None and "gps" not in inputs.sigmas:
+        inputs, estimate = _estimated_gps_sigma(inputs, params.settings, with_gps)
     out = {}
     for k, model in enumerate(fused_models(sensors)):
         rng = np.random.default_rng([int(cfg["seed"]), _STREAM["fusion"], k])
         out[model] = run_fusion(inputs, params.estimator, params.settings,
                                 frozenset(model.split("_")), rng)
+        if estimate is not None and model in with_gps:
+            out[model].info["gps_sigma_estimate"] = estimate
+        out[model].info["car_constraints"] = constraints
     return out
+
+
+
+def _estimated_gps_sigma(inputs: Any, settings: Any, models: list[str]
+                         ) -> tuple[Any, dict[str, Any]]:
+    """``inputs`` with the GPS sigma that maximises the joint filter's GPS innovation
+    log-likelihood (:func:`odofuse.fusion.gps_sigma.estimate_gps_sigma`; the fused model
+    with the most sensors, the joint filter's settings where it is the estimator, else its
+    defaults), and the record of the search."""
+    from odofuse.fusion.gps_sigma import estimate_gps_sigma
+    from odofuse.fusion.joint import JointParams
+
+    joint = settings if isinstance(settings, JointParams) else JointParams()
+    model = max(models, key=lambda m: len(m.split("_")))
+    est = estimate_gps_sigma(inputs, joint, frozenset(model.split("_")))
+    log.info("gps: sigma estimated from the innovations (%s): %.3f m", model, est.sigma_m)
+    sigma = SensorSigma(est.sigma_m, None, "estimated", est.detail())
+    record = {"sigma_m": est.sigma_m, "loglik": est.loglik, "model": model,
+              "sigmas_m": list(est.sigmas_m), "logliks": list(est.logliks),
+              "at_bound": est.at_bound, "detail": est.detail()}
+    return dataclasses.replace(inputs, sigmas={**inputs.sigmas, "gps": sigma}), record
 
 
 # ----------------------------------------------------------------------------- metrics
@@ -355,7 +543,8 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
     models = score_models(tracks, gt, windows, float(dataset.t_s[0]),
                           truth_quality(acc) if acc is not None else {},
                           rpe_delta_frames=mp.rpe_delta_frames,
-                          kitti_lengths_m=mp.kitti_lengths_m, covariances=covariances)
+                          kitti_lengths_m=mp.kitti_lengths_m, covariances=covariances,
+                          truth_orientation=_truth_orientation(dataset))
     if "vision" in models:
         models["vision"].update(
             vo_failed_pairs=float(vo.result.n_failed),
@@ -385,11 +574,82 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                      "evaluation": _evaluation_note(dataset, gt, filled if truth_filled
                                                     else None),
                      "truth_left_out_frames": int(filled.sum()) if truth_filled else 0,
+                     "gps": _gps_record(gps, calibration, fusion),
+                     "imu_mounting": None if imu is None or imu.dead_reckoning.mounting is None
+                     else imu.dead_reckoning.mounting.record(),
+                     "imu_init": None if imu is None else {
+                         "source": imu.dead_reckoning.init.source,
+                         "detail": imu.dead_reckoning.init.detail},
+                     "platform": dataset.platform,
+                     "car_constraints": next((r.info.get("car_constraints")
+                                              for r in fusion.values()), None),
+                     **_truth_record(dataset, gt),
                      "evo": {} if gt is None else evo_commands(
-                         infer_vertical_axis(gt), mp.rpe_delta_frames)},
-            "sigmas": {s: dataclasses.asdict(v) for s, v in calibration.sigmas.items()},
+                         infer_vertical_axis(gt), mp.rpe_delta_frames,
+                         _truth_orientation(dataset))},
+            "sigmas": _sigmas_record(calibration, fusion),
             "calibration": {"source": calibration.source, "sequences": calibration.sequences,
                             "leakage": calibration.leakage}}
+
+
+def _truth_record(dataset: Sequence, gt: Trajectory | None) -> dict[str, Any]:
+    """``metrics.json`` ``info.truth_has_orientation``, and ``info.truth`` saying which
+    figures a truth of positions only leaves out (none where the truth has an attitude)."""
+    if gt is None:
+        return {}
+    if _truth_orientation(dataset):
+        return {"truth_has_orientation": True}
+    return {"truth_has_orientation": False,
+            "truth": f"{NO_ORIENTATION_TRUTH}; position figures only (ATE, 2-D and aligned "
+                     "ATE, position RMS); the RPE, KITTI segment errors, drift, origin "
+                     "alignment and every rotation and heading figure need the truth's "
+                     "attitude and are left out"}
+
+
+def _gps_estimate(fusion: dict) -> dict[str, Any] | None:
+    """The record of the GPS sigma search of the fusion step (:func:`_estimated_gps_sigma`),
+    or None where the GPS sigma was not estimated."""
+    return next((r.info["gps_sigma_estimate"] for r in fusion.values()
+                 if "gps_sigma_estimate" in r.info), None)
+
+
+def _sigmas_record(calibration: Calibration, fusion: dict) -> dict[str, Any]:
+    """``metrics.json`` ``sigmas``: the calibration's, and an estimated GPS sigma."""
+    out = {s: dataclasses.asdict(v) for s, v in calibration.sigmas.items()}
+    est = _gps_estimate(fusion)
+    if est is not None:
+        out["gps"] = dataclasses.asdict(SensorSigma(est["sigma_m"], None, "estimated",
+                                                    est["detail"]))
+    return out
+
+
+def _gps_record(gps: GpsTrack | None, calibration: Calibration, fusion: dict
+                ) -> dict[str, Any] | None:
+    """``metrics.json`` ``info.gps``: where the fixes came from, whether the error model
+    was added (``simulate``), and the filters' GPS sigma and its source: ``"covariance"``
+    (the fixes' stated covariances, per fix in the joint filter; ``sigma_m`` their median),
+    ``"config"`` (``gps.sigma_m``), ``"ground_truth"`` or ``"manufacturer"`` (the
+    calibration's), or ``"estimated (loglik)"`` (the innovations, ``estimate``)."""
+    if gps is None:
+        return None
+    out = dict(gps.info)
+    simulate = bool(out.get("simulate", True))
+    out["simulate"] = simulate
+    est = _gps_estimate(fusion)
+    cal = calibration.sigmas.get("gps")
+    stated = out.get("sigma_source")
+    if est is not None:
+        out.update(sigma_source="estimated (loglik)", sigma_m=float(est["sigma_m"]),
+                   estimate=est)
+    elif not simulate and stated in ("covariance", "config"):
+        out["sigma_m"] = float(gps.sigma_enu_m[0])
+    elif cal is not None:
+        out.update(sigma_source=calibration.source, sigma_m=float(cal.position_m))
+    else:
+        out.update(sigma_source="none", sigma_m=None)
+    if simulate:
+        out["simulated_sigma_m"] = float(gps.sigma_enu_m[0])
+    return out
 
 
 def _output_covariances(fusion: dict, tracks: Mapping[str, Trajectory], dataset: Sequence,
@@ -442,6 +702,8 @@ def _evaluation_note(dataset: Sequence, gt: Trajectory | None,
         return (f"no ground truth: {dataset.name} has none (e.g. KITTI odometry test "
                 "sequences 11-21); trajectories are written, no figure is computed")
     note = f"scored against the ground truth of {dataset.name} ({gt.world}/{gt.body})"
+    if not _truth_orientation(dataset):
+        note += f" ({NO_ORIENTATION_TRUTH})"
     if filled is not None:
         note += (f"; the truth of the {int(filled.sum())} frames whose OXTS record the logger "
                  "filled in is left out")

@@ -11,8 +11,9 @@ from odofuse.fusion.models import CAUSAL, fused_models
 
 __all__ = ["FULLEST_FIRST", "SENSORS", "fullest_model", "sensors_of", "sensors_text"]
 
-SENSORS = ("vision", "imu", "gps")
-FULLEST_FIRST: tuple[str, ...] = ("vision_imu_gps", "imu_gps", "vision_gps", "vision_imu", "gps",
+SENSORS = ("vision", "imu", "gps", "speed")
+FULLEST_FIRST: tuple[str, ...] = ("vision_imu_gps_speed", "imu_gps_speed", "vision_imu_gps",
+                                  "imu_gps", "vision_gps", "vision_imu", "gps",
                                   "vision", "imu")
 """Sensor models, fullest first: where no model fuses every sensor that ran, a job is ranked
 by the first of these it has."""
@@ -20,7 +21,7 @@ by the first of these it has."""
 
 def sensors_of(models: Iterable[str]) -> list[str]:
     """The sensors named by sensor models (``imu_gps.causal`` -> imu, gps), in the order
-    vision, imu, gps."""
+    vision, imu, gps, speed."""
     parts = {p for m in models for p in str(m).split(".")[0].split("_")}
     return [s for s in SENSORS if s in parts]
 

@@ -11,10 +11,17 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Literal
 
-from odofuse.core.metrics import AlignMode, associate_by_time, ate, standard_metrics
+from odofuse.core.metrics import (
+    POSITION_KEYS,
+    AlignMode,
+    associate_by_time,
+    ate,
+    standard_metrics,
+)
 from odofuse.errors import ConfigError, DataFormatError
 from odofuse.io.trajectory_files import (
     detect_trajectory_format,
+    positions_only,
     read_kitti_trajectory,
     read_tum,
 )
@@ -63,7 +70,9 @@ def evaluate_files(
     ``fmt`` ``"auto"`` detects the format of each file (both must be in the same one).
     ``align`` picks the alignment of the extra ``ate_<align>_*`` keys (``none``, ``origin``,
     ``se3``, ``sim3``); :func:`~odofuse.core.metrics.standard_metrics` keys are always there.
-    ``option`` names the format setting in error messages.
+    ``option`` names the format setting in error messages. A reference of positions only
+    (a run's NavSatFix truth, :func:`~odofuse.io.trajectory_files.positions_only`) gives the
+    :data:`~odofuse.core.metrics.POSITION_KEYS` alone.
     """
     if align not in ("none", "origin", "se3", "sim3"):
         raise ConfigError(f"eval.align: {align!r} is not one of none, origin, se3, sim3")
@@ -86,9 +95,10 @@ def evaluate_files(
         est, ref = associate_by_time(
             read_tum(Path(estimate)), read_tum(Path(reference)), max_diff_s=max_diff_s
         )
+    oriented = not positions_only(Path(reference))
     out = standard_metrics(est, ref)
     out.update(ate(est, ref, align))
-    return out
+    return out if oriented else {k: v for k, v in out.items() if k in POSITION_KEYS}
 
 
 def _cell(v: float | None, count: bool = False) -> str:

@@ -197,8 +197,10 @@ def _plots(
     ground_truth: Trajectory | None,
     spreads: Mapping[str, np.ndarray],
     estimator: str | None,
+    truth_orientation: bool = True,
 ) -> tuple[dict[str, bytes], dict[str, str]]:
-    """``({name: png}, {name: caption})``."""
+    """``({name: png}, {name: caption})``; no heading plot against a truth of positions
+    only (``truth_orientation`` False)."""
     plots: dict[str, bytes] = {}
     if trajectories or ground_truth is not None:
         plots["trajectories"] = plot_trajectories_top(trajectories, ground_truth)
@@ -206,7 +208,8 @@ def _plots(
         pairs = paired_with_ground_truth(trajectories, ground_truth)
         if pairs:
             plots["position_error"] = plot_position_error(pairs)
-            plots["heading_error"] = plot_heading_error(pairs)
+            if truth_orientation:
+                plots["heading_error"] = plot_heading_error(pairs)
             plots["error_histograms"] = plot_error_histograms(pairs)
     captions = {name: _PLOT_CAPTIONS[name] for name in plots}
     kind = SPREAD_PLOTS.get(estimator or "")
@@ -228,6 +231,7 @@ def render_run_report(
     note: str | None = None,
     plots: bool = True,
     estimator: str | None = None,
+    truth_orientation: bool = True,
 ) -> dict[str, bytes]:
     """Render the run report: ``{"report.md", "report.html", "plots/<name>.png": bytes}``.
 
@@ -246,9 +250,10 @@ def render_run_report(
     plots : draw the plots (False: tables only).
     estimator : ``fusion.estimator`` of the run: which spread plot ``spreads`` get
         (:data:`SPREAD_PLOTS`); None or an estimator not there: none.
+    truth_orientation : False where ``ground_truth`` holds positions only (no heading plot).
     """
-    plots, captions = _plots(trajectories, ground_truth, spreads, estimator) if plots else (
-        {}, {})
+    plots, captions = _plots(trajectories, ground_truth, spreads, estimator,
+                             truth_orientation) if plots else ({}, {})
     tables = [sigma_table(sigmas), rms_table(metrics)] if thesis_tables else []
     tables += [standard_table(metrics)] if metrics else []
 
@@ -342,13 +347,16 @@ def render_report(dataset_name: str, metrics: Mapping[str, Any], sigmas: Mapping
     title = run_title(dataset_name, cfg["sensors"]["use"], estimator, cfg["experiment"]["name"])
     info = metrics.get("info", {})
     # the evaluation note: no ground truth, or truth the dataset has but that is not scored
+    oriented = bool(info.get("truth_has_orientation", True))
     note = info.get("evaluation", "no ground truth") if (
-        metrics["ground_truth"] is None or info.get("truth_left_out_frames", 0)) else None
+        metrics["ground_truth"] is None or info.get("truth_left_out_frames", 0)
+        or not oriented) else None
     rep = cfg.get("report", {})
     files = render_run_report(metrics["trajectories"], metrics["ground_truth"],
                               metrics["models"], metrics["spreads"], table, title,
                               thesis_tables=True, note=note,
-                              plots=bool(rep.get("plots", True)), estimator=estimator)
+                              plots=bool(rep.get("plots", True)), estimator=estimator,
+                              truth_orientation=oriented)
     if not rep.get("html", True):
         files.pop("report.html", None)
     return files

@@ -42,6 +42,7 @@ import cv2
 import numpy as np
 
 from odofuse.core.geometry import chain_relative, inv_T, make_T
+from odofuse.core.pnp_covariance import pnp_covariance
 from odofuse.core.types import StereoCalib
 from odofuse.errors import ConfigError, VisionError
 from odofuse.vision._features import (
@@ -277,6 +278,11 @@ class VoResult:
     reproj_rms_px : (N-1,) RMS reprojection error of the inliers at ``t+1`` after refinement
         (px), NaN for a failed pair.
     failed : (N-1,) True where the pair failed and the previous motion was carried.
+    cov_prev_curr : (N-1, 6, 6) covariance of each pair's ``[dt (m), phi (rad)]`` in cam0
+        axes, ``T_vo = [R exp(phi), t + dt]`` of ``T_prev_curr = [R, t]`` (translation in
+        the previous cam0, rotation error right-multiplied), from the reprojection
+        Jacobian of the inliers at the refined pose (:mod:`odofuse.core.pnp_covariance`);
+        NaN for a failed pair; None where not computed.
     """
 
     T_prev_curr: np.ndarray
@@ -284,6 +290,7 @@ class VoResult:
     n_inliers: np.ndarray
     reproj_rms_px: np.ndarray
     failed: np.ndarray
+    cov_prev_curr: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         T = np.array(self.T_prev_curr, dtype=float).reshape(-1, 4, 4)
@@ -300,6 +307,13 @@ class VoResult:
                 raise VisionError(f"VoResult.{name}: {len(arr)} values for {n} pairs")
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
+        if self.cov_prev_curr is not None:
+            cov = np.array(self.cov_prev_curr, dtype=float)
+            if cov.shape != (n, 6, 6):
+                raise VisionError(f"VoResult.cov_prev_curr: expected ({n}, 6, 6), got "
+                                  f"{cov.shape}")
+            cov.setflags(write=False)
+            object.__setattr__(self, "cov_prev_curr", cov)
 
     def __len__(self) -> int:
         return len(self.T_prev_curr)
@@ -380,6 +394,7 @@ class _PairEstimate:
     n_matches: int
     n_inliers: int
     reproj_rms_px: float
+    cov_prev_curr: np.ndarray | None = None  # (6, 6), see VoResult.cov_prev_curr
 
 
 def estimate_pose_pnp(p_prev_m: np.ndarray, uv_curr_px: np.ndarray, K: np.ndarray,
@@ -508,7 +523,8 @@ def _estimate_pair(prev: FrameFeatures, curr: FrameFeatures, calib: StereoCalib,
     T_pc = inv_T(T_cp)
     if not np.all(np.isfinite(T_pc)) or np.linalg.norm(T_pc[:3, 3]) > vo.max_step_m:
         return _PairEstimate(None, n_matches, len(inl), np.nan)
-    return _PairEstimate(T_pc, n_matches, len(inl), rms)
+    cov = pnp_covariance(T_pc, p_prev[inl], uv_curr[inl], calib.K)
+    return _PairEstimate(T_pc, n_matches, len(inl), rms, cov)
 
 
 class StereoPairs(Protocol):
@@ -692,6 +708,7 @@ def run_vo_on_features(n: int, features: Callable[..., FrameFeatures], calib: St
     n_inliers = np.zeros(n - 1, dtype=int)
     rms = np.full(n - 1, np.nan)
     failed = np.zeros(n - 1, dtype=bool)
+    cov = np.full((n - 1, 6, 6), np.nan)
     last_motion = np.eye(4)
     for k, est in enumerate(_pair_estimates(n, features, calib, vo, n_threads, progress)):
         n_matches[k], n_inliers[k], rms[k] = est.n_matches, est.n_inliers, est.reproj_rms_px
@@ -700,4 +717,6 @@ def run_vo_on_features(n: int, features: Callable[..., FrameFeatures], calib: St
             T_rel[k] = last_motion
         else:
             T_rel[k] = last_motion = est.T_prev_curr
-    return VoResult(T_rel, n_matches, n_inliers, rms, failed)
+            if est.cov_prev_curr is not None:
+                cov[k] = est.cov_prev_curr
+    return VoResult(T_rel, n_matches, n_inliers, rms, failed, cov)

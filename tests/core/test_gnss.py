@@ -19,6 +19,8 @@ from odofuse.core.gnss import (
     gps_trajectory,
     local_to_enu,
     outage_mask,
+    recorded_gps,
+    resolve_simulate,
     sigma_per_axis_m,
     simulate_gps,
 )
@@ -291,3 +293,29 @@ def test_drop_fixes_at() -> None:
     np.testing.assert_array_equal(out.t_s, t[[2, 3, 5]])
     np.testing.assert_array_equal(out.p_enu_m, fixes.p_enu_m[[2, 3, 5]])
     assert len(drop_fixes_at(fixes, np.array([9.9]))) == 6
+
+
+def test_simulate_defaults_to_the_datasets_whose_fixes_are_truth() -> None:
+    """``gps.simulate=null``: noise for KITTI and the synthetic drives, none for a bag or an
+    NMEA log; an explicit value wins."""
+    assert [resolve_simulate(None, k) for k in ("kitti_raw", "kitti_odometry", "synthetic",
+                                                 "rosbag")] == [True, True, True, False]
+    assert resolve_simulate(None, "kitti_raw", from_nmea=True) is False
+    assert resolve_simulate(False, "kitti_raw") is False
+    assert resolve_simulate(True, "rosbag", from_nmea=True) is True
+
+
+def test_recorded_fixes_pass_through_but_outages_apply() -> None:
+    """Recorded fixes are returned unchanged (covariances kept); only the outage windows
+    remove fixes."""
+    t = np.arange(10) * 0.5
+    p = np.random.default_rng(0).normal(size=(10, 3))
+    cov = np.tile(np.eye(3), (10, 1, 1)) * np.arange(1, 11)[:, None, None]
+    fixes = GpsFixes(t, np.tile(_LLA0, (10, 1)), p, cov)
+    out = recorded_gps(fixes, GpsParams(sigma_m=5.0))
+    assert np.array_equal(out.p_enu_m, p) and np.array_equal(out.cov_enu_m2, cov)
+    cut = recorded_gps(fixes, GpsParams(outages_s=((1.0, 2.5),)))
+    assert cut.t_s.tolist() == [0.0, 0.5, 2.5, 3.0, 3.5, 4.0, 4.5]
+    assert np.array_equal(cut.cov_enu_m2[:, 0, 0], [1, 2, 6, 7, 8, 9, 10])
+    with pytest.raises(ConfigError, match="gps.nmea_on_bad_sentence"):
+        GpsParams(nmea_on_bad_sentence="drop")

@@ -356,6 +356,20 @@ def test_heading_error_sign_and_camera_world() -> None:
     np.testing.assert_allclose(M.heading_error_rad(est, ref, vertical_axis=2), 0.0, atol=1e-12)
 
 
+def test_heading_end_error_is_the_last_poses_absolute_heading_error() -> None:
+    """A yaw error growing to -3 deg at the last pose, 5 deg earlier: the end figure is 3 deg
+    (the last pose's, absolute), not the RMS nor the largest."""
+    rng = np.random.default_rng(8)
+    ref = _random_traj(rng, 100)
+    yaw = np.linspace(0.0, np.radians(-3.0), 100)
+    yaw[50] = np.radians(5.0)
+    T = ref.T_world_body.copy()
+    T[:, :3, :3] = so3_exp(np.column_stack([np.zeros((100, 2)), yaw])) @ T[:, :3, :3]
+    m = M.standard_metrics(Trajectory(ref.t_s, T, ref.world, ref.body), ref)
+    assert m["heading_end_error_deg"] == pytest.approx(3.0, abs=1e-9)
+    assert M.standard_metrics(ref, ref)["heading_end_error_deg"] == pytest.approx(0.0, abs=1e-9)
+
+
 def test_drift_pct() -> None:
     n = 101
     p = np.column_stack([np.arange(n, dtype=float), np.zeros(n), np.zeros(n)])
@@ -471,3 +485,24 @@ def test_metrics_params_name_a_bad_filled_truth_choice() -> None:
     assert M.MetricsParams().filled_truth == "drop"
     with pytest.raises(OdofuseError, match="metrics.filled_truth: 'drop' or 'keep'"):
         M.MetricsParams(filled_truth="ignore")
+
+
+def test_a_reference_of_positions_only_keeps_the_figures_of_its_positions() -> None:
+    """``orientation=False``: the figures are :data:`POSITION_KEYS`, each equal to what the
+    true rotations give; every figure left out changes when the reference's rotations are
+    replaced by the identity (it needs them), every one kept does not."""
+    rng = np.random.default_rng(4)
+    ref = _random_traj(rng, 300)
+    est = _perturb(ref, rng, 0.3, 0.02)
+    bare = Trajectory(ref.t_s, make_T(np.broadcast_to(np.eye(3), (300, 3, 3)), ref.p_world_m),
+                      ref.world, ref.body)
+    lengths = (50.0, 100.0)  # the path is 300 m: the segment errors are figures here
+    full = M.standard_metrics(est, ref, kitti_lengths_m=lengths)
+    wrong = M.standard_metrics(est, bare, kitti_lengths_m=lengths)
+    kept = M.standard_metrics(est, bare, kitti_lengths_m=lengths, orientation=False)
+    assert set(kept) == M.POSITION_KEYS
+    assert all(np.isfinite(v) for v in full.values())
+    changed = {k for k in full if not np.isclose(full[k], wrong[k], rtol=1e-9, atol=1e-12)}
+    assert changed == set(full) - M.POSITION_KEYS
+    for key, value in kept.items():
+        assert value == pytest.approx(full[key], rel=1e-12, abs=1e-12), key

@@ -43,7 +43,8 @@ def test_same_seed_gives_identical_bytes(tmp_path: Path) -> None:
         generate_drive(tmp_path / name, small, np.random.default_rng(seed))
     a, b, c = (_files(tmp_path / n) for n in "abc")
     assert a == b
-    assert len(a) == 2 * 4 + 4 + 2 + 2 + 3  # pngs, oxts data, timestamps x3, 2 oxts extras, calib
+    # pngs, oxts data, timestamps x3, 2 oxts extras, calib, wheel speed
+    assert len(a) == 2 * 4 + 4 + 2 + 2 + 3 + 1
     png = next(k for k in a if k.endswith("0000000002.png"))
     assert a[png] != c[png]
 

@@ -30,7 +30,7 @@ def test_every_sensor_preset_runs(preset: str, shared_cache: Path, tmp_path: Pat
     run_and_write(plain, tmp_path, on_call=on_call)
     doc = json.loads((tmp_path / "metrics.json").read_text())
     use = plain["sensors"]["use"]
-    for sensor in use:
+    for sensor in (s for s in use if s != "speed"):  # speed makes no model of its own
         assert sensor in doc["models"], sensor
         assert np.isfinite(doc["models"][sensor]["ate_rmse_m"])
     if len(use) > 1:

@@ -72,7 +72,8 @@ def test_a_sweep_whose_override_does_not_compose_leaves_no_sweep_folder(tmp_path
     assert res.returncode == 2
     assert res.stderr.strip().splitlines() == [
         "odofuse: ERROR: In 'config': Could not find 'sensors/lidar'; Available options in "
-        "'sensors': gps, imu, imu_gps, vision, vision_gps, vision_imu, vision_imu_gps"]
+        "'sensors': gps, imu, imu_gps, imu_gps_speed, vision, vision_gps, vision_imu, "
+        "vision_imu_gps, vision_imu_gps_speed"]
     assert not sweep.exists() and not sweep.parent.exists()
 
 

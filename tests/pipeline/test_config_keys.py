@@ -9,6 +9,7 @@ from typing import Any
 import pytest
 
 import odofuse.pipeline.runner as runner
+from odofuse.io.rosbag_write import write_kitti_raw_bag
 from odofuse.pipeline.app import execute
 from tests.pipeline.conftest import compose_plain
 from tests.pipeline.test_preflight import _odometry_from_raw
@@ -65,6 +66,10 @@ def test_every_schema_key_is_read_by_a_step(tiny_raw: Path, tmp_path: Path,
     raw = tmp_path / "raw"
     shutil.copytree(tiny_raw, raw)
     odo = _odometry_from_raw(tiny_raw, tmp_path / "odo", "07", poses=True)
+    bag = write_kitti_raw_bag(raw, DATE, DRIVE, tmp_path / "tiny.bag")
+    imu_yaml = tmp_path / "imu.yaml"
+    imu_yaml.write_text("imu0: {rostopic: /kitti/oxts/imu, update_rate: 10.0, "
+                        "accelerometer_noise_density: 0.01, gyroscope_noise_density: 0.001}\n")
     runs = [
         [],  # the default: synthetic, vision+IMU+GPS, joint filter
         ["fusion=cascade", "sigma=manufacturer", "sensors=imu_gps"],
@@ -74,6 +79,8 @@ def test_every_schema_key_is_read_by_a_step(tiny_raw: Path, tmp_path: Path,
          f"dataset.drive={DRIVE}", "sensors=imu_gps"],
         ["dataset=kitti_odometry", f"dataset.root={odo}", "dataset.sequence=07",
          "sensors=vision"],
+        ["dataset=rosbag", f"dataset.path={bag}", f"dataset.kalibr.imu={imu_yaml}",
+         "sensors=imu_gps", "gps.simulate=true"],
     ]
     keys: set[str] = set()
     for overrides in runs:

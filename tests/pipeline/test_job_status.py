@@ -40,8 +40,8 @@ def test_one_line_joins_lines() -> None:
     ("vo.detectr=orb", "Could not override 'vo.detectr'; To append to your config use "
                        "+vo.detectr=orb; Key 'detectr' not in 'VoParamsConf'"),
     ("sensors=lidar", "In 'config': Could not find 'sensors/lidar'; Available options in "
-                      "'sensors': gps, imu, imu_gps, vision, vision_gps, vision_imu, "
-                      "vision_imu_gps"),
+                      "'sensors': gps, imu, imu_gps, imu_gps_speed, vision, vision_gps, "
+                      "vision_imu, vision_imu_gps, vision_imu_gps_speed"),
     ("fusion.particles=abc", "Error merging override fusion.particles=abc; Value 'abc' of type "
                              "'str' could not be converted to Integer"),
 ])

@@ -1,0 +1,258 @@
+"""Every drive's sensor models side by side, with the fusion checks of issue 27 item 1.
+
+For each drive it runs the library pipeline in-process up to the ``metrics`` step and
+prints, per model (smoothed and causal rows), the figures of ``metrics.json``:
+
+    model | ATE RMSE m | KITTI t_err % | end heading error deg | 3-sigma coverage | NEES mean
+
+(``ate_rmse_m``, ``kitti_t_err_pct``, ``heading_end_error_deg``, ``pos_3sigma_coverage``,
+``nees_pos_mean``; a blank where a model has no such figure: t_err needs 100 m of path,
+the consistency figures a covariance). A ``vision_imu_gps`` run makes no ``imu_gps``
+model (``odofuse.fusion.models.fused_models``), so each such drive also runs
+``sensors=imu_gps`` with the same overrides and takes ``imu_gps`` from it.
+
+Then the checks, PASS / FAIL (``n/a`` where a figure is missing), on the estimator's output
+(the smoothed rows): ``vision_imu`` no worse than the better of ``vision`` and ``imu`` in
+ATE, t_err and end heading; ``vision_imu_gps`` no worse than the better of ``imu_gps`` and
+``gps`` in ATE, and no worse than ``vision_imu`` in t_err and end heading.
+
+    python benchmarks/bench_fusion_drives.py                      # every drive
+    python benchmarks/bench_fusion_drives.py --quick              # synthetic_long: 600 frames
+    python benchmarks/bench_fusion_drives.py --drives raw0039,raw0001 \\
+        --set fusion.joint.vo_gyro_priors=imu --json out.json
+
+``--set`` overrides are applied to every run. All runs share one cache (``--cache``,
+default ``outputs/cache`` as ``benchmarks/headline.py``), so a rerun reads every step that
+an edit did not change. ``synthetic_long`` renders 2400 frames once (cached); ``--quick``
+scores its frames 0-599 only (``dataset.last=599``), and the output says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+import tempfile
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+RAW = "dataset=kitti_raw dataset.root={R}/raw"
+QUICK_LONG = "dataset.last=599"
+
+
+@dataclass(frozen=True)
+class Drive:
+    """One drive: its name, what it is, its overrides (``{R}``: the data root)."""
+
+    name: str
+    what: str
+    overrides: str
+
+    def words(self, data: Path) -> list[str]:
+        return self.overrides.replace("{R}", str(data)).split()
+
+
+DRIVES: tuple[Drive, ...] = (
+    Drive("synthetic", "default synthetic drive (300 frames)", "sensors=vision_imu_gps"),
+    Drive("synthetic_long", "long synthetic drive (2400 frames, 620x188)",
+          "dataset=synthetic_long sensors=vision_imu_gps"),
+    Drive("kitti06", "KITTI odometry 06, frames 0-50",
+          "dataset=kitti_odometry dataset.root={R}/odometry dataset.sequence=06 "
+          "dataset.raw_root={R}/raw dataset.last=50 sensors=vision_imu_gps"),
+    Drive("raw0039", "raw 2011_09_26 drive 0039 (160 frames)",
+          RAW + " dataset.date=2011_09_26 dataset.drive=0039 sensors=vision_imu_gps"),
+    Drive("raw0001", "raw 2011_09_26 drive 0001 (54 frames)",
+          RAW + " dataset.date=2011_09_26 dataset.drive=0001 sensors=vision_imu_gps"),
+    Drive("raw0020", "raw 2011_09_30 drive 0020 (OXTS), IMU+GPS, GPS 1.5 m/axis",
+          RAW + " dataset.date=2011_09_30 dataset.drive=0020 sensors=imu_gps gps.sigma_m=1.5"),
+)
+MODELS = ("vision", "imu", "gps", "vision_imu", "vision_imu.causal", "imu_gps",
+          "imu_gps.causal", "vision_imu_gps", "vision_imu_gps.causal")
+"""Row order of a drive's table (models a drive lacks are left out, others go last)."""
+FIGURES = (("ATE RMSE m", "ate_rmse_m", 3), ("KITTI t_err %", "kitti_t_err_pct", 3),
+           ("end heading err deg", "heading_end_error_deg", 3),
+           ("3-sigma coverage", "pos_3sigma_coverage", 3), ("NEES mean", "nees_pos_mean", 2))
+CHECKS = (("VI<=min(V,I) ATE", "vision_imu", ("vision", "imu"), "ate_rmse_m"),
+          ("VI<=min(V,I) t_err", "vision_imu", ("vision", "imu"), "kitti_t_err_pct"),
+          ("VI<=min(V,I) heading", "vision_imu", ("vision", "imu"), "heading_end_error_deg"),
+          ("VIG<=min(IG,G) ATE", "vision_imu_gps", ("imu_gps", "gps"), "ate_rmse_m"),
+          ("VIG<=VI t_err", "vision_imu_gps", ("vision_imu",), "kitti_t_err_pct"),
+          ("VIG<=VI heading", "vision_imu_gps", ("vision_imu",), "heading_end_error_deg"))
+"""(column, model, the models it must not be worse than, figure)."""
+
+
+def figure(models: Mapping[str, Mapping[str, Any]], model: str, key: str) -> float:
+    """A model's figure, NaN where the model or the figure is missing (null)."""
+    value = models.get(model, {}).get(key)
+    return float("nan") if value is None else float(value)
+
+
+def checks(models: Mapping[str, Mapping[str, Any]]) -> dict[str, bool | None]:
+    """Each check of :data:`CHECKS`: True (PASS), False (FAIL), None (a figure is missing)."""
+    out: dict[str, bool | None] = {}
+    for column, model, others, key in CHECKS:
+        mine = figure(models, model, key)
+        theirs = [figure(models, o, key) for o in others]
+        if not all(math.isfinite(x) for x in (mine, *theirs)):
+            out[column] = None
+        else:
+            out[column] = mine <= min(theirs)
+    return out
+
+
+def _cell(x: float, digits: int) -> str:
+    return f"{x:.{digits}f}" if math.isfinite(x) else ""
+
+
+def _verdict(ok: bool | None) -> str:
+    return "n/a" if ok is None else ("PASS" if ok else "FAIL")
+
+
+def drive_table(models: Mapping[str, Mapping[str, Any]]) -> str:
+    """The markdown table of one drive's models (:data:`MODELS` order, then the rest)."""
+    order = [m for m in MODELS if m in models] + sorted(set(models) - set(MODELS))
+    lines = ["| model | " + " | ".join(c for c, _, _ in FIGURES) + " |",
+             "|---|" + "---:|" * len(FIGURES)]
+    for m in order:
+        cells = [_cell(figure(models, m, key), d) for _, key, d in FIGURES]
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def checks_table(results: Mapping[str, Mapping[str, Any]]) -> str:
+    """The PASS/FAIL table of every drive, and the count of checks passed."""
+    lines = ["| drive | " + " | ".join(c for c, *_ in CHECKS) + " | passed |",
+             "|---|" + "---|" * len(CHECKS) + "---:|"]
+    n_pass = n_applicable = 0
+    for name, res in results.items():
+        verdicts = list(res["checks"].values())
+        passed = sum(v is True for v in verdicts)
+        applicable = sum(v is not None for v in verdicts)
+        n_pass, n_applicable = n_pass + passed, n_applicable + applicable
+        lines.append(f"| {name} | " + " | ".join(_verdict(v) for v in verdicts)
+                     + f" | {passed}/{applicable} |")
+    lines.append("| **all** | " + " | " * (len(CHECKS) - 1) + f" | {n_pass}/{n_applicable} |")
+    return "\n".join(lines)
+
+
+def compose(overrides: list[str], cache: Path, out_dir: Path) -> dict[str, Any]:
+    """The resolved plain config of one run."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from odofuse.__main__ import CONF_DIR
+    from odofuse.pipeline.config import register_configs
+
+    register_configs()
+    words = [*overrides, f"paths.output_dir={out_dir}", f"paths.cache_dir={cache}",
+             "runtime.progress=false"]
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR)):
+        cfg = hydra_compose("config", overrides=words)
+    plain = OmegaConf.to_container(cfg, resolve=True)
+    assert isinstance(plain, dict)
+    return {str(k): v for k, v in plain.items()}
+
+
+def run_models(overrides: list[str], cache: Path, out_dir: Path) -> dict[str, dict[str, Any]]:
+    """``metrics.json``'s ``models`` of one run (the DAG up to ``metrics``)."""
+    from odofuse.pipeline.app import execute
+
+    arts, _ = execute(compose(overrides, cache, out_dir), ("metrics",))
+    return {m: dict(v) for m, v in arts["metrics"]["models"].items()}
+
+
+def with_sensors(words: list[str], sensors: str) -> list[str]:
+    """``words`` with its ``sensors=`` override replaced by ``sensors``."""
+    return [w for w in words if not w.startswith("sensors=")] + [f"sensors={sensors}"]
+
+
+def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[str],
+              quick: bool) -> dict[str, Any]:
+    """One drive: its models' figures (the ``imu_gps`` ones from a companion run where the
+    drive's own run makes none), the checks, the overrides and the seconds it took."""
+    t0 = time.perf_counter()
+    short = quick and drive.name == "synthetic_long"
+    words = drive.words(data) + ([QUICK_LONG] if short else []) + extra
+    models = run_models(words, cache, out_dir)
+    note = ""
+    if "vision_imu_gps" in models and "imu_gps" not in models:
+        companion = run_models(with_sensors(words, "imu_gps"), cache, out_dir)
+        for m in ("imu_gps", "imu_gps.causal"):
+            if m in companion:
+                models[m] = companion[m]
+        a, b = figure(models, "gps", "ate_rmse_m"), figure(companion, "gps", "ate_rmse_m")
+        if not math.isclose(a, b, rel_tol=1e-9):
+            note = f"the sensors=imu_gps run's GPS differs (ATE {b:.3f} m, this run {a:.3f} m)"
+    what = drive.what + (", frames 0-599 only (--quick)" if short else "")
+    return {"what": what, "overrides": words, "models": models,
+            "checks": checks(models), "note": note, "seconds": time.perf_counter() - t0}
+
+
+def report(results: Mapping[str, Mapping[str, Any]], extra: list[str], quick: bool) -> str:
+    """The whole printout: one table per drive, then the checks."""
+    parts = [f"overrides on every run: {' '.join(extra) or 'none'}"]
+    if quick and "synthetic_long" in results:
+        parts.append(f"--quick: synthetic_long scored on frames 0-599 only ({QUICK_LONG})")
+    for name, res in results.items():
+        parts.append(f"## {name}: {res['what']} ({res['seconds']:.0f} s)\n\n"
+                     f"`{' '.join(res['overrides'])}`\n\n{drive_table(res['models'])}"
+                     + (f"\n\nnote: {res['note']}" if res["note"] else ""))
+    parts.append("## checks (smoothed rows)\n\n" + checks_table(results))
+    return "\n\n".join(parts)
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    return x
+
+
+def main(argv: list[str] | None = None) -> int:
+    names = [d.name for d in DRIVES]
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--drives", default=",".join(names),
+                    help=f"comma-separated drives among {', '.join(names)}")
+    ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data" / "kitti",
+                    help="the folder holding odometry/ and raw/")
+    ap.add_argument("--cache", type=Path, default=REPO / "outputs" / "cache")
+    ap.add_argument("--set", dest="extra", action="append", default=[], metavar="KEY=VALUE",
+                    help="Hydra override applied to every run (repeatable)")
+    ap.add_argument("--quick", action="store_true",
+                    help=f"synthetic_long on frames 0-599 only ({QUICK_LONG})")
+    ap.add_argument("--json", type=Path, default=None, help="also write the figures there")
+    args = ap.parse_args(argv)
+    wanted = [w for w in args.drives.split(",") if w]
+    unknown = sorted(set(wanted) - set(names))
+    if unknown:
+        ap.error(f"--drives: unknown {', '.join(unknown)} (known: {', '.join(names)})")
+    logging.getLogger("odofuse").setLevel(logging.WARNING)
+    results: dict[str, dict[str, Any]] = {}
+    with tempfile.TemporaryDirectory(prefix="bench_fusion_drives_") as tmp:
+        for drive in DRIVES:
+            if drive.name in wanted:
+                print(f"bench_fusion_drives: running {drive.name}", file=sys.stderr, flush=True)
+                results[drive.name] = run_drive(drive, args.data.resolve(),
+                                                args.cache.resolve(), Path(tmp), args.extra,
+                                                args.quick)
+    print(report(results, args.extra, args.quick))
+    if args.json is not None:
+        args.json.write_text(json.dumps(_jsonable(
+            {"overrides": args.extra, "quick": args.quick, "drives": results}), indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

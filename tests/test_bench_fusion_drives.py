@@ -1,0 +1,64 @@
+"""``benchmarks/bench_fusion_drives.py``: its fusion checks and its per-drive table."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+import pytest
+
+from tests.test_readme import TINY_SYNTHETIC
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def bench() -> ModuleType:
+    path = REPO / "benchmarks" / "bench_fusion_drives.py"
+    spec = importlib.util.spec_from_file_location("bench_fusion_drives", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def _models(**ate: float) -> dict[str, dict[str, float | None]]:
+    return {m: {"ate_rmse_m": a, "kitti_t_err_pct": None, "heading_end_error_deg": 1.0}
+            for m, a in ate.items()}
+
+
+def test_checks_compare_against_the_better_of_the_parts(bench: ModuleType) -> None:
+    """vision_imu passes the ATE check only when no worse than the better of vision and imu;
+    a null figure (t_err) and a missing model (imu_gps) make a check n/a (None)."""
+    ok = bench.checks(_models(vision=0.5, imu=0.4, gps=3.0, vision_imu=0.4, vision_imu_gps=0.3))
+    assert ok["VI<=min(V,I) ATE"] is True
+    assert ok["VI<=min(V,I) t_err"] is None
+    assert ok["VI<=min(V,I) heading"] is True  # equal heading errors: no worse
+    assert ok["VIG<=min(IG,G) ATE"] is None  # no imu_gps model
+    worse = bench.checks(_models(vision=0.5, imu=0.4, gps=3.0, imu_gps=0.2, vision_imu=0.45,
+                                 vision_imu_gps=0.3))
+    assert worse["VI<=min(V,I) ATE"] is False
+    assert worse["VIG<=min(IG,G) ATE"] is False
+    table = bench.checks_table({"d": {"checks": ok}, "e": {"checks": worse}})
+    assert table.splitlines()[-1].endswith(" 5/7 |")
+
+
+def test_a_tiny_synthetic_drive_gets_every_model_and_its_table(
+        bench: ModuleType, tmp_path: Path) -> None:
+    """On the tiny synthetic drive the vision_imu_gps run and its sensors=imu_gps companion
+    give every model, smoothed and causal, each with an ATE and an end heading error, and the
+    table has one row per model in the benchmark's order."""
+    drive = next(d for d in bench.DRIVES if d.name == "synthetic")
+    res = bench.run_drive(drive, tmp_path, tmp_path / "cache", tmp_path / "out",
+                          TINY_SYNTHETIC, quick=False)
+    assert set(bench.MODELS) <= set(res["models"])
+    assert res["note"] == ""  # both runs drew the same GPS fixes
+    for m in bench.MODELS:
+        assert bench.figure(res["models"], m, "ate_rmse_m") > 0, m
+        assert bench.figure(res["models"], m, "heading_end_error_deg") >= 0, m
+    rows = bench.drive_table(res["models"]).splitlines()[2:]
+    assert [r.split(" | ")[0].strip("| ") for r in rows] == list(bench.MODELS)
+    assert set(res["checks"]) == {c for c, *_ in bench.CHECKS}
