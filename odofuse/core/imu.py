@@ -213,6 +213,9 @@ class InitialState:
     detail : how each part was obtained (for the run's manifest).
     yaw_sigma_rad : std of the initial heading (rad) where the source estimated it (GPS
         course, in-motion alignment); None: not stated (an estimator uses its own prior).
+    gps_used_s : seconds of GPS fixes, from the first sample, that the state was made from
+        (the latest fix its course fits, alignment or position fit read; 0 for a source
+        other than ``"gps"``). A model without GPS in its name uses no fix after it.
     """
 
     p_level_m: np.ndarray
@@ -221,6 +224,7 @@ class InitialState:
     source: str
     detail: str = ""
     yaw_sigma_rad: float | None = None
+    gps_used_s: float = 0.0
 
     def __post_init__(self) -> None:
         for name, shape in (("p_level_m", (3,)), ("v_level_mps", (3,)), ("R_level_imu", (3, 3))):
@@ -536,7 +540,7 @@ def _window_mean_1d(t_s: np.ndarray, x: np.ndarray, half_window_s: float) -> np.
 
 def gps_heading(
     imu: ImuSamples, gps: GpsFixes, R_rel: np.ndarray, params: ImuParams
-) -> tuple[float, float | None, str]:
+) -> tuple[float, float | None, str, float]:
     """Initial yaw from the GPS course of the fixes that move, carried back by the gyro.
 
     ``R_rel`` (N, 3, 3) is the attitude integrated from a yaw-0 levelled start, so
@@ -555,6 +559,9 @@ def gps_heading(
     yaw0_rad : heading at the first IMU sample (0 when no fix moves fast enough).
     sigma_rad : its std (overlapping windows counted once per window), or None when unknown.
     detail : how it was obtained.
+    t_last_s : time of the last fix the course fits read (s, the clock of ``gps.t_s``): the
+        window of the last fix used reaches half ``course_window_s`` past it; the first fix's
+        time when none moved fast enough.
     """
     W = params.course_window_s
     yaw_c, v = course_over_ground(gps.t_s, gps.p_enu_m, W, 0.0)
@@ -569,7 +576,8 @@ def gps_heading(
         ok = np.zeros(len(fast), bool)
         ok[int(np.argmax(np.where(fast, margin, -np.inf)))] = True
     if not ok.any():
-        return 0.0, None, "heading 0 (GPS never faster than min_speed_mps)"
+        return (0.0, None, "heading 0 (GPS never faster than min_speed_mps)",
+                float(gps.t_s[0]))
     t_ok = gps.t_s[ok]
     ok &= gps.t_s <= t_ok[0] + params.heading_horizon_s + 1e-9
     yaw_rel = np.unwrap(rpy_from_rot(R_rel)[:, 2])
@@ -586,9 +594,10 @@ def gps_heading(
     sigma_fit = max(sigma_v, 1e-3) / np.sqrt(w.sum() / len(w)) / np.sqrt(n_indep)
     spread = float(np.sqrt(np.sum(w * wrap_angle(delta - yaw0) ** 2) / w.sum()))
     sigma = float(np.clip(max(sigma_fit, spread / np.sqrt(n_indep)), 2e-3, np.pi))
+    t_last = float(gps.t_s[gps.t_s <= t_used[-1] + half + 1e-9][-1])
     return yaw0, sigma, (f"heading from GPS course at t={t_used[0] - imu.t_s[0]:.2f}-"
                          f"{t_used[-1] - imu.t_s[0]:.2f} s ({len(t_used)} fixes, "
-                         f"sigma {np.degrees(sigma):.1f} deg)")
+                         f"sigma {np.degrees(sigma):.1f} deg)"), t_last
 
 
 def _motion_compensated(
@@ -788,17 +797,29 @@ def initial_state(
     assert gps is not None  # src is "gps": checked above
     zero = InitialState(np.zeros(3), np.zeros(3), R_lev, "gps")
     R_rel, _, _ = _integrate(imu, zero, b_a, b_g, params)
-    yaw0, yaw_sigma, how_yaw = gps_heading(imu, gps, R_rel, params)
+    yaw0, yaw_sigma, how_yaw, t_heading = gps_heading(imu, gps, R_rel, params)
     R0 = rot_z(yaw0)[0] @ R_lev
     aligned = None
     if params.motion_align and not at_rest and params.level:
         aligned = align_in_motion(imu, gps, R0, b_a, b_g, params, yaw_sigma)
     if aligned is not None:
         R0, p0, v0, yaw_sigma, how_pv = aligned
-        return InitialState(p0, v0, R0, "gps", f"{detail}; {how_yaw}; {how_pv}", yaw_sigma)
-    _, _, d = _integrate(imu, InitialState(np.zeros(3), np.zeros(3), R0, "gps"), b_a, b_g, params)
-    p0, v0, how_pv = _gps_position_velocity(imu, gps, d, at_rest, params.gps_window_s)
-    return InitialState(p0, v0, R0, "gps", f"{detail}; {how_yaw}; {how_pv}", yaw_sigma)
+        t_pv = min(_first_fix_s(imu, gps) + params.align_window_s, float(imu.t_s[-1]))
+    else:
+        _, _, d = _integrate(imu, InitialState(np.zeros(3), np.zeros(3), R0, "gps"), b_a, b_g,
+                             params)
+        p0, v0, how_pv = _gps_position_velocity(imu, gps, d, at_rest, params.gps_window_s)
+        t_pv = _first_fix_s(imu, gps) + params.gps_window_s
+    t_used = min(max(t_heading, t_pv), float(gps.t_s[-1]))
+    return InitialState(p0, v0, R0, "gps", f"{detail}; {how_yaw}; {how_pv}", yaw_sigma,
+                        gps_used_s=max(0.0, t_used - float(imu.t_s[0])))
+
+
+def _first_fix_s(imu: ImuSamples, gps: GpsFixes) -> float:
+    """Time of the first fix at or after the first IMU sample (s; the first sample's
+    time when there is none)."""
+    after = gps.t_s[gps.t_s >= imu.t_s[0] - 1e-9]
+    return float(after[0]) if len(after) else float(imu.t_s[0])
 
 
 def _ground_truth_state(
@@ -898,7 +919,7 @@ def imu_mounting(imu: ImuSamples, params: ImuParams, gps: GpsFixes | None = None
     R_lev = level_attitude(f)
     zero = InitialState(np.zeros(3), np.zeros(3), R_lev, "gps")
     R_rel, _, _ = _integrate(imu, zero, b_a, b_g, params)
-    yaw0, _, _ = gps_heading(imu, gps, R_rel, params)
+    yaw0, _, _, _ = gps_heading(imu, gps, R_rel, params)
     sigma = gps_noise_m(gps)
     return estimate_mounting(
         imu, gps, rest, b_a, b_g, sigma if np.isfinite(sigma) else 1.0,

@@ -479,8 +479,9 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
     the cache pruner skips a held drive) until :func:`odofuse.io.locks.release_held`. It is
     read back
     with :func:`load_kitti_raw`, the reader of real data (frames ``first..last`` by
-    ``step``). A drive with frame jitter holds its ground truth at the camera times
-    (``poses_cam0.txt``): that replaces the OXTS poses (which are at the OXTS times).
+    ``step``). A drive with frame jitter or a camera-IMU calibration error holds its true
+    camera poses (``poses_cam0.txt``, at the camera times): they replace the OXTS poses
+    turned through the written ``T_cam0_imu``.
     ``progress(total)``, called only when the drive is generated, makes a bar with
     ``update(n)`` and ``close()`` for its frames.
     """

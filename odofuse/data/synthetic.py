@@ -57,6 +57,16 @@ Choices (documented here, checked in tests):
   (:mod:`odofuse.io.speed_files`).
 - Images: :func:`odofuse.vision.render.render_view` of both cameras (cam1 = cam0 shifted by
   ``+baseline_m`` along cam0 x, rectified, ``R_rect_00 = I``) plus Gaussian sensor noise.
+- Calibration errors (``calib_error_*``, default 0): the images, IMU, OXTS and ground truth
+  use the true calibration; only the written ``calib_*.txt`` carry the errors, as a real
+  rig's calibration would. ``calib_error_baseline_pct``: written baseline = true
+  ``* (1 + pct / 100)``. ``calib_error_principal_px``: the written ``cx`` and ``cy`` of both
+  cameras are the true ones plus this (same sign, same amount on both axes and cameras).
+  ``calib_error_cam_imu_deg``: the written camera is yawed by this angle about the IMU's z
+  axis (up; positive turns the camera's view to the left), about its own centre:
+  written ``R_imu_cam = Rz(angle) R_imu_cam``, the camera's position in the IMU frame
+  unchanged. With that error the drive also holds ``poses_cam0.txt`` (the true cam0
+  poses), so the ground truth does not go through the written ``T_cam0_imu``.
 
 Independent random streams (``rng.spawn``) feed the motion, the IMU errors, the world,
 the image noise and the wheel speed's noise, so :func:`synthetic_scene` rebuilds the same
@@ -89,6 +99,7 @@ __all__ = [
     "TrueMotion",
     "SyntheticScene",
     "synthetic_T_cam0_imu",
+    "written_T_cam0_imu",
     "simulate_motion",
     "imu_readings",
     "oxts_records",
@@ -102,7 +113,8 @@ __all__ = [
 _CHUNK_FRAMES = 10  # stereo frames per render task (the progress bar's step)
 
 CAMERA_POSES_FILE = "poses_cam0.txt"
-"""Ground truth at the camera times of a drive with frame jitter (in the drive folder)."""
+"""Ground truth at the camera times of a drive with frame jitter or a camera-IMU
+calibration error (in the drive folder)."""
 
 GENERATOR_VERSION = "3"  # 2: each frame's image noise from its own stream; 3: wheel speed
 """Bump whenever the generator's output for the same parameters and seed changes."""
@@ -117,6 +129,10 @@ stand still, start again."""
 _LEG_KNOTS = ((0.0, 0.0), (0.2, 1.0), (0.75, 1.0), (0.9, 0.0), (1.0, 0.0))
 """One leg of a long drive (fractions of the leg): accelerate, cruise, brake, stand."""
 _MAX_LAT_ACCEL_MPS2 = 3.0
+_CALIB_ERROR_BOUNDS = (("calib_error_baseline_pct", 5.0, "%"),
+                       ("calib_error_principal_px", 20.0, "px"),
+                       ("calib_error_cam_imu_deg", 5.0, "deg"))
+"""(key, largest magnitude, unit) of the written calibration's errors."""
 _TERRAIN_WAVELENGTH_M = (250.0, 800.0)
 
 
@@ -132,7 +148,9 @@ class SyntheticParams:
     Realism options (off by default): ``legs`` (repeats of drive-brake-stop),
     ``max_grade_pct`` (road grade bound, %), ``max_bank_pct`` (superelevation in curves,
     %), ``frame_jitter_std_s`` (camera time jitter, s), ``imu_mount_rpy_deg`` (the IMU
-    turned in the car, deg); see the module docstring.
+    turned in the car, deg), ``calib_error_baseline_pct`` (%, within +-5),
+    ``calib_error_principal_px`` (px, within +-20), ``calib_error_cam_imu_deg`` (deg,
+    within +-5) (errors of the written calibration only); see the module docstring.
     The wheel-speed sensor reads ``1 + speed_scale_error`` times the true forward speed
     plus white noise of std ``speed_noise_mps`` (m/s) per sample.
     """
@@ -172,6 +190,9 @@ class SyntheticParams:
     imu_mount_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     speed_scale_error: float = 0.01
     speed_noise_mps: float = 0.05
+    calib_error_baseline_pct: float = 0.0
+    calib_error_principal_px: float = 0.0
+    calib_error_cam_imu_deg: float = 0.0
 
     def __post_init__(self) -> None:
         if self.n_frames < 2 or self.rate_hz <= 0:
@@ -198,6 +219,11 @@ class SyntheticParams:
         if not (np.isfinite(self.speed_noise_mps) and self.speed_noise_mps >= 0):
             raise ConfigError(f"{key}.speed_noise_mps: must be finite and >= 0 (m/s), got "
                               f"{self.speed_noise_mps!r}")
+        for name, bound, unit in _CALIB_ERROR_BOUNDS:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and abs(value) <= bound):
+                raise ConfigError(f"{key}.{name}: must be finite and within +-{bound:g} "
+                                  f"({unit}), got {value!r}")
         mount = np.asarray(self.imu_mount_rpy_deg, dtype=float)
         if mount.shape != (3,) or not np.all(np.isfinite(mount)) or np.any(np.abs(mount) > 45):
             raise ConfigError(f"{key}.imu_mount_rpy_deg: need [roll, pitch, yaw] in degrees "
@@ -557,17 +583,35 @@ def _to_u8(img: np.ndarray, std: float, rng: np.random.Generator) -> np.ndarray:
     return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
 
 
+def written_T_cam0_imu(params: SyntheticParams, T_cam0_imu: np.ndarray) -> np.ndarray:
+    """(4, 4) the ``T_cam0_imu`` the drive's files state: the true one with the camera
+    yawed by ``calib_error_cam_imu_deg`` about the IMU's z axis, about its own centre."""
+    if not params.calib_error_cam_imu_deg:
+        return T_cam0_imu
+    T_imu_cam = inv_T(T_cam0_imu)
+    a = np.radians(params.calib_error_cam_imu_deg)
+    R_z = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    return inv_T(make_T(R_z @ T_imu_cam[:3, :3], T_imu_cam[:3, 3]))
+
+
 def _write_calib(date_dir: Path, params: SyntheticParams, T_cam0_imu: np.ndarray) -> None:
+    """The drive's ``calib_*.txt``, with the ``calib_error_*`` of ``params``."""
     K = params.K
+    if params.calib_error_principal_px:
+        K[:2, 2] += params.calib_error_principal_px
     P0 = np.hstack([K, np.zeros((3, 1))])
     P1 = P0.copy()
-    P1[0, 3] = -params.fx_px * params.baseline_m
+    baseline_m = params.baseline_m
+    if params.calib_error_baseline_pct:
+        baseline_m = baseline_m * (1.0 + params.calib_error_baseline_pct / 100.0)
+    P1[0, 3] = -params.fx_px * baseline_m
     kitti.write_cam_to_cam(date_dir / "calib_cam_to_cam.txt", kitti.RectifiedCamCalib(
         params.image_size_px, P0, P1, np.eye(3)))
     # a KITTI-like velodyne in between: T_cam_velo @ T_velo_imu == T_cam0_imu
     T_velo_imu = make_T(np.eye(3), np.array([-0.81, 0.32, -0.80]))
     kitti.write_rigid_calib(date_dir / "calib_imu_to_velo.txt", T_velo_imu)
-    kitti.write_rigid_calib(date_dir / "calib_velo_to_cam.txt", T_cam0_imu @ inv_T(T_velo_imu))
+    kitti.write_rigid_calib(date_dir / "calib_velo_to_cam.txt",
+                            written_T_cam0_imu(params, T_cam0_imu) @ inv_T(T_velo_imu))
 
 
 def _write_frames(scene: SyntheticScene, frames: np.ndarray, rngs: list[np.random.Generator],
@@ -631,6 +675,7 @@ def generate_drive(out_dir: Path, params: SyntheticParams, rng: np.random.Genera
         return
     if scene.motion.t_cam_s is not None:
         t_ns = t0_ns + np.rint(scene.motion.t_cam_s * 1e9).astype(np.int64)
+    if scene.motion.t_cam_s is not None or params.calib_error_cam_imu_deg:
         T = scene.T_level_cam0
         kitti.write_poses(drive_dir / CAMERA_POSES_FILE, inv_T(T[0]) @ T)
     dirs = [drive_dir / name for name in ("image_00", "image_01")]

@@ -207,7 +207,7 @@ def run_and_write(plain: Mapping[str, Any], run_dir: Path,
 
 def print_summary(metrics: Mapping[str, Any], thesis: bool) -> None:
     """Print the run's tables: the thesis's Tables 4-7 layout, and the standard metrics."""
-    from odofuse.report.run_report import rms_table, sigma_table, standard_table
+    from odofuse.report.run_report import leakage_note, rms_table, sigma_table, standard_table
 
     note = metrics.get("info", {}).get("evaluation", "")
     if note.startswith("no ground truth"):
@@ -216,6 +216,10 @@ def print_summary(metrics: Mapping[str, Any], thesis: bool) -> None:
     truth = metrics.get("info", {}).get("truth")  # a truth of positions only says so
     if truth:
         print(f"ground truth: {truth}")
+        print()
+    leak = leakage_note(metrics.get("calibration"))
+    if leak:
+        print(leak)
         print()
     tables = [standard_table(metrics["models"])]
     if thesis:

@@ -545,6 +545,7 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                           rpe_delta_frames=mp.rpe_delta_frames,
                           kitti_lengths_m=mp.kitti_lengths_m, covariances=covariances,
                           truth_orientation=_truth_orientation(dataset))
+    _record_init_gps(models, imu, gps)
     if "vision" in models:
         models["vision"].update(
             vo_failed_pairs=float(vo.result.n_failed),
@@ -579,7 +580,9 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                      else imu.dead_reckoning.mounting.record(),
                      "imu_init": None if imu is None else {
                          "source": imu.dead_reckoning.init.source,
-                         "detail": imu.dead_reckoning.init.detail},
+                         "detail": imu.dead_reckoning.init.detail,
+                         "gps_used_s": float(imu.dead_reckoning.init.gps_used_s),
+                         "drive_s": float(dataset.t_s[-1] - dataset.t_s[0])},
                      "platform": dataset.platform,
                      "car_constraints": next((r.info.get("car_constraints")
                                               for r in fusion.values()), None),
@@ -590,6 +593,20 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
             "sigmas": _sigmas_record(calibration, fusion),
             "calibration": {"source": calibration.source, "sequences": calibration.sequences,
                             "leakage": calibration.leakage}}
+
+
+def _record_init_gps(models: dict[str, dict[str, float]], imu: ImuTrack | None,
+                     gps: GpsTrack | None) -> None:
+    """``models.<m>.init_gps_s``: seconds of GPS fixes each model used. A model with GPS
+    in its name uses every fix (their span); one without uses only those its initial state
+    was made from (the IMU's, :attr:`odofuse.core.imu.InitialState.gps_used_s`), and none
+    without an IMU (vision starts at the true first pose)."""
+    fixes = None if gps is None else gps.fixes
+    span = float(fixes.t_s[-1] - fixes.t_s[0]) if fixes is not None and len(fixes) else 0.0
+    init = float(imu.dead_reckoning.init.gps_used_s) if imu is not None else 0.0
+    for model, figures in models.items():
+        parts = model.removesuffix(CAUSAL).split("_")
+        figures["init_gps_s"] = span if "gps" in parts else init if "imu" in parts else 0.0
 
 
 def _truth_record(dataset: Sequence, gt: Trajectory | None) -> dict[str, Any]:

@@ -328,6 +328,34 @@ def run_title(dataset_name: str, sensors: Iterable[str], estimator: str | None,
     return f"odofuse: {dataset_name}, sensors {sensors_text(used)}{fused}, experiment {experiment}"
 
 
+def leakage_note(calibration: Mapping[str, Any] | None) -> str | None:
+    """A line where the sensor sigmas were measured against the scored drive's own ground
+    truth (``calibration.leakage``: the thesis's practice, ``sigma=ground_truth`` with
+    ``calibration=same_sequence``)."""
+    if not calibration or not calibration.get("leakage"):
+        return None
+    return ("sigmas measured against this drive's own ground truth (calibration.leakage: "
+            "true; sigma=manufacturer or calibration.sequences=[...] uses none of it)")
+
+
+def init_gps_note(imu_init: Mapping[str, Any] | None,
+                  models: Mapping[str, Mapping[str, float]]) -> str | None:
+    """A line for the report where the models without GPS had the fixes of (nearly) the
+    whole drive for their initial state: the drive is not longer than the initial state's
+    window (``imu.align_window_s``, the heading's course fits), so "IMU alone" is not."""
+    if not imu_init or "gps_used_s" not in imu_init:
+        return None
+    used, drive = float(imu_init["gps_used_s"]), float(imu_init.get("drive_s", 0.0))
+    parts = {m: m.removesuffix(".causal").split("_") for m in models}
+    without = [m for m, p in parts.items() if "imu" in p and "gps" not in p]
+    if not without or drive <= 0 or used < 0.9 * drive:
+        return None
+    return (f"the IMU's initial state used {used:.1f} s of GPS fixes of this {drive:.1f} s "
+            f"drive: {', '.join(without)} had the fixes of the whole drive (the drive is "
+            "not longer than the initial state's windows: imu.align_window_s and the "
+            "heading's course fits)")
+
+
 def render_report(dataset_name: str, metrics: Mapping[str, Any], sigmas: Mapping[str, Any],
                   cfg: Mapping[str, Any]) -> dict[str, bytes]:
     """The report files of a run from its ``metrics`` artefact (deterministic bytes).
@@ -351,6 +379,10 @@ def render_report(dataset_name: str, metrics: Mapping[str, Any], sigmas: Mapping
     note = info.get("evaluation", "no ground truth") if (
         metrics["ground_truth"] is None or info.get("truth_left_out_frames", 0)
         or not oriented) else None
+    for extra in (init_gps_note(info.get("imu_init"), metrics["models"]),
+                  leakage_note(metrics.get("calibration"))):
+        if extra:
+            note = f"{note}; {extra}" if note else extra
     rep = cfg.get("report", {})
     files = render_run_report(metrics["trajectories"], metrics["ground_truth"],
                               metrics["models"], metrics["spreads"], table, title,

@@ -1,0 +1,58 @@
+"""``models.<m>.init_gps_s``: the seconds of GPS fixes each model used, and the report's
+line where the models without GPS had the fixes of the whole drive."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from odofuse.pipeline.app import run_and_write
+from odofuse.report.run_report import init_gps_note
+from tests.pipeline.conftest import compose_plain
+
+
+def test_a_drive_inside_the_init_window_says_so(shared_cache: Path, tmp_path: Path) -> None:
+    """The tiny drive (6 s) is shorter than the IMU's initial-state window: the IMU alone
+    and vision+IMU used every fix, vision none, and the report says so."""
+    run_and_write(compose_plain(shared_cache, ["sensors=vision_imu_gps"]), tmp_path)
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    init = doc["info"]["imu_init"]
+    assert init["gps_used_s"] == pytest.approx(init["drive_s"], abs=0.2)
+    models = doc["models"]
+    assert models["vision"]["init_gps_s"] == 0.0
+    assert models["imu"]["init_gps_s"] == models["vision_imu.causal"]["init_gps_s"] \
+        == init["gps_used_s"]
+    assert models["gps"]["init_gps_s"] == models["vision_imu_gps"]["init_gps_s"] > 0
+    report = (tmp_path / "report.md").read_text()
+    assert "imu, vision_imu, vision_imu.causal had the fixes of the whole drive" in report
+
+
+def test_the_note_only_where_the_window_covers_the_drive() -> None:
+    models = {"imu": {}, "imu_gps": {}, "imu_gps.causal": {}, "gps": {}}
+    long = {"gps_used_s": 35.1, "drive_s": 114.5}  # drive 0020: 35.1 s of 114.5 s
+    assert init_gps_note(long, models) is None
+    short = {"gps_used_s": 5.46, "drive_s": 5.46}
+    assert init_gps_note(short, models).startswith(
+        "the IMU's initial state used 5.5 s of GPS fixes of this 5.5 s drive: imu had")
+    assert init_gps_note(short, {"gps": {}, "imu_gps": {}}) is None  # no model without GPS
+    assert init_gps_note(None, models) is None
+
+
+@pytest.mark.parametrize(("overrides", "leaks"), [([], True), (["sigma=manufacturer"], False)])
+def test_a_run_with_leakage_says_so_at_the_top(shared_cache: Path, tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str],
+                                               overrides: list[str], leaks: bool) -> None:
+    """Sigmas from the scored drive's own truth (the default): the report's note and the
+    printed summary say so; datasheet sigmas: neither does."""
+    from odofuse.pipeline.app import print_summary
+
+    run_and_write(compose_plain(shared_cache, ["sensors=imu_gps", *overrides]), tmp_path)
+    line = "sigmas measured against this drive's own ground truth"
+    head = (tmp_path / "report.md").read_text().split("| model")[0]
+    assert (line in head) == leaks
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    assert doc["calibration"]["leakage"] == leaks
+    print_summary({"models": doc["models"], "calibration": doc["calibration"]}, False)
+    assert (line in capsys.readouterr().out) == leaks
