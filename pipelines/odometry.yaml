@@ -6,7 +6,10 @@
 #   config:   dotted config keys whose resolved values enter the step's cache key and are
 #             handed to the function (and nothing else of the config); runtime.* keys
 #             (threads, progress) are handed over but enter no key: they change no result
-#   version:  bump when the function's results change for the same inputs and config
+#   version:  optional, a manual override (default 0): the cache keys already carry the
+#             fingerprint of each step's code and of the numeric libraries' versions
+#             (odofuse/pipeline/codehash.py), so an edit reruns the steps it reaches; set a
+#             version only for a change the fingerprints cannot see (data outside the code)
 #   params:   config key -> the library's parameter dataclass (or a function) that validates
 #             it; every active step's settings are built from these when the run starts,
 #             before any step runs
@@ -23,7 +26,6 @@ steps:
     params:
       dataset.synthetic: odofuse.data.synthetic:SyntheticParams
     key: odofuse.pipeline.steps:dataset_key_config  # the cache folder is no content
-    version: 2
     cache: false
   depth:
     fn: odofuse.pipeline.steps:depth_step
@@ -32,7 +34,6 @@ steps:
     params:
       depth: odofuse.vision.depth:DepthParams
       faults.vision: odofuse.core.faults:VisionFaults
-    version: 1
     requires: [vision]
     cache: false  # a lazy source: the dense maps are computed inside vo on a vo cache miss
   vo:
@@ -41,7 +42,6 @@ steps:
     config: [vo, depth, faults.vision, runtime.threads]
     params:
       vo: odofuse.vision.vo:VoParams
-    version: 2
     requires: [vision]
   gps:
     fn: odofuse.pipeline.steps:gps_step
@@ -51,7 +51,6 @@ steps:
       gps: odofuse.core.gnss:GpsParams
       faults.gps: odofuse.core.faults:GpsFaults
     key: odofuse.pipeline.steps:gps_key_config  # and the NMEA log's content (gps.nmea_path)
-    version: 4
     requires: [gps, imu]  # the IMU's initial position and heading come from the fixes
   imu:
     fn: odofuse.pipeline.steps:imu_step
@@ -60,7 +59,6 @@ steps:
     params:
       imu: odofuse.core.imu:ImuParams
       faults.imu: odofuse.core.faults:ImuFaults
-    version: 2
     requires: [imu]
   calibration:
     fn: odofuse.pipeline.steps:calibration_step
@@ -72,7 +70,6 @@ steps:
         over: calibration.sequences
         steps: [dataset, vo, imu, gps]
         config: odofuse.pipeline.variants:variant_config
-    version: 4
   fusion:
     fn: odofuse.pipeline.steps:fusion_step
     inputs: [dataset, vo, imu, gps, calibration]
@@ -81,7 +78,6 @@ steps:
     params:
       fusion: odofuse.pipeline.fusion_params:fusion_params
     key: odofuse.pipeline.fusion_params:fusion_key_config  # the chosen estimator's settings
-    version: 4
   metrics:
     fn: odofuse.pipeline.steps:metrics_step
     inputs: [dataset, vo, imu, gps, fusion, calibration]
@@ -90,9 +86,7 @@ steps:
     params:
       faults: odofuse.core.faults:FaultParams
       metrics: odofuse.core.metrics:MetricsParams
-    version: 7
   report:
     fn: odofuse.pipeline.steps:report_step
     inputs: [dataset, metrics, calibration]
     config: [report, sensors, experiment, fusion.estimator]
-    version: 2

@@ -47,7 +47,7 @@ class StepSpec:
     inputs: tuple[str, ...]
     optional: tuple[str, ...]
     config: tuple[str, ...]
-    version: int | str
+    version: int | str = 0  # a manual override only: the code fingerprints invalidate
     requires: tuple[str, ...] = ()
     cache: bool = True
     compress: bool = False
@@ -170,8 +170,8 @@ def load_dag(path: Path | None = None) -> Dag:
              "params", "key", "variants"}
     for name, raw in (doc or {}).get("steps", {}).items():
         unknown = set(raw) - known
-        if unknown or "fn" not in raw or "version" not in raw:
-            raise ConfigError(f"{path}: step {name}: needs fn and version; unknown keys "
+        if unknown or "fn" not in raw:
+            raise ConfigError(f"{path}: step {name}: needs fn; unknown keys "
                               f"{sorted(unknown)}")
         inputs = tuple(str(i) for i in raw.get("inputs", []))
         optional = tuple(str(i) for i in raw.get("optional", []))
@@ -190,7 +190,7 @@ def load_dag(path: Path | None = None) -> Dag:
             inputs=inputs,
             optional=optional,
             config=tuple(raw.get("config", [])),
-            version=raw["version"],
+            version=raw.get("version", 0),
             requires=tuple(raw.get("requires", [])),
             cache=bool(raw.get("cache", True)),
             compress=bool(raw.get("compress", False)),

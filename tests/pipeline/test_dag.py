@@ -40,3 +40,15 @@ def test_malformed_declaration(tmp_path: Path) -> None:
     bad.write_text("steps:\n  a: {fn: x:y, version: 1, colour: red}\n")
     with pytest.raises(ConfigError, match="colour"):
         load_dag(bad)
+
+
+def test_version_is_an_optional_manual_override(tmp_path: Path) -> None:
+    """The code fingerprints invalidate; no declared step carries a hand-bumped version."""
+    p = tmp_path / "p.yaml"
+    p.write_text("steps:\n  a: {fn: x:y}\n  b: {fn: x:z, version: 3, inputs: [a]}\n")
+    dag = load_dag(p)
+    assert dag.steps["a"].version == 0 and dag.steps["b"].version == 3
+    assert all(spec.version == 0 for spec in load_dag().steps.values())
+    p.write_text("steps:\n  a: {version: 1}\n")
+    with pytest.raises(ConfigError, match="needs fn"):
+        load_dag(p)
