@@ -23,7 +23,7 @@ import numpy as np
 
 from odofuse.data.loaders import load_kitti_raw
 from odofuse.fusion.eskf import EskfState
-from odofuse.fusion.joint import JointParams
+from odofuse.fusion.joint import JointParams, eskf_params
 
 GAPS = (1, 2, 3, 4, 5, 7, 10, 20)  # records (0.1 s each)
 
@@ -33,7 +33,7 @@ def main() -> None:
     ap.add_argument("--root", type=Path, default=Path("../shared/data/kitti/raw"))
     ap.add_argument("--min-speed", type=float, default=2.0)
     args = ap.parse_args()
-    prm = JointParams()
+    prm = eskf_params(JointParams(), use_vo=False)
     models = ("imu_one_step", "const_vel", "imu_10hz")
     err = {m: {k: [] for k in models} for m in GAPS}
     claimed = {m: {} for m in GAPS}

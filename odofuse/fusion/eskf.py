@@ -7,7 +7,9 @@ vehicle's direction of travel in the IMU frame), with VO a clone of the previous
 (1: the sensor reads ``(1 + s)`` times the forward speed). Error state (17; 23 with the
 clone; one more with the speed scale, last): ``[dp, dv, dtheta, dba, dbg, dmount,
 dclone_p, dclone_theta, ds]``, attitude errors in the level frame (``R_true =
-exp(dtheta) R``). :func:`boxplus` / :func:`boxminus` map between the two; propagation
+exp(dtheta) R``). :class:`Nominal` names the nominal state, :func:`boxplus` /
+:func:`boxminus` map between the two. The state is handed its noise figures and constraint
+sigmas (:class:`EskfParams`; the caller picks them for its sensor set). Propagation
 returns its transition so that a smoother (:func:`odofuse.fusion.smoother.rts_smoother`)
 can use it. Pure numpy (Sola 2017, "Quaternion kinematics for the error-state Kalman
 filter").
@@ -15,17 +17,15 @@ filter").
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from odofuse.core.geometry import so3_exp, so3_log
 
-if TYPE_CHECKING:
-    from odofuse.fusion.joint import JointParams
-
-__all__ = ["EskfState", "boxplus", "boxminus", "N_BASE", "N_CLONE", "POS", "VEL", "ATT",
-           "has_speed_scale"]
+__all__ = ["EskfParams", "EskfState", "Nominal", "boxplus", "boxminus", "N_BASE", "N_CLONE",
+           "POS", "VEL", "ATT", "ACC_BIAS", "GYRO_BIAS", "has_speed_scale"]
 
 _P, _V, _TH, _BA, _BG = (slice(3 * i, 3 * i + 3) for i in range(5))
 _MT = slice(15, 17)  # mounting pitch, yaw of the vehicle frame in the IMU frame (rad)
@@ -33,6 +33,74 @@ _CP, _CT = slice(17, 20), slice(20, 23)  # clone of the previous position, attit
 N_BASE, N_CLONE = 17, 23
 POS, VEL, ATT = _P, _V, _TH
 """Slices of the position, velocity and attitude errors in the error state."""
+ACC_BIAS, GYRO_BIAS = _BA, _BG
+"""Slices of the accelerometer and gyro bias errors in the error state."""
+
+
+@dataclass(frozen=True)
+class EskfParams:
+    """Noise figures and constraint sigmas of :class:`EskfState` (noise densities per
+    sqrt(s)); the caller picks them for its sensor set (``JointParams`` documents them).
+
+    Attributes
+    ----------
+    gravity_mps2 : magnitude of gravity (level frame, -z).
+    accel_noise_mps2, gyro_noise_radps : white noise of the IMU samples (``Q = sigma^2
+        dt``).
+    accel_bias_rw_mps2, gyro_bias_rw_radps : bias random walks.
+    pos_rw_mps : random walk of the position beside the IMU's motion.
+    mount_rw_rad : random walk of each mounting angle (an angle whose prior std is 0 stays
+        fixed).
+    gyro_end_weight, accel_end_weight : weight of the sample at the end of a propagation
+        step (0.5 = trapezoid, 1.0 = end sample).
+    cv_accel_sigma_mps2, cv_gyro_sigma_radps : process noise of the IMU-free model.
+    nhc_lateral_sigma_mps, nhc_vertical_sigma_mps : std of the non-holonomic constraint on
+        the vehicle-frame lateral and vertical velocity (None: no vertical constraint).
+    zupt_sigma_mps : std of a zero-velocity update, per axis.
+    speed_scale_sigma, speed_scale_rw_per_sqrt_s : prior std and random walk of the speed
+        sensor's scale-factor error (dimensionless), used with ``use_speed``.
+    """
+
+    gravity_mps2: float
+    accel_noise_mps2: float
+    gyro_noise_radps: float
+    accel_bias_rw_mps2: float
+    gyro_bias_rw_radps: float
+    pos_rw_mps: float
+    mount_rw_rad: float
+    gyro_end_weight: float
+    accel_end_weight: float
+    cv_accel_sigma_mps2: float
+    cv_gyro_sigma_radps: float
+    nhc_lateral_sigma_mps: float
+    nhc_vertical_sigma_mps: float | None
+    zupt_sigma_mps: float
+    speed_scale_sigma: float
+    speed_scale_rw_per_sqrt_s: float
+
+
+class Nominal(NamedTuple):
+    """The nominal state (:meth:`EskfState.nominal`).
+
+    Attributes
+    ----------
+    p, v : (3,) position (m) and velocity (m/s), level frame. R : (3, 3) ``R_level_imu``.
+    ba, bg : (3,) accelerometer (m/s^2) and gyro (rad/s) biases.
+    mount : (2,) mounting pitch and yaw (rad).
+    clone_p, clone_R : the clone of the previous pose (position m, attitude), meaningful
+        with VO.
+    speed_scale : (1,) the speed sensor's scale-factor error; None without a speed sensor.
+    """
+
+    p: np.ndarray
+    v: np.ndarray
+    R: np.ndarray
+    ba: np.ndarray
+    bg: np.ndarray
+    mount: np.ndarray
+    clone_p: np.ndarray
+    clone_R: np.ndarray
+    speed_scale: np.ndarray | None = None
 
 
 def has_speed_scale(n: int) -> bool:
@@ -53,7 +121,7 @@ class EskfState:
     scale)."""
 
     def __init__(self, p_level_m: np.ndarray, v_level_mps: np.ndarray,
-                 R_level_imu: np.ndarray, sigma0: np.ndarray, params: JointParams,
+                 R_level_imu: np.ndarray, sigma0: np.ndarray, params: EskfParams,
                  use_vo: bool, use_speed: bool = False) -> None:
         """Start at the given pose and velocity with a diagonal error covariance.
 
@@ -62,7 +130,7 @@ class EskfState:
         p_level_m, v_level_mps : (3,) initial position (m) and velocity (m/s), level frame.
         R_level_imu : (3, 3) initial attitude. sigma0 : (17,) initial error stds in the
             order ``[dp, dv, dtheta, dba, dbg, dmount]``.
-        params : the filter settings (noise figures, constraints' sigmas).
+        params : the noise figures and constraints' sigmas.
         use_vo : carry a clone of the previous pose (6 more error states) for VO updates.
         use_speed : carry the speed sensor's scale factor (one more error state, prior std
             ``params.speed_scale_sigma``, random walk ``params.speed_scale_rw_per_sqrt_s``).
@@ -78,10 +146,6 @@ class EskfState:
         self.n = (N_CLONE if use_vo else N_BASE) + int(use_speed)
         self.use_speed = use_speed
         self.speed_scale = np.zeros(1)
-        # the gyro's quadrature and noise: with VO its per-frame error is weighed against
-        # VO's rotation (JointParams.vo_gyro_end_weight, vo_gyro_noise_radps)
-        self.gyro_end_weight = params.vo_gyro_end_weight if use_vo else params.gyro_end_weight
-        self.gyro_noise_radps = params.vo_gyro_noise_radps if use_vo else params.gyro_noise_radps
         d = np.asarray(sigma0, float)
         self.q_mount = np.where(d[15:17] > 0, params.mount_rw_rad**2, 0.0)
         self.P = np.zeros((self.n, self.n))
@@ -101,7 +165,7 @@ class EskfState:
 
         Returns the (n, n) error-state transition of the step."""
         prm = self.prm
-        wg, wa = self.gyro_end_weight, prm.accel_end_weight
+        wg, wa = prm.gyro_end_weight, prm.accel_end_weight
         w = (1.0 - wg) * w0 + wg * w1 - self.bg
         R0 = self.R
         R1 = R0 @ so3_exp(w * dt)
@@ -122,7 +186,7 @@ class EskfState:
         q = np.zeros(self.n)
         q[_P] = prm.pos_rw_mps**2 * dt
         q[_V] = prm.accel_noise_mps2**2 * dt
-        q[_TH] = self.gyro_noise_radps**2 * dt
+        q[_TH] = prm.gyro_noise_radps**2 * dt
         q[_BA] = prm.accel_bias_rw_mps2**2 * dt
         q[_BG] = prm.gyro_bias_rw_radps**2 * dt
         q[_MT] = self.q_mount * dt
@@ -167,18 +231,22 @@ class EskfState:
         return True, d2
 
     def _inject(self, dx: np.ndarray) -> None:
-        x = boxplus(self.nominal(), dx)
-        (self.p, self.v, self.R, self.ba, self.bg, self.mount, self.clone_p,
-         self.clone_R) = x[:8]
-        if self.use_speed:
-            self.speed_scale = x[8]
+        self.set_nominal(boxplus(self.nominal(), dx))
 
-    def nominal(self) -> tuple[np.ndarray, ...]:
-        """Copy of the nominal state ``(p, v, R, ba, bg, mount, clone_p, clone_R)``, and
-        ``speed_scale`` (1,) last with the speed sensor."""
-        x = (self.p.copy(), self.v.copy(), self.R.copy(), self.ba.copy(), self.bg.copy(),
-             self.mount.copy(), self.clone_p.copy(), self.clone_R.copy())
-        return x + (self.speed_scale.copy(),) if self.use_speed else x
+    def nominal(self) -> Nominal:
+        """Copy of the nominal state (``speed_scale`` None without the speed sensor)."""
+        return Nominal(self.p.copy(), self.v.copy(), self.R.copy(), self.ba.copy(),
+                       self.bg.copy(), self.mount.copy(), self.clone_p.copy(),
+                       self.clone_R.copy(),
+                       self.speed_scale.copy() if self.use_speed else None)
+
+    def set_nominal(self, x: Nominal) -> None:
+        """Make ``x`` the nominal state (its arrays, not copies; the covariance stays)."""
+        self.p, self.v, self.R, self.ba, self.bg = x.p, x.v, x.R, x.ba, x.bg
+        self.mount, self.clone_p, self.clone_R = x.mount, x.clone_p, x.clone_R
+        if self.use_speed:
+            assert x.speed_scale is not None  # a state with the speed scale has one
+            self.speed_scale = x.speed_scale
 
     def clone_pose(self) -> np.ndarray:
         """Copy the current pose (and its covariance) into the clone slots.
@@ -294,26 +362,33 @@ class EskfState:
         self.update(np.r_[r_t, r_R], H, noise)
 
 
-def boxminus(a: tuple[np.ndarray, ...], b: tuple[np.ndarray, ...], n: int) -> np.ndarray:
+def _scale(x: Nominal) -> np.ndarray:
+    if x.speed_scale is None:
+        raise ValueError("eskf: an error state with the speed scale needs a nominal state "
+                         "with one (speed_scale is None)")
+    return x.speed_scale
+
+
+def boxminus(a: Nominal, b: Nominal, n: int) -> np.ndarray:
     """Error state ``dx`` with ``a = b (+) dx`` (attitude errors in the level frame)."""
     dx = np.zeros(n)
-    dx[_P], dx[_V] = a[0] - b[0], a[1] - b[1]
-    dx[_TH] = so3_log(a[2] @ b[2].T)
-    dx[_BA], dx[_BG], dx[_MT] = a[3] - b[3], a[4] - b[4], a[5] - b[5]
+    dx[_P], dx[_V] = a.p - b.p, a.v - b.v
+    dx[_TH] = so3_log(a.R @ b.R.T)
+    dx[_BA], dx[_BG], dx[_MT] = a.ba - b.ba, a.bg - b.bg, a.mount - b.mount
     if _has_clone(n):
-        dx[_CP], dx[_CT] = a[6] - b[6], so3_log(a[7] @ b[7].T)
+        dx[_CP], dx[_CT] = a.clone_p - b.clone_p, so3_log(a.clone_R @ b.clone_R.T)
     if has_speed_scale(n):
-        dx[-1] = a[8][0] - b[8][0]
+        dx[-1] = _scale(a)[0] - _scale(b)[0]
     return dx
 
 
-def boxplus(x: tuple[np.ndarray, ...], dx: np.ndarray) -> tuple[np.ndarray, ...]:
+def boxplus(x: Nominal, dx: np.ndarray) -> Nominal:
     """Nominal state ``x (+) dx`` (the injection of an update)."""
     n = len(dx)
-    out = [x[0] + dx[_P], x[1] + dx[_V], so3_exp(dx[_TH]) @ x[2], x[3] + dx[_BA],
-           x[4] + dx[_BG], x[5] + dx[_MT], x[6], x[7], *x[8:]]
+    clone_p, clone_R, scale = x.clone_p, x.clone_R, x.speed_scale
     if _has_clone(n):
-        out[6], out[7] = x[6] + dx[_CP], so3_exp(dx[_CT]) @ x[7]
+        clone_p, clone_R = x.clone_p + dx[_CP], so3_exp(dx[_CT]) @ x.clone_R
     if has_speed_scale(n):
-        out[8] = x[8] + dx[-1:]
-    return tuple(out)
+        scale = _scale(x) + dx[-1:]
+    return Nominal(x.p + dx[_P], x.v + dx[_V], so3_exp(dx[_TH]) @ x.R, x.ba + dx[_BA],
+                   x.bg + dx[_BG], x.mount + dx[_MT], clone_p, clone_R, scale)

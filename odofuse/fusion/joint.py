@@ -30,7 +30,17 @@ from odofuse.fusion.cross_covariance import (
     filtered_cross_covariance,
     smoothed_cross_covariance,
 )
-from odofuse.fusion.eskf import ATT, POS, VEL, EskfState, boxminus, boxplus
+from odofuse.fusion.eskf import (
+    ACC_BIAS,
+    ATT,
+    GYRO_BIAS,
+    POS,
+    VEL,
+    EskfParams,
+    EskfState,
+    boxminus,
+    boxplus,
+)
 from odofuse.fusion.inputs import (
     FusionInputs,
     FusionResult,
@@ -45,7 +55,8 @@ from odofuse.fusion.smoother import rts_smoother
 _POS_ATT = np.ix_(*2 * (np.r_[POS.start:POS.stop, ATT.start:ATT.stop],))
 """Index of the (6, 6) ``[position, attitude]`` block of the error covariance."""
 
-__all__ = ["JointParams", "JointFilter", "JointEpoch", "filter_for", "run_joint"]
+__all__ = ["JointParams", "JointFilter", "JointEpoch", "eskf_params", "filter_for",
+           "run_joint"]
 
 
 @dataclass(frozen=True)
@@ -210,6 +221,26 @@ def _with_gyro_priors(params: JointParams) -> JointParams:
                                vo_gyro_bias_sigma_radps=params.init_gyro_bias_sigma_radps)
 
 
+def eskf_params(params: JointParams, use_vo: bool) -> EskfParams:
+    """The state's noise figures and constraint sigmas from ``params``: with VO the gyro's
+    end-sample weight and white noise are ``vo_gyro_end_weight``, ``vo_gyro_noise_radps``
+    (its per-frame error is weighed against VO's rotation)."""
+    return EskfParams(
+        gravity_mps2=params.gravity_mps2, accel_noise_mps2=params.accel_noise_mps2,
+        gyro_noise_radps=params.vo_gyro_noise_radps if use_vo else params.gyro_noise_radps,
+        accel_bias_rw_mps2=params.accel_bias_rw_mps2,
+        gyro_bias_rw_radps=params.gyro_bias_rw_radps, pos_rw_mps=params.pos_rw_mps,
+        mount_rw_rad=params.mount_rw_rad,
+        gyro_end_weight=params.vo_gyro_end_weight if use_vo else params.gyro_end_weight,
+        accel_end_weight=params.accel_end_weight,
+        cv_accel_sigma_mps2=params.cv_accel_sigma_mps2,
+        cv_gyro_sigma_radps=params.cv_gyro_sigma_radps,
+        nhc_lateral_sigma_mps=params.nhc_lateral_sigma_mps,
+        nhc_vertical_sigma_mps=params.nhc_vertical_sigma_mps,
+        zupt_sigma_mps=params.zupt_sigma_mps, speed_scale_sigma=params.speed_scale_sigma,
+        speed_scale_rw_per_sqrt_s=params.speed_scale_rw_per_sqrt_s)
+
+
 def _initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,
                     use_vo: bool) -> np.ndarray:
     """(17,) initial error stds ``[dp, dv, dtheta, dba, dbg, dmount]`` of the filter."""
@@ -341,8 +372,8 @@ class JointFilter:
         self.gps_sig = None if gps_sigma_m is None else gps_sigma_m * np.array(
             [1.0, 1.0, params.gps_vertical_factor])
         self.kf = EskfState(init.p_level_m, init.v_level_mps, init.R_level_imu,
-                            _initial_sigmas(init, params, gps_sigma_m, use_vo), params, use_vo,
-                            use_speed)
+                            _initial_sigmas(init, params, gps_sigma_m, use_vo),
+                            eskf_params(params, use_vo), use_vo, use_speed)
         self.record = record
         self.x_f: list[Any] = []
         self.P_f: list[Any] = []
@@ -516,9 +547,9 @@ class JointFilter:
         prm, kf = self.params, self.kf
         add = np.zeros(kf.n)
         diag = np.diag(kf.P)
-        ba, bg = slice(ATT.stop, ATT.stop + 3), slice(ATT.stop + 3, ATT.stop + 6)
-        add[ba] = np.maximum(prm.recovery_accel_bias_sigma_mps2**2 - diag[ba], 0.0)
-        add[bg] = np.maximum(prm.recovery_gyro_bias_sigma_radps**2 - diag[bg], 0.0)
+        add[ACC_BIAS] = np.maximum(prm.recovery_accel_bias_sigma_mps2**2 - diag[ACC_BIAS], 0.0)
+        add[GYRO_BIAS] = np.maximum(prm.recovery_gyro_bias_sigma_radps**2 - diag[GYRO_BIAS],
+                                    0.0)
         add[ATT] = np.maximum(prm.recovery_attitude_sigma_rad**2 - diag[ATT], 0.0)
         add[VEL] = np.maximum(prm.recovery_velocity_sigma_mps**2 - diag[VEL], 0.0)
         Q = np.diag(add)
@@ -675,10 +706,10 @@ def run_joint(
     if smooth:
         x_s, P_s = filt.smoothed()
         for k, (x, P) in enumerate(zip(x_s, P_s)):
-            T[k] = make_T(x[2], x[0])
-            v_out[k], ba_out[k], bg_out[k], mount_out[k] = x[1], x[3], x[4], x[5]
+            T[k] = make_T(x.R, x.p)
+            v_out[k], ba_out[k], bg_out[k], mount_out[k] = x.v, x.ba, x.bg, x.mount
             if filt.use_speed:
-                scale_out[k] = x[8][0]
+                scale_out[k] = x.speed_scale[0]
             spread[k] = np.sqrt(max(float(np.trace(P[POS, POS])), 0.0))
             cov[k] = P[_POS_ATT]
     cross = {}

@@ -12,6 +12,7 @@ from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion import JointParams, run_fusion, run_joint
 from odofuse.fusion.eskf import N_BASE, N_CLONE, EskfState, boxminus, boxplus
 from odofuse.fusion.inputs import FusionInputs, align_speed
+from odofuse.fusion.joint import eskf_params
 from tests.fusion import synth
 
 
@@ -30,7 +31,8 @@ def _speed(drive: synth.Drive, scale_error: float, noise_mps: float,
 def _state(use_vo: bool) -> EskfState:
     rng = np.random.default_rng(0)
     kf = EskfState(rng.normal(size=3), rng.normal(size=3) * 5, so3_exp(rng.normal(size=3)),
-                   np.full(N_BASE, 0.1), JointParams(), use_vo, use_speed=True)
+                   np.full(N_BASE, 0.1), eskf_params(JointParams(), use_vo), use_vo,
+                   use_speed=True)
     kf.speed_scale = np.array([0.03])
     return kf
 
@@ -48,8 +50,7 @@ def test_speed_jacobian_matches_finite_differences(use_vo: bool) -> None:
         dx[i] = eps
         kf._inject(dx)
         num[i] = (kf.speed_model()[0] - h0) / eps
-        (kf.p, kf.v, kf.R, kf.ba, kf.bg, kf.mount, kf.clone_p, kf.clone_R) = x0[:8]
-        kf.speed_scale = x0[8].copy()
+        kf.set_nominal(x0._replace(speed_scale=x0.speed_scale.copy()))
     np.testing.assert_allclose(H[0], num, atol=1e-5)
 
 
@@ -59,7 +60,7 @@ def test_boxplus_and_boxminus_carry_the_scale(use_vo: bool) -> None:
     x = kf.nominal()
     dx = np.random.default_rng(1).normal(size=kf.n) * 1e-2
     np.testing.assert_allclose(boxminus(boxplus(x, dx), x, kf.n), dx, atol=1e-12)
-    assert boxplus(x, dx)[8][0] == pytest.approx(0.03 + dx[-1])
+    assert boxplus(x, dx).speed_scale[0] == pytest.approx(0.03 + dx[-1])
 
 
 def test_scale_factor_is_estimated_with_gps(drive) -> None:
