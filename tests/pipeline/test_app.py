@@ -91,7 +91,7 @@ def test_run_folder_contract(shared_cache: Path, tmp_path: Path) -> None:
     assert "gps_loglik" not in doc["models"]["vision_imu"]
     assert (doc["models"]["vision_imu_gps.causal"]["ate_rmse_m"]
             != doc["models"]["vision_imu_gps"]["ate_rmse_m"])
-    assert all(k.endswith(("_m", "_pct", "_rad", "_deg", "_px", "_100m", "_scale"))
+    assert all(k.endswith(("_m", "_s", "_pct", "_rad", "_deg", "_px", "_100m", "_scale"))
                or k.startswith(("n_", "vo_", "gps_", "nees_", "pos_3sigma_"))  # no unit: NEES
                for m in doc["models"].values() for k in m)
     gt = read_kitti_poses(tmp_path / "trajectories" / "ground_truth.kitti.txt")
