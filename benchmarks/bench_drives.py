@@ -14,7 +14,7 @@ own position accuracy (m); a large value means the "ground truth" itself is poor
 The last line is the filter's GPS innovation log-likelihood summed over the drives
 (``info["gps_loglik"]`` of ``run_joint``): it uses no ground truth, so comparing it across
 ``--extra`` settings calibrates a noise figure from the sensor data alone (the default
-``fusion.joint.pos_rw_mps`` is its maximum, ``JointParams``).
+``fusion.joint.motion.pos_rw_m_per_sqrt_s`` is its maximum).
 
 ``ideal`` is what no GPS-aided estimator beats on average: one that knows the relative
 motion exactly and estimates only the constant offset, the mean of the same drawn GPS

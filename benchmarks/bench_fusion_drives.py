@@ -19,7 +19,7 @@ ATE, t_err and end heading; ``vision_imu_gps`` no worse than the better of ``imu
     python benchmarks/bench_fusion_drives.py                      # every drive
     python benchmarks/bench_fusion_drives.py --quick              # synthetic_long: 600 frames
     python benchmarks/bench_fusion_drives.py --drives raw0039,raw0001 \\
-        --set fusion.joint.vo_gyro_priors=imu --json out.json
+        --set fusion.joint.vo.gyro_priors=imu --json out.json
 
 ``--set`` overrides are applied to every run. All runs share one cache (``--cache``,
 default ``outputs/cache`` as ``benchmarks/headline.py``), so a rerun reads every step that

@@ -8,7 +8,7 @@ script prints the wall time per frame, the real-time factor (drive seconds / wal
 is faster than real time), and the largest position difference to the batch causal track.
 
     python benchmarks/bench_online.py                     # ../shared/data/kitti/raw, 160 frames
-    python benchmarks/bench_online.py --frames 40 --extra vo=fast
+    python benchmarks/bench_online.py --frames 40 --extra vo=orb
 """
 
 from __future__ import annotations
@@ -39,9 +39,10 @@ def main(argv: list[str] | None = None) -> int:
     from benchmarks.bench_drives import compose
     from odofuse.fusion import align_gps
     from odofuse.online import OnlineFusion
-    from odofuse.pipeline import steps
     from odofuse.pipeline.app import execute
     from odofuse.pipeline.fusion_params import fusion_params
+    from odofuse.pipeline.steps.fusion import fusion_inputs
+    from odofuse.pipeline.steps.sources import vision_settings
 
     extra = ["sensors=vision_imu_gps", *args.extra]
     if args.frames:
@@ -50,10 +51,10 @@ def main(argv: list[str] | None = None) -> int:
         plain = compose(args.root, args.date, args.drive, Path(tmp) / "cache", Path(tmp), extra)
         arts, _ = execute(plain, ("fusion",))
     ds = arts["dataset"]
-    inputs = steps._fusion_inputs(ds, arts["vo"], arts["imu"], arts["gps"], arts["calibration"])
+    inputs = fusion_inputs(ds, arts["vo"], arts["imu"], arts["gps"], arts["calibration"])
     batch = arts["fusion"]["vision_imu_gps"]
     prm = fusion_params(plain["fusion"])
-    vo_p, depth_p = steps._vision_params(plain)
+    vo_p, depth_p = vision_settings(plain)
     online = OnlineFusion(inputs.init, inputs.sigmas, prm.settings,
                           {"vision", "imu", "gps"}, calib=ds.require_calib(), vo=vo_p,
                           depth=depth_p)

@@ -28,10 +28,10 @@ import time
 from pathlib import Path
 
 QUICK = [
-    "dataset.synthetic.n_frames=60", "dataset.synthetic.image_width_px=620",
-    "dataset.synthetic.image_height_px=188", "dataset.synthetic.fx_px=359.4",
-    "dataset.synthetic.fy_px=359.4", "dataset.synthetic.cx_px=309.5",
-    "dataset.synthetic.cy_px=93.5", "dataset.synthetic.rest_start_s=1.0",
+    "dataset.synthetic.route.n_frames=60", "dataset.synthetic.camera.image_width_px=620",
+    "dataset.synthetic.camera.image_height_px=188", "dataset.synthetic.camera.fx_px=359.4",
+    "dataset.synthetic.camera.fy_px=359.4", "dataset.synthetic.camera.cx_px=309.5",
+    "dataset.synthetic.camera.cy_px=93.5", "dataset.synthetic.route.rest_start_s=1.0",
 ]
 
 

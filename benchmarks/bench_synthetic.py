@@ -12,7 +12,6 @@ the cost of the terrain ray casting as a ratio.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import tempfile
 import time
@@ -22,7 +21,8 @@ import cv2
 import numpy as np
 
 from odofuse._malloc import DEFAULT_TOP_PAD_MIB, HEAP_PAD_MIB, keep_heap_pad
-from odofuse.data.synthetic import SyntheticParams, generate_drive, render_stereo, synthetic_scene
+from odofuse.sim.drive import _to_u8, generate_drive, render_stereo, synthetic_scene
+from odofuse.sim.params import SyntheticParams
 
 
 def main() -> None:
@@ -36,15 +36,15 @@ def main() -> None:
     if args.long:
         _long(args.frames, args.seed)
         return
-    params = dataclasses.replace(SyntheticParams(), n_frames=args.frames)
+    params = SyntheticParams().with_parts(route={"n_frames": args.frames})
     padded = keep_heap_pad()  # as the CLI does for its processes (odofuse._malloc)
     with tempfile.TemporaryDirectory() as tmp:
         w0, c0 = time.perf_counter(), time.process_time()
         generate_drive(Path(tmp), params, np.random.default_rng(args.seed))
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     scene = synthetic_scene(params, np.random.default_rng(args.seed))
-    n = params.n_frames
-    print(f"frames={n} image={params.image_width_px}x{params.image_height_px} "
+    n = params.route.n_frames
+    print(f"frames={n} image={params.camera.image_width_px}x{params.camera.image_height_px} "
           f"boxes={len(scene.world.yaw_rad)}")
     print(f"generate_drive: {wall / n:.3f} s/frame wall, {cpu / n:.3f} s/frame cpu "
           f"(heap pad {'on' if padded else 'off'})")
@@ -65,11 +65,10 @@ def main() -> None:
 def _png(scene, params: SyntheticParams) -> None:  # noqa: ANN001 - SyntheticScene
     """PNG encoding of noisy frames: zlib level 3 with the default strategy (before) vs
     with run-length matching (``write_gray_png``), same images, same process."""
-    from odofuse.data.synthetic import _to_u8
-
     rng = np.random.default_rng(1)
-    imgs = [_to_u8(render_stereo(scene, k)[0], params.image_noise_std, rng)
-            for k in range(0, params.n_frames, max(params.n_frames // 5, 1))]
+    n = params.route.n_frames
+    imgs = [_to_u8(render_stereo(scene, k)[0], params.camera.noise_std_dn, rng)
+            for k in range(0, n, max(n // 5, 1))]
     rows = []
     rle = [cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
     for name, extra in (("level 3", []), ("level 3 + RLE", rle)):
@@ -92,18 +91,19 @@ def _long(frames: int, seed: int) -> None:
     cfg = OmegaConf.to_container(OmegaConf.load(conf_dir() / "dataset" / "synthetic_long.yaml"))
     base = to_params(SyntheticParams, cfg["synthetic"])
     rates = {}
-    for label, grade in (("terrain", base.max_grade_pct), ("flat", 0.0)):
-        scene = synthetic_scene(dataclasses.replace(base, max_grade_pct=grade),
+    n, cam = base.route.n_frames, base.camera
+    for label, grade in (("terrain", base.route.max_grade_pct), ("flat", 0.0)):
+        scene = synthetic_scene(base.with_parts(route={"max_grade_pct": grade}),
                                 np.random.default_rng(seed))
-        ks = np.linspace(200, base.n_frames - 200, frames).astype(int)
+        ks = np.linspace(200, n - 200, frames).astype(int)
         w0, c0 = time.perf_counter(), time.process_time()
         for k in ks:
             render_stereo(scene, int(k))
         rates[label] = ((time.perf_counter() - w0) / frames, (time.process_time() - c0) / frames)
-        print(f"synthetic_long {label:7s} image={base.image_width_px}x{base.image_height_px}: "
+        print(f"synthetic_long {label:7s} image={cam.image_width_px}x{cam.image_height_px}: "
               f"{rates[label][0]:.3f} s/pair wall, {rates[label][1]:.3f} s/pair cpu")
     print(f"terrain / flat cpu: {rates['terrain'][1] / rates['flat'][1]:.2f}x; the preset's "
-          f"{base.n_frames} pairs: {base.n_frames * rates['terrain'][1]:.0f} s cpu")
+          f"{n} pairs: {n * rates['terrain'][1]:.0f} s cpu")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 
 Usage: ``taskset -c 1 python benchmarks/bench_vo.py [--data ../shared/data/kitti]
 [--drives synthetic 06 0039] [--presets ...] [--repeat 1] [--no-stages]
-[--synthetic-cache DIR] [--klt-variant vo.KEY=VALUE,...] [--hat]``.
+[--synthetic-cache DIR] [--klt-variant vo.PART.KEY=VALUE,...] [--hat]``.
 
 Drives: the synthetic default drive (300 frames, generated once into ``--synthetic-cache``),
 KITTI odometry 06 frames 0-50 and KITTI raw ``2011_09_26_drive_0039_sync`` (160 frames);
@@ -32,6 +32,7 @@ against ground truth is dominated by the reference's own noise; this is not.
 from __future__ import annotations
 
 import argparse
+import functools
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -39,35 +40,37 @@ from typing import Any
 
 import cv2
 import numpy as np
-import yaml
 
 from odofuse._malloc import keep_heap_pad
-from odofuse.core.metrics import (
-    anchor_at_first,
-    ate,
-    drift_pct,
-    kitti_segment_errors,
-    position_error_m,
-    rpe,
-    three_cornered_hat,
-)
+from odofuse.core.kitti_devkit import kitti_segment_errors
+from odofuse.core.metrics import anchor_at_first, ate, drift_pct, position_error_m, rpe
+from odofuse.core.three_cornered_hat import three_cornered_hat
 from odofuse.core.types import StereoCalib, Trajectory
 from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
 from odofuse.data.sequence import Sequence, StereoFrames
-from odofuse.data.synthetic import SyntheticParams
-from odofuse.vision import vo as vo_mod
+from odofuse.pipeline.presets import vision_preset
+from odofuse.sim.params import SyntheticParams
 from odofuse.vision.depth import DepthParams
 from odofuse.vision.vo import VoParams, run_vo
+from odofuse.vision.vo import frame as vo_frame
+from odofuse.vision.vo import pose as vo_pose
 
-PRESETS: dict[str, tuple[VoParams, DepthParams]] = {
-    "klt (KLT+NCC)": (VoParams.klt(), DepthParams.ncc()),
-    "klt+lk (KLT+LK)": (VoParams.klt(), DepthParams.lk()),
-    "klt_f2f (frame-to-frame KLT)": (VoParams.klt_f2f(), DepthParams.ncc_sub()),
-    "klt_dense (KLT 2000 + sub-pixel NCC)": (VoParams.klt_dense(), DepthParams.ncc_sub()),
-    "sift (SIFT+SGBM)": (VoParams(), DepthParams()),
-    "fast (ORB+sparse)": (VoParams.fast(), DepthParams.fast()),
-    "thesis recipe": (VoParams.thesis(), DepthParams()),
+PRESETS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
+    # conf/vo option, conf/depth option (None: the one the VO option brings), overrides
+    "klt (KLT+NCC)": ("klt", None, ()),
+    "klt+lk (KLT+LK)": ("klt", "lk", ()),
+    "klt_f2f (frame-to-frame KLT)": ("klt_f2f", None, ()),
+    "klt_dense (KLT 2000 + sub-pixel NCC)": ("klt_dense", None, ()),
+    "sift (SIFT+SGBM)": ("sift", None, ()),
+    "fast (ORB+sparse)": ("orb", None, ()),
+    "thesis recipe": ("thesis", None, ()),
 }
+
+
+@functools.cache
+def preset(name: str) -> tuple[VoParams, DepthParams]:
+    """The settings of preset ``name`` as the config composes them."""
+    return vision_preset(*PRESETS[name])
 YARDSTICK = "thesis recipe"
 DEFAULT = "klt_f2f (frame-to-frame KLT)"
 """The pipeline's default (``vo=klt_f2f depth=ncc_sub`` in ``conf/config.yaml``)."""
@@ -185,19 +188,11 @@ def real_truth(est: Trajectory, seq: Sequence) -> dict[str, float]:
             "first_real": int(np.argmin(filled))}
 
 
-def klt_variant(spec: str) -> tuple[str, tuple[VoParams, DepthParams]]:
-    """A preset from the KLT one with ``vo.KEY=VALUE`` / ``depth.KEY=VALUE`` changes
-    (comma-separated), e.g. ``vo.klt_err_ratio=3,vo.lm_inlier_ratio=2``."""
-    changes: dict[str, dict[str, object]] = {"vo": {}, "depth": {}}
-    base = {"vo": VoParams.klt(), "depth": DepthParams.ncc()}
-    for item in spec.split(","):
-        key, _, raw = item.partition("=")
-        group, _, field = key.partition(".")
-        if group not in base or not hasattr(base[group], field):
-            raise SystemExit(f"--klt-variant: unknown key {key!r} (vo.FIELD or depth.FIELD)")
-        changes[group][field] = yaml.safe_load(raw)  # the value as a YAML override reads
-    return f"klt {spec}", (base["vo"].with_(**changes["vo"]),
-                           base["depth"].with_(**changes["depth"]))
+def klt_variant(spec: str) -> tuple[str, tuple[str, str | None, tuple[str, ...]]]:
+    """A preset from ``vo=klt`` with Hydra overrides (comma-separated), e.g.
+    ``vo.features.err_ratio=3,vo.refine.inlier_ratio=2``; a key the KLT preset does not
+    read fails as on the command line."""
+    return f"klt {spec}", ("klt", None, tuple(spec.split(",")))
 
 
 def stage_times_s(frames: StereoFrames, calib: StereoCalib, vo: VoParams,
@@ -222,11 +217,11 @@ def stage_times_s(frames: StereoFrames, calib: StereoCalib, vo: VoParams,
 
     targets = [
         (frames, "pair", "image read"),
-        (vo_mod, "detect", "detect / track"),
-        (vo_mod, "keypoint_disparity_px", "stereo matching"),
-        (vo_mod, "_match_pair", "temporal matching"),
-        (vo_mod, "estimate_pose_pnp", "PnP RANSAC"),
-        (vo_mod, "refine_stereo_ba", "stereo BA"),
+        (vo_frame, "detect", "detect / track"),
+        (vo_frame, "keypoint_disparity_px", "stereo matching"),
+        (vo_pose, "_match_pair", "temporal matching"),
+        (vo_pose, "estimate_pose_pnp", "PnP RANSAC"),
+        (vo_pose, "refine_stereo_ba", "stereo BA"),
     ]
     saved = [(obj, attr, getattr(obj, attr)) for obj, attr, _ in targets]
     try:
@@ -252,8 +247,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--presets", nargs="*", default=list(PRESETS))
     ap.add_argument("--klt-variant", action="append", default=[],
-                    help="add a preset: the KLT one with comma-separated vo./depth. changes "
-                         "(repeatable), e.g. vo.klt_err_ratio=3,vo.lm_inlier_ratio=2")
+                    help="add a preset: vo=klt with comma-separated overrides (repeatable), "
+                         "e.g. vo.features.err_ratio=3,vo.refine.inlier_ratio=2")
     ap.add_argument("--no-stages", action="store_true")
     ap.add_argument("--no-heap-pad", action="store_true",
                     help="leave glibc's heap trimming as it is (the CLI keeps a pad: "
@@ -267,8 +262,8 @@ def main() -> None:
                          "and SIFT+SGBM)")
     args = ap.parse_args()
     for spec in args.klt_variant:
-        name, preset = klt_variant(spec)
-        PRESETS[name] = preset
+        name, options = klt_variant(spec)
+        PRESETS[name] = options
         args.presets.append(name)
     hat_refs = (SIFT, "fast (ORB+sparse)")
     if args.hat:
@@ -294,7 +289,7 @@ def main() -> None:
         traj: dict[str, Trajectory] = {}
         rows[drive] = {}
         for name in args.presets:
-            vo, depth = PRESETS[name]
+            vo, depth = preset(name)
             walls, cpus = [], []
             for _ in range(args.repeat):
                 t0, c0 = time.perf_counter(), time.process_time()
@@ -326,7 +321,7 @@ def main() -> None:
     if not args.no_stages:
         seq = load_drive("06", args.data, args.synthetic_cache)
         for name in args.stages_preset:
-            vo, depth = PRESETS[name]
+            vo, depth = preset(name)
             print(f"\n{name} on KITTI 06, CPU ms per frame by stage:")
             for stage, s in stage_times_s(seq.require_frames(), seq.require_calib(), vo,
                                           depth).items():

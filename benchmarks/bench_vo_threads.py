@@ -29,10 +29,10 @@ import cv2
 import numpy as np
 from bench_vo import load_drive
 
-from odofuse.vision.depth import DepthParams
-from odofuse.vision.vo import VoParams, run_vo
+from odofuse.pipeline.presets import vision_preset
+from odofuse.vision.vo import run_vo
 
-PRESETS = {"sift": (VoParams(), DepthParams()), "thesis": (VoParams.thesis(), DepthParams())}
+PRESETS = ("sift", "thesis")  # conf/vo options, each with the stereo it brings (sgbm)
 MODES = (("1 core", 1, 1), ("OpenCV 2", 2, 1), ("frames 2", 1, 2))
 
 
@@ -41,7 +41,7 @@ def main() -> None:
     repo = Path(__file__).resolve().parents[1]
     ap.add_argument("--data", type=Path, default=repo.parent / "shared" / "data" / "kitti")
     ap.add_argument("--drives", nargs="*", default=["synthetic", "06", "0039"])
-    ap.add_argument("--presets", nargs="*", default=["sift"], choices=list(PRESETS))
+    ap.add_argument("--presets", nargs="*", default=["sift"], choices=PRESETS)
     ap.add_argument("--synthetic-cache", type=Path, default=repo / "outputs" / "cache")
     args = ap.parse_args()
     print("| drive | preset | frames | 1 core s/frame | OpenCV 2 s/frame | frames 2 s/frame "
@@ -51,7 +51,7 @@ def main() -> None:
         seq = load_drive(drive, args.data, args.synthetic_cache)
         frames, calib = seq.require_frames(), seq.require_calib()
         for preset in args.presets:
-            vo, depth = PRESETS[preset]
+            vo, depth = vision_preset(preset)
             sec, poses = {}, {}
             for name, cv_threads, n_threads in MODES:
                 cv2.setNumThreads(cv_threads)

@@ -24,7 +24,7 @@ import numpy as np
 
 from odofuse.core.geometry import inv_T, transform_points
 from odofuse.data.loaders import load_synthetic
-from odofuse.data.synthetic import SyntheticParams, render_stereo, synthetic_scene
+from odofuse.sim import SyntheticParams, render_stereo, synthetic_scene
 from odofuse.vision._features import match
 
 

@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--drive", default="0020")
     args = ap.parse_args(argv)
     x = load(args.root, args.date, args.drive)
-    g = JointParams().gravity_mps2
+    g = JointParams().imu.gravity_mps2
     t = x["t_s"] - x["t_s"][0]
     first_real = int(np.argmax(x["real"]))
     print(f"drive {args.date}_{args.drive}: dead reckoning from the true state at each window's "

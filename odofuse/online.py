@@ -51,8 +51,8 @@ from odofuse.core.sample_checks import sample_fault
 from odofuse.core.types import StereoCalib
 from odofuse.errors import FusionError
 from odofuse.fusion.eskf import POS
-from odofuse.fusion.inputs import vo_in_imu
 from odofuse.fusion.joint import JointEpoch, JointFilter, JointParams, make_filter
+from odofuse.fusion.vo_frames import vo_in_imu
 
 __all__ = ["OnlineFusion", "OnlinePose", "BAD_SAMPLE_POLICIES", "MAX_IMU_GAP_S"]
 
@@ -104,8 +104,9 @@ class OnlineFusion:
     sensors : subset of {"imu", "vision", "gps"} (default: imu and gps).
     calib : rectified stereo calibration with ``T_cam0_imu``, needed with vision.
     vo, depth : ``odofuse.vision.vo.VoParams`` / ``odofuse.vision.depth.DepthParams`` of
-        :meth:`add_stereo` (None: the pipeline's default, ``VoParams.klt_f2f()`` with
-        ``DepthParams.ncc_sub()``).
+        :meth:`add_stereo` (None: the pipeline's default, ``vo=klt_f2f`` with the stereo it
+        brings, ``depth=ncc_sub``, composed from the config by
+        ``odofuse.pipeline.vision_params.vision_preset``).
     tol_s : largest time difference (s) between an epoch and the IMU sample / GPS fix it
         takes.
     on_bad_sample : ``"error"`` (raise on a bad sample) or ``"skip"`` (drop it and count
@@ -228,16 +229,19 @@ class OnlineFusion:
         """A rectified stereo pair (uint8 images): VO against the previous pair, then the
         epoch. Returns the causal pose (None when the frame is skipped as bad: its pair is
         then not used, and the next one is matched against the last pair kept)."""
-        from odofuse.vision.depth import DepthParams
-        from odofuse.vision.vo import VoParams, estimate_pair, frame_features
+        from odofuse.vision.vo import estimate_pair, frame_features
 
         if not self.use_vo:
             raise FusionError("OnlineFusion.add_stereo: vision is not among the sensors")
         if not self._frame_ok(t_s, "add_stereo"):
             return None
         vo, depth = self._vo_cfg
-        vo = vo or VoParams.klt_f2f()
-        depth = depth or DepthParams.ncc_sub()
+        if vo is None or depth is None:
+            from odofuse.pipeline.presets import vision_preset
+
+            default_vo, default_depth = vision_preset("klt_f2f")
+            vo, depth = vo or default_vo, depth or default_depth
+            self._vo_cfg = (vo, depth)
         if self._vo_state is None:
             self._vo_state = (vo.make_detector(), None, None)
         det, prev, guess = self._vo_state
@@ -276,10 +280,10 @@ class OnlineFusion:
             too_long = dt > self.max_imu_gap_s
             if too_long or f is None or not self._imu_at_last:
                 gap_s = dt
-        skip_fix = bool(filled and self.params.skip_gapfilled_gps)
+        skip_fix = bool(filled and self.params.gps.skip_gapfilled)
         z = None if gps is None else gps[1]
         vo_T = vo_T if self.filter.n_frames > 0 else None
-        step = (t_s, f, w, filled and self.params.skip_gapfilled_imu)
+        step = (t_s, f, w, filled and self.params.imu.skip_gapfilled)
         ep = self._try_step(*step, vo_T, z, skip_fix, too_long)
         if ep is None:
             self._bad(who, "epoch", NONFINITE_STATE,

@@ -20,40 +20,41 @@
 #             fingerprinted instead; depth: a source evaluated inside vo); they still get keys
 steps:
   dataset:
-    fn: odofuse.pipeline.steps:load_dataset
+    fn: odofuse.pipeline.steps.sources:load_dataset
     inputs: []
     config: [dataset, paths.cache_dir, runtime.threads]
     params:
-      dataset.synthetic: odofuse.data.synthetic:SyntheticParams
-    key: odofuse.pipeline.steps:dataset_key_config  # the cache folder is no content
+      dataset.synthetic: odofuse.sim.params:SyntheticParams
+    key: odofuse.pipeline.steps.sources:dataset_key_config  # the cache folder is no content
     cache: false
   depth:
-    fn: odofuse.pipeline.steps:depth_step
+    fn: odofuse.pipeline.steps.sources:depth_step
     inputs: [dataset]
     config: [depth, faults.vision]
     params:
-      depth: odofuse.vision.depth:DepthParams
+      depth: odofuse.pipeline.vision_params:depth_params  # the chosen method's settings
       faults.vision: odofuse.core.faults:VisionFaults
     requires: [vision]
     cache: false  # a lazy source: the dense maps are computed inside vo on a vo cache miss
   vo:
-    fn: odofuse.pipeline.steps:vo_step
+    fn: odofuse.pipeline.steps.sources:vo_step
     inputs: [dataset, depth]
-    config: [vo, depth, faults.vision, runtime.threads]
+    config: [vo, depth, faults.vision, runtime.threads]  # depth, vo.features, vo.refine:
+    # one schema per option, so the key holds only the chosen options' settings
     params:
-      vo: odofuse.vision.vo:VoParams
+      vo: odofuse.pipeline.vision_params:vo_params  # the chosen parts' settings
     requires: [vision]
   gps:
-    fn: odofuse.pipeline.steps:gps_step
+    fn: odofuse.pipeline.steps.gps:gps_step
     inputs: [dataset]
     config: [gps, faults.gps, seed]
     params:
       gps: odofuse.core.gnss:GpsParams
       faults.gps: odofuse.core.faults:GpsFaults
-    key: odofuse.pipeline.steps:gps_key_config  # and the NMEA log's content (gps.nmea_path)
+    key: odofuse.pipeline.steps.gps:gps_key_config  # and the NMEA log's content (gps.nmea_path)
     requires: [gps, imu]  # the IMU's initial position and heading come from the fixes
   imu:
-    fn: odofuse.pipeline.steps:imu_step
+    fn: odofuse.pipeline.steps.imu:imu_step
     inputs: [dataset, gps]
     config: [imu, faults.imu, seed]
     params:
@@ -61,7 +62,7 @@ steps:
       faults.imu: odofuse.core.faults:ImuFaults
     requires: [imu]
   calibration:
-    fn: odofuse.pipeline.steps:calibration_step
+    fn: odofuse.pipeline.steps.calibration:calibration_step
     inputs: [dataset, vo, imu, gps]
     optional: [vo, imu, gps]
     config: [sigma, calibration, sensors]
@@ -71,7 +72,7 @@ steps:
         steps: [dataset, vo, imu, gps]
         config: odofuse.pipeline.variants:variant_config
   fusion:
-    fn: odofuse.pipeline.steps:fusion_step
+    fn: odofuse.pipeline.steps.fusion:fusion_step
     inputs: [dataset, vo, imu, gps, calibration]
     optional: [vo, imu, gps]
     config: [fusion, sensors, seed]
@@ -79,14 +80,14 @@ steps:
       fusion: odofuse.pipeline.fusion_params:fusion_params
     key: odofuse.pipeline.fusion_params:fusion_key_config  # the chosen estimator's settings
   metrics:
-    fn: odofuse.pipeline.steps:metrics_step
+    fn: odofuse.pipeline.steps.metrics:metrics_step
     inputs: [dataset, vo, imu, gps, fusion, calibration]
     optional: [vo, imu, gps]
     config: [sensors, metrics, faults, gps.outages_s]
     params:
       faults: odofuse.core.faults:FaultParams
-      metrics: odofuse.core.metrics:MetricsParams
+      metrics: odofuse.core.standard_metrics:MetricsParams
   report:
-    fn: odofuse.pipeline.steps:report_step
+    fn: odofuse.pipeline.steps.report:report_step
     inputs: [dataset, metrics, calibration]
     config: [report, sensors, experiment, fusion.estimator]

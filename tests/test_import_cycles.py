@@ -1,9 +1,6 @@
 """No import cycle among odofuse's modules: module-level imports and those under ``if
-TYPE_CHECKING:`` (a cycle there is one for the type checker and for any reader).
-
-Imports inside function bodies are left out of the first test: ``odofuse.core.mounting``
-imports ``odofuse.core.imu`` inside a function while ``imu`` imports ``mounting`` at module
-level; the second test checks that this is the only cycle they add.
+TYPE_CHECKING:`` (a cycle there is one for the type checker and for any reader), and none
+that an import inside a function body closes.
 """
 
 from __future__ import annotations
@@ -14,10 +11,6 @@ from pathlib import Path
 from odofuse.pipeline.codehash import _imports_of, _load
 
 PKG = Path(__file__).resolve().parents[1] / "odofuse"
-
-KNOWN_LOCAL_CYCLES = {("odofuse.core.imu", "odofuse.core.mounting")}
-"""Cycles (their modules, sorted) that imports inside functions close."""
-
 
 def _modules() -> list[str]:
     """Every module of the package (a package by its ``__init__``'s name)."""
@@ -86,6 +79,7 @@ def test_no_import_cycle() -> None:
     assert [" -> ".join(c) for c in _cycles(graph)] == []
 
 
-def test_local_imports_close_only_the_known_cycles() -> None:
-    cycles = {tuple(sorted(set(c))) for c in _cycles(_graph(local=True))}
-    assert cycles == KNOWN_LOCAL_CYCLES
+def test_no_import_cycle_through_imports_inside_functions() -> None:
+    graph = _graph(local=True)
+    assert "odofuse.core.strapdown" in graph["odofuse.core.mounting"]
+    assert [" -> ".join(c) for c in _cycles(graph)] == []

@@ -103,8 +103,8 @@ def test_a_pad_the_user_set_is_kept(monkeypatch: pytest.MonkeyPatch) -> None:
 def test_importing_the_library_leaves_the_allocator_alone() -> None:
     res = _child("""
         import json, os, sys
-        import odofuse.data.synthetic, odofuse.data.loaders, odofuse.pipeline.app
-        import odofuse.pipeline.steps, odofuse.vision.render
+        import odofuse.sim, odofuse.data.loaders, odofuse.pipeline.app
+        import odofuse.pipeline.steps, odofuse.sim.render
         print(json.dumps({"loaded": "odofuse._malloc" in sys.modules,
                           "env": "MALLOC_TOP_PAD_" in os.environ, "kept_mib": kept_mib()}))
     """)

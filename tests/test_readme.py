@@ -27,10 +27,10 @@ README = REPO / "README.md"
 BIN = Path(sys.executable).parent
 
 TINY_SYNTHETIC = [
-    "dataset.synthetic.n_frames=40", "dataset.synthetic.image_width_px=320",
-    "dataset.synthetic.image_height_px=120", "dataset.synthetic.fx_px=250",
-    "dataset.synthetic.fy_px=250", "dataset.synthetic.cx_px=159.5",
-    "dataset.synthetic.cy_px=59.5", "dataset.synthetic.texture_size_px=512",
+    "dataset.synthetic.route.n_frames=40", "dataset.synthetic.camera.image_width_px=320",
+    "dataset.synthetic.camera.image_height_px=120", "dataset.synthetic.camera.fx_px=250",
+    "dataset.synthetic.camera.fy_px=250", "dataset.synthetic.camera.cx_px=159.5",
+    "dataset.synthetic.camera.cy_px=59.5", "dataset.synthetic.camera.texture_size_px=512",
 ]
 # first command of a block -> why the test does not run it
 NOT_RUN = {

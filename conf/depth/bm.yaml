@@ -1,2 +1,4 @@
-# Dense OpenCV StereoBM disparity (faster, more holes).
-method: bm
+# Dense OpenCV StereoBM disparity (faster, more holes). Settings: odofuse/vision/depth/bm.py.
+defaults:
+  - schema_bm
+  - _self_

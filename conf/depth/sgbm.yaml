@@ -1,2 +1,5 @@
 # Dense OpenCV StereoSGBM disparity (the thesis's choice); depth = fx * baseline / disparity.
-method: sgbm
+# Settings: odofuse/vision/depth/sgbm.py (SgbmParams).
+defaults:
+  - schema_sgbm
+  - _self_

@@ -1,2 +1,5 @@
 # Sparse stereo: only the VO keypoints are matched along their rectified row (much faster).
-method: sparse
+# Settings: odofuse/vision/depth/sparse.py (SparseParams).
+defaults:
+  - schema_sparse
+  - _self_

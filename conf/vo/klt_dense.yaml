@@ -5,13 +5,17 @@
 # one-frame error of vo=sift on seven synthetic worlds, better on KITTI 06 and 0039, but a
 # pitch drift on dataset=synthetic_long (docs/decisions/0001-default-vo-klt-f2f.md), so not the default.
 defaults:
+  - features: klt
+  - refine: lm
   - override /depth@_global_.depth: ncc_sub
+  - _self_
 
-detector: klt
-n_features: 2000
-klt_min_distance_px: 10.0
-klt_win_px: 9
-klt_err_ratio: 3.0
-reprojection_error_px: 2.0
-lm_inlier_ratio: 2.0
-refine: lm
+features:
+  n_features: 2000
+  min_distance_px: 10.0
+  win_px: 9
+  err_ratio: 3.0
+pnp:
+  reprojection_error_px: 2.0
+refine:
+  inlier_ratio: 2.0

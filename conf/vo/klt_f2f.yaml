@@ -9,5 +9,6 @@ defaults:
   - klt_dense
   - _self_
 
-klt_win_px: 7
-klt_max_age: 1
+features:
+  win_px: 7
+  max_age: 1

@@ -2,11 +2,15 @@
 # t -> t+1 matching guided by the constant-velocity projection (20 px window; falls back to
 # matching against all keypoints on the first pair, after a failure, or below 30 inliers).
 defaults:
+  - features: orb
+  - refine: lm
   - override /depth@_global_.depth: sparse
+  - _self_
 
-detector: orb
-n_features: 3000
-ratio: 0.8
-mutual: false
-max_depth_baselines: 60.0
-guided_radius_px: 20.0
+features:
+  n_features: 3000
+  ratio: 0.8
+  mutual: false
+  guided_radius_px: 20.0
+points:
+  max_depth_baselines: 60.0

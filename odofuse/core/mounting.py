@@ -50,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from odofuse.core.geometry import rot_from_rpy, rpy_from_rot, so3_exp
+from odofuse.core.strapdown import integrate_imu
 from odofuse.core.types import GpsFixes, ImuSamples
 from odofuse.errors import ConfigError, MissingDataError
 
@@ -159,8 +160,6 @@ def fit_imu_attitude(
     ------
     MissingDataError : fewer than 8 fixes in the window.
     """
-    from odofuse.core.imu import integrate_imu
-
     g = float(gravity_mps2)
     t0 = float(imu.t_s[0])
     t_end = min(t0 + window_s, float(imu.t_s[-1]))

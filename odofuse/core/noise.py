@@ -159,7 +159,7 @@ class ImuGrade:
         return milli_g_to_mps2(self.accel_turn_on_bias_mg)
 
 
-#: IMU classes of the synthetic drive (``dataset.synthetic.imu``).
+#: IMU classes of the synthetic drive (``dataset.synthetic.imu.grade``).
 #:
 #: * ``oxts_rt3003``: navigation grade, KITTI's unit. OXTS RT3000-series datasheet
 #:   (RT3000 v3): gyro bias stability 2 deg/h, angle random walk 0.2 deg/sqrt(h);
@@ -186,7 +186,7 @@ IMU_GRADES: Mapping[str, ImuGrade] = MappingProxyType({g.name: g for g in (
 )})
 
 
-def imu_grade(name: str, key: str = "dataset.synthetic.imu") -> ImuGrade:
+def imu_grade(name: str, key: str = "dataset.synthetic.imu.grade") -> ImuGrade:
     """The :class:`ImuGrade` called ``name``; ConfigError naming ``key`` and the choices."""
     if name not in IMU_GRADES:
         raise ConfigError(f"{key}: unknown IMU grade {name!r}; allowed: custom, "

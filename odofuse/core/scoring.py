@@ -2,20 +2,20 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 
 from odofuse.core.consistency import PositionCovariance, consistency_figures
 from odofuse.core.faults import FaultParams, window_errors
-from odofuse.core.metrics import (
-    KITTI_SEGMENT_LENGTHS_M,
-    POSITION_KEYS,
-    associate_by_time,
-    common_frame_rms,
-    standard_metrics,
-)
+from odofuse.core.kitti_devkit import KITTI_SEGMENT_LENGTHS_M
+from odofuse.core.metrics import associate_by_time
+from odofuse.core.model_name import ModelName
+from odofuse.core.standard_metrics import POSITION_KEYS, standard_metrics
+from odofuse.core.thesis_metrics import common_frame_rms
 from odofuse.core.types import Trajectory
 
-__all__ = ["ASSOCIATION_MAX_DIFF_S", "EVO_REFERENCE", "evo_commands", "score_models"]
+__all__ = ["ASSOCIATION_MAX_DIFF_S", "EVO_REFERENCE", "ModelScores", "evo_commands",
+           "fusion_figures", "init_gps_figures", "merge_records", "score_models"]
 
 ASSOCIATION_MAX_DIFF_S = 0.02
 """Largest time difference (s) at which a model's pose is paired with a truth pose."""
@@ -23,17 +23,45 @@ EVO_REFERENCE = "trajectories/ground_truth.tum.txt"
 """The ground truth as written in a run folder: the truth the figures are scored against."""
 
 
-def score_models(tracks: Mapping[str, Trajectory], gt: Trajectory | None,
+@dataclass(frozen=True)
+class ModelScores:
+    """Every model's figures (units in the keys), in the order the models were scored.
+
+    Attributes
+    ----------
+    figures : model -> figure key -> value.
+    """
+
+    figures: Mapping[ModelName, Mapping[str, float]]
+
+    def __getitem__(self, name: ModelName) -> Mapping[str, float]:
+        return self.figures[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.figures
+
+    def names(self) -> list[ModelName]:
+        """The scored models, in order."""
+        return list(self.figures)
+
+    def as_dict(self) -> dict[str, dict[str, float]]:
+        """``{model text: {figure: value}}`` (``metrics.json`` ``models``)."""
+        return {str(name): dict(f) for name, f in self.figures.items()}
+
+
+def score_models(tracks: Mapping[ModelName, Trajectory], gt: Trajectory | None,
                  windows: FaultParams, t0_s: float,
                  extra: Mapping[str, float] | None = None,
                  rpe_delta_frames: int = 1,
                  kitti_lengths_m: tuple[float, ...] = KITTI_SEGMENT_LENGTHS_M,
-                 covariances: Mapping[str, PositionCovariance] | None = None,
+                 covariances: Mapping[ModelName, PositionCovariance] | None = None,
                  truth_orientation: bool = True,
-                 ) -> dict[str, dict[str, float]]:
+                 records: Mapping[ModelName, Mapping[str, float]] | None = None,
+                 ) -> ModelScores:
     """Every model's figures: ``extra``, and against ``gt`` (when there is one) the standard
     metrics, the fault-window errors (windows in seconds from ``t0_s``) and the RMS over the
-    frames every model has a pose for (``position_rms_common_m``, ``n_common_frames``).
+    frames every model has a pose for (``position_rms_common_m``, ``n_common_frames``), then
+    the model's ``records``.
 
     Parameters
     ----------
@@ -46,8 +74,11 @@ def score_models(tracks: Mapping[str, Trajectory], gt: Trajectory | None,
         (:func:`~odofuse.core.consistency.consistency_figures`).
     truth_orientation : False where ``gt`` holds positions only: no figure that needs its
         orientation is computed (``standard_metrics(orientation=False)``).
+    records : model -> figures that need no truth (what its estimator recorded:
+        :func:`init_gps_figures`, :func:`fusion_figures`, the VO's statistics); a record
+        of a model that is not in ``tracks`` is left out.
     """
-    models: dict[str, dict[str, float]] = {}
+    models: dict[ModelName, dict[str, float]] = {}
     pairs = {}
     for model, traj in tracks.items():
         figures: dict[str, float] = dict(extra or {})
@@ -66,7 +97,44 @@ def score_models(tracks: Mapping[str, Trajectory], gt: Trajectory | None,
     for model, rms in common.items():
         models[model]["position_rms_common_m"] = rms
         models[model]["n_common_frames"] = float(n_common)
-    return models
+    for model, record in (records or {}).items():
+        if model in models:
+            models[model].update(record)
+    return ModelScores(models)
+
+
+def init_gps_figures(names: Iterable[ModelName], fixes_span_s: float,
+                     imu_init_gps_s: float) -> dict[ModelName, dict[str, float]]:
+    """``init_gps_s``, the seconds of GPS fixes each model used: a model with GPS uses every
+    fix (``fixes_span_s``); one with the IMU and no GPS only those its initial state was
+    made from (``imu_init_gps_s``); any other none (vision starts at the true first pose)."""
+    return {n: {"init_gps_s": fixes_span_s if n.uses("gps") else
+                imu_init_gps_s if n.uses("imu") else 0.0} for n in names}
+
+
+def fusion_figures(name: ModelName, gps_rejected: int, smoothed: bool,
+                   gps_loglik: float | None) -> dict[ModelName, dict[str, float]]:
+    """What a fused model's estimator recorded, for its output and its causal track:
+    ``gps_rejected`` (fixes the gate refused), ``n_smoother_passes`` (1 where the output is
+    smoothed, 0 for the causal track) and ``gps_loglik`` (the causal filter's GPS innovation
+    log-likelihood, where it fuses GPS)."""
+    out = {}
+    for track, passes in ((name, float(bool(smoothed))), (name.causal_track(), 0.0)):
+        figures = {"gps_rejected": float(gps_rejected), "n_smoother_passes": passes}
+        if gps_loglik is not None:
+            figures["gps_loglik"] = float(gps_loglik)
+        out[track] = figures
+    return out
+
+
+def merge_records(*records: Mapping[ModelName, Mapping[str, float]]
+                  ) -> dict[ModelName, dict[str, float]]:
+    """Per-model records joined in the order given (a later figure of a model wins)."""
+    out: dict[ModelName, dict[str, float]] = {}
+    for rec in records:
+        for name, figures in rec.items():
+            out.setdefault(name, {}).update(figures)
+    return out
 
 
 def evo_commands(vertical_axis: int, rpe_delta_frames: int = 1,

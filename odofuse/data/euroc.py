@@ -163,10 +163,10 @@ def load_euroc(path: Path, first: int = 0, last: int | None = None,
     MissingDataError
         When no frame is left (no cam1 stamp, IMU sample or truth near any cam0 stamp).
     """
-    from odofuse.data.loaders import _Fingerprint, _select
+    from odofuse.data.loaders.common import Fingerprint, select_frames
 
     root = asl_root(Path(path))
-    fp = _Fingerprint()
+    fp = Fingerprint()
     t0_all, left = eio.read_image_list(root / "cam0")
     t1_all, right = eio.read_image_list(root / "cam1")
     il, ir = associate(t0_all * 1e-9, t1_all * 1e-9, _tol_s(t0_all * 1e-9))
@@ -191,7 +191,7 @@ def load_euroc(path: Path, first: int = 0, last: int | None = None,
     if len(keep) == 0:
         raise MissingDataError(f"{root}: no cam0 frame has a cam1 image, an IMU sample and "
                                "ground truth at its time")
-    idx = _select(len(keep), first, last, step, f"{root} ({len(keep)} frames)")
+    idx = select_frames(len(keep), first, last, step, f"{root} ({len(keep)} frames)")
     sel = keep[idx]
     t0_ns = int(clock_ns[sel[0]])
     t_s = (clock_ns[sel] - t0_ns).astype(float) * 1e-9

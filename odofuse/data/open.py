@@ -23,9 +23,9 @@ from odofuse.data.loaders import (
     raw_contents,
 )
 from odofuse.data.sequence import Sequence
-from odofuse.data.synthetic import SyntheticParams
 from odofuse.errors import ConfigError, DataFormatError, MissingDataError, OdofuseError
 from odofuse.io.listing import found_in, holds, nearest_listing
+from odofuse.sim.params import SyntheticParams
 
 __all__ = ["open_dataset", "dataset_contents", "normalize_dataset", "odometry_sequence",
            "raw_date", "raw_drive", "check_location"]

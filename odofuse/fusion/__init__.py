@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import dataclasses
+import typing
 from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
@@ -17,10 +18,11 @@ import numpy as np
 
 from odofuse.errors import ConfigError
 from odofuse.fusion.cascade import CascadeParams, Stage, run_cascade
-from odofuse.fusion.inputs import FusionInputs, FusionResult, align_gps
+from odofuse.fusion.inputs import FusionInputs, align_gps
 from odofuse.fusion.joint import JointParams, run_joint
 from odofuse.fusion.peers import GtsamParams, PeerParams, run_ekf, run_gtsam, run_ukf
 from odofuse.fusion.pf import ParticleFilter
+from odofuse.fusion.result import FusionResult
 
 __all__ = [
     "ESTIMATORS",
@@ -87,18 +89,28 @@ def make_params(estimator: str, params: Mapping[str, Any] | Any | None) -> Any:
     if not isinstance(params, Mapping):
         raise ConfigError(f"fusion.params: expected a mapping for {estimator!r}, got "
                           f"{type(params).__name__}")
+    return _from_mapping(cls, params, f"fusion.{estimator}")
+
+
+def _from_mapping(cls: type, params: Mapping[str, Any], prefix: str) -> Any:
+    """``cls`` from a mapping whose keys are checked against its fields (``prefix``: the
+    config key named in errors); a mapping given for a dataclass-typed field builds that
+    part the same way (``{"nhc": {"enabled": False}}``)."""
+    hints = typing.get_type_hints(cls)
     names = {f.name for f in dataclasses.fields(cls)}
     for key in params:
         if key not in names:
-            raise ConfigError(f"fusion.{estimator}.{key}: unknown key; known: {sorted(names)}")
+            raise ConfigError(f"{prefix}.{key}: unknown key; known: {sorted(names)}")
     values = dict(params)
     for key, value in values.items():
-        if isinstance(value, list):
+        if isinstance(value, Mapping) and dataclasses.is_dataclass(hints[key]):
+            values[key] = _from_mapping(hints[key], value, f"{prefix}.{key}")
+        elif isinstance(value, list):
             values[key] = tuple(value)
     try:
         return cls(**values)
     except TypeError as exc:
-        raise ConfigError(f"fusion.{estimator}: {exc}") from exc
+        raise ConfigError(f"{prefix}: {exc}") from exc
 
 
 def run_fusion(

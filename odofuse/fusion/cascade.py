@@ -38,7 +38,8 @@ from odofuse.core.geometry import chain_relative, make_T
 from odofuse.core.types import Trajectory
 from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion import pf
-from odofuse.fusion.inputs import FusionInputs, FusionResult, align_gps
+from odofuse.fusion.inputs import FusionInputs, align_gps
+from odofuse.fusion.result import FusionResult
 
 __all__ = ["Stage", "CascadeParams", "run_cascade"]
 

@@ -39,21 +39,25 @@ ACC_BIAS, GYRO_BIAS = _BA, _BG
 
 @dataclass(frozen=True)
 class EskfParams:
-    """Noise figures and constraint sigmas of :class:`EskfState` (noise densities per
-    sqrt(s)); the caller picks them for its sensor set (``JointParams`` documents them).
+    """Noise figures and constraint sigmas of :class:`EskfState`; the caller picks them for
+    its sensor set (the joint filter's settings, ``fusion.joint.*``, document them). A
+    density or random walk enters the process noise as ``sigma^2 dt``.
 
     Attributes
     ----------
     gravity_mps2 : magnitude of gravity (level frame, -z).
-    accel_noise_mps2, gyro_noise_radps : white noise of the IMU samples (``Q = sigma^2
-        dt``).
-    accel_bias_rw_mps2, gyro_bias_rw_radps : bias random walks.
-    pos_rw_mps : random walk of the position beside the IMU's motion.
-    mount_rw_rad : random walk of each mounting angle (an angle whose prior std is 0 stays
-        fixed).
+    accel_noise_density_mps2_per_sqrt_hz : accelerometer white-noise density
+        (m/s^2/sqrt(Hz)), into the velocity.
+    gyro_noise_density_radps_per_sqrt_hz : gyro white-noise density (rad/s/sqrt(Hz)), into
+        the attitude.
+    accel_bias_rw_mps2_per_sqrt_s, gyro_bias_rw_radps_per_sqrt_s : bias random walks.
+    pos_rw_m_per_sqrt_s : random walk of the position beside the IMU's motion (m/sqrt(s)).
+    mount_rw_rad_per_sqrt_s : random walk of each mounting angle (an angle whose prior std
+        is 0 stays fixed).
     gyro_end_weight, accel_end_weight : weight of the sample at the end of a propagation
         step (0.5 = trapezoid, 1.0 = end sample).
-    cv_accel_sigma_mps2, cv_gyro_sigma_radps : process noise of the IMU-free model.
+    cv_accel_noise_density_mps2_per_sqrt_hz, cv_gyro_noise_density_radps_per_sqrt_hz :
+        noise densities of the IMU-free model (the position takes ``(sigma dt^2 / 2)^2``).
     nhc_lateral_sigma_mps, nhc_vertical_sigma_mps : std of the non-holonomic constraint on
         the vehicle-frame lateral and vertical velocity (None: no vertical constraint).
     zupt_sigma_mps : std of a zero-velocity update, per axis.
@@ -62,16 +66,16 @@ class EskfParams:
     """
 
     gravity_mps2: float
-    accel_noise_mps2: float
-    gyro_noise_radps: float
-    accel_bias_rw_mps2: float
-    gyro_bias_rw_radps: float
-    pos_rw_mps: float
-    mount_rw_rad: float
+    accel_noise_density_mps2_per_sqrt_hz: float
+    gyro_noise_density_radps_per_sqrt_hz: float
+    accel_bias_rw_mps2_per_sqrt_s: float
+    gyro_bias_rw_radps_per_sqrt_s: float
+    pos_rw_m_per_sqrt_s: float
+    mount_rw_rad_per_sqrt_s: float
     gyro_end_weight: float
     accel_end_weight: float
-    cv_accel_sigma_mps2: float
-    cv_gyro_sigma_radps: float
+    cv_accel_noise_density_mps2_per_sqrt_hz: float
+    cv_gyro_noise_density_radps_per_sqrt_hz: float
     nhc_lateral_sigma_mps: float
     nhc_vertical_sigma_mps: float | None
     zupt_sigma_mps: float
@@ -147,7 +151,7 @@ class EskfState:
         self.use_speed = use_speed
         self.speed_scale = np.zeros(1)
         d = np.asarray(sigma0, float)
-        self.q_mount = np.where(d[15:17] > 0, params.mount_rw_rad**2, 0.0)
+        self.q_mount = np.where(d[15:17] > 0, params.mount_rw_rad_per_sqrt_s**2, 0.0)
         self.P = np.zeros((self.n, self.n))
         self.P[:N_BASE, :N_BASE] = np.diag(d**2)
         self.q_scale = 0.0
@@ -184,11 +188,11 @@ class EskfState:
         F[_P, _BA] = -0.5 * Rm * dt * dt
         F[_TH, _BG] = -Rm * dt
         q = np.zeros(self.n)
-        q[_P] = prm.pos_rw_mps**2 * dt
-        q[_V] = prm.accel_noise_mps2**2 * dt
-        q[_TH] = prm.gyro_noise_radps**2 * dt
-        q[_BA] = prm.accel_bias_rw_mps2**2 * dt
-        q[_BG] = prm.gyro_bias_rw_radps**2 * dt
+        q[_P] = prm.pos_rw_m_per_sqrt_s**2 * dt
+        q[_V] = prm.accel_noise_density_mps2_per_sqrt_hz**2 * dt
+        q[_TH] = prm.gyro_noise_density_radps_per_sqrt_hz**2 * dt
+        q[_BA] = prm.accel_bias_rw_mps2_per_sqrt_s**2 * dt
+        q[_BG] = prm.gyro_bias_rw_radps_per_sqrt_s**2 * dt
         q[_MT] = self.q_mount * dt
         if self.use_speed:
             q[-1] = self.q_scale * dt
@@ -203,11 +207,11 @@ class EskfState:
         F = np.eye(self.n)
         F[_P, _V] = np.eye(3) * dt
         q = np.zeros(self.n)
-        q[_P] = (prm.cv_accel_sigma_mps2 * dt * dt / 2) ** 2
-        q[_V] = prm.cv_accel_sigma_mps2**2 * dt
-        q[_TH] = prm.cv_gyro_sigma_radps**2 * dt
-        q[_BA] = prm.accel_bias_rw_mps2**2 * dt
-        q[_BG] = prm.gyro_bias_rw_radps**2 * dt
+        q[_P] = (prm.cv_accel_noise_density_mps2_per_sqrt_hz * dt * dt / 2) ** 2
+        q[_V] = prm.cv_accel_noise_density_mps2_per_sqrt_hz**2 * dt
+        q[_TH] = prm.cv_gyro_noise_density_radps_per_sqrt_hz**2 * dt
+        q[_BA] = prm.accel_bias_rw_mps2_per_sqrt_s**2 * dt
+        q[_BG] = prm.gyro_bias_rw_radps_per_sqrt_s**2 * dt
         q[_MT] = self.q_mount * dt
         if self.use_speed:
             q[-1] = self.q_scale * dt

@@ -6,14 +6,14 @@ one against. The joint filter's GPS innovation log-likelihood (``info["gps_logli
 ``sum -0.5 (d2 + log det S + 3 log 2 pi)`` over the fixes, rejected ones included; no
 ground truth in it) is then the evidence the fixes give for a sigma:
 :func:`estimate_gps_sigma` maximises it over the per-axis horizontal sigma (the vertical
-one is ``gps_vertical_factor`` times it, as in the filter). The search is one-dimensional
-in ``log sigma``: the log-likelihood is evaluated on a grid (9 points over 0.3-20 m by
-default), then refined by a bounded Brent search between the grid neighbours of the best
-point, each evaluation one causal run of the filter (no smoother) over the whole drive:
-about 20 runs. The sigma found is the white-noise figure that best explains the
-innovations; a receiver's slowly varying error is partly taken up by the filter's
-position random walk (``JointParams.pos_rw_mps``), so it is not the fixes' error against a
-truth (``sigma=ground_truth`` measures that where a truth exists).
+one is ``fusion.joint.gps.vertical_factor`` times it, as in the filter). The search is
+one-dimensional in ``log sigma``: the log-likelihood is evaluated on a grid (9 points over
+0.3-20 m by default), then refined by a bounded Brent search between the grid neighbours of
+the best point, each evaluation one causal run of the filter (no smoother) over the whole
+drive: about 20 runs. The sigma found is the white-noise figure that best explains the
+innovations; a receiver's slowly varying error is partly taken up by the filter's position
+random walk (``fusion.joint.motion.pos_rw_m_per_sqrt_s``), so it is not the fixes' error
+against a truth (``sigma=ground_truth`` measures that where a truth exists).
 
 Pure numpy/scipy: no files, no Hydra.
 """
@@ -125,7 +125,8 @@ def joint_gps_loglik(inputs: FusionInputs, params: JointParams,
     stated covariance (``GpsFixes.cov_enu_m2``) is its noise whatever the sigma."""
     if "gps" not in sensors:
         raise FusionError("GPS sigma search: the sensors fused hold no GPS")
-    causal = dataclasses.replace(params, smoother=False)
+    causal = dataclasses.replace(
+        params, smoother=dataclasses.replace(params.smoother, enabled=False))
 
     def loglik(sigma_m: float) -> float:
         trial = dataclasses.replace(inputs, sigmas={**inputs.sigmas,

@@ -1,4 +1,5 @@
-"""What every estimator reads (:class:`FusionInputs`) and returns (:class:`FusionResult`).
+"""What every estimator reads (:class:`FusionInputs`; it returns a
+:class:`odofuse.fusion.result.FusionResult`).
 
 Navigation frame: ``level`` = local ENU axes (x east, y north, z up) with its origin at the
 dataset's first fix; body frame ``imu`` (x forward, y left, z up). Pure data, no I/O.
@@ -12,18 +13,18 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from odofuse.core.geometry import inv_T
 from odofuse.core.gnss_fixes import known_covariance
 from odofuse.core.timing import associate
 from odofuse.core.types import GpsFixes, ImuSamples, SpeedSamples, Trajectory
 from odofuse.errors import FusionError
+from odofuse.fusion.vo_frames import vo_cov_in_imu, vo_in_imu, vo_noise_imu
 
 if TYPE_CHECKING:
     from odofuse.core.imu import InitialState
     from odofuse.core.sigma import SensorSigma
 
-__all__ = ["SigmaLike", "InitLike", "FusionInputs", "FusionResult", "align_gps", "align_gps_cov",
-           "align_speed", "gapfilled_imu_samples", "vo_cov_in_imu"]
+__all__ = ["SigmaLike", "InitLike", "FusionInputs", "align_gps", "align_gps_cov",
+           "align_speed", "gapfilled_imu_samples"]
 
 
 @runtime_checkable
@@ -188,7 +189,7 @@ class FusionInputs:
             raise FusionError("FusionInputs: no visual odometry")
         if self.vo_cov_prev_curr is None:
             raise FusionError("FusionInputs.vo_cov_prev_curr: the VO track has no per-frame "
-                              "covariance (fusion.joint.vo_noise=per_frame needs one; "
+                              "covariance (fusion.joint.vo.noise=per_frame needs one; "
                               "recompute the vo step)")
         return vo_cov_in_imu(self.vo_cov_prev_curr, self.vo_T_prev_curr, self.T_cam0_imu)
 
@@ -251,77 +252,6 @@ def align_speed(t_s: np.ndarray, speed: SpeedSamples | None,
     return _on_frames(t_s, speed.t_s, speed.speed_mps, tol_s)
 
 
-@dataclass(frozen=True)
-class FusionResult:
-    """An estimator's output.
-
-    Attributes
-    ----------
-    trajectory : ``Trajectory(t_s, T_level_imu, world="level", body="imu")``.
-    spread_m : (N,) particle-cloud position spread, or sqrt of the position covariance trace (m).
-    n_gps_rejected : GPS fixes rejected by innovation gating.
-    info : free-form extras (intermediate stage tracks, timings, settings). A smoothed
-        result keeps its causal track's covariances in ``info["pos_cov_filtered_m2"]`` and
-        ``info["pos_att_cov_filtered"]`` (:meth:`covariances`).
-    pos_cov_m2 : (N, 3, 3) covariance of the IMU position (level frame, m^2), or None where
-        the estimator states none.
-    pos_att_cov : (N, 6, 6) covariance of ``[position (m), attitude error (rad)]`` (level
-        frame; ``R_true = exp(dtheta) R``), or None; where given, its position block is
-        ``pos_cov_m2``. It carries a position to another body point (a lever arm).
-    """
-
-    trajectory: Trajectory
-    spread_m: np.ndarray
-    n_gps_rejected: int = 0
-    info: dict[str, Any] = field(default_factory=dict)
-    pos_cov_m2: np.ndarray | None = None
-    pos_att_cov: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        n = len(self.trajectory)
-        s = np.array(self.spread_m, dtype=float)
-        if s.shape != (n,):
-            raise FusionError(f"FusionResult.spread_m: expected ({n},), got {s.shape}")
-        s.setflags(write=False)
-        object.__setattr__(self, "spread_m", s)
-        for name, d in (("pos_cov_m2", 3), ("pos_att_cov", 6)):
-            value = getattr(self, name)
-            if value is None:
-                continue
-            c = np.array(value, dtype=float)
-            if c.shape != (n, d, d):
-                raise FusionError(f"FusionResult.{name}: expected ({n}, {d}, {d}), got "
-                                  f"{c.shape}")
-            c.setflags(write=False)
-            object.__setattr__(self, name, c)
-        if self.pos_att_cov is not None and self.pos_cov_m2 is None:
-            object.__setattr__(self, "pos_cov_m2", self.pos_att_cov[:, :3, :3])
-
-    def covariances(self, causal: bool = False) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """``(pos_cov_m2, pos_att_cov)`` of the output track, or of its causal track.
-
-        The causal track of a filter's output (``info["smoothed"]`` False) is the output
-        itself; a smoothed result keeps its causal covariances in ``info`` (None where it
-        has none: a batch solution).
-        """
-        if not causal or self.info.get("smoothed") is False:
-            return self.pos_cov_m2, self.pos_att_cov
-        return self.info.get("pos_cov_filtered_m2"), self.info.get("pos_att_cov_filtered")
-
-    def anchor_cross_covariance(self, anchor: int, causal: bool = False) -> np.ndarray | None:
-        """(N, 6, 6) ``Cov([dp, dtheta]_k, [dp, dtheta]_anchor)`` of the output (or causal)
-        track's errors, which make the covariance of the track anchored on its pose at frame
-        ``anchor``, or None where the estimator gives none for that frame
-        (``info["pos_att_cross_anchors"]``, ``info["pos_att_cross"]`` /
-        ``["pos_att_cross_filtered"]``)."""
-        anchors = self.info.get("pos_att_cross_anchors")
-        if anchors is None or anchor not in list(anchors):
-            return None
-        smoothed = bool(self.info.get("smoothed")) and not causal
-        cross = self.info.get("pos_att_cross" if smoothed else "pos_att_cross_filtered")
-        return None if cross is None else cross[list(anchors).index(anchor)]
-
-
 def gapfilled_imu_samples(imu: ImuSamples, min_run: int = 3, tol: float = 1e-9) -> np.ndarray:
     """(N,) bool: IMU samples that are linear interpolations of their neighbours (gap fill).
 
@@ -362,59 +292,3 @@ def gapfilled_imu_samples(imu: ImuSamples, min_run: int = 3, tol: float = 1e-9) 
             out[k - 1:j + 1] = True
         k = j
     return out
-
-
-def vo_in_imu(T_prev_curr_cam0: np.ndarray, T_cam0_imu: np.ndarray) -> np.ndarray:
-    """VO motion of the IMU, ``inv(T_cam0_imu) @ T_prev_curr @ T_cam0_imu``.
-
-    Parameters
-    ----------
-    T_prev_curr_cam0 : (..., 4, 4) pose of cam0 at a frame in cam0 at the previous one.
-    T_cam0_imu : (4, 4) IMU to cam0.
-    """
-    return inv_T(T_cam0_imu) @ T_prev_curr_cam0 @ T_cam0_imu
-
-
-def vo_noise_imu(sigma: Any, T_cam0_imu: np.ndarray) -> np.ndarray:
-    """(6, 6) covariance of one VO step in the IMU frame (:meth:`FusionInputs.vo_noise_imu`).
-
-    Parameters
-    ----------
-    sigma : the vision ``SensorSigma`` (``position_m``, optional per-cam0-axis
-        ``position_axes_m``, ``orientation_rad``). T_cam0_imu : (4, 4) IMU to cam0.
-    """
-    axes = getattr(sigma, "position_axes_m", None)
-    s_p = np.full(3, float(sigma.position_m)) if axes is None else np.asarray(axes, float)
-    R_cam0_imu = np.asarray(T_cam0_imu, float)[:3, :3]
-    out = np.zeros((6, 6))
-    out[:3, :3] = R_cam0_imu.T @ np.diag(s_p**2) @ R_cam0_imu
-    out[3:, 3:] = np.eye(3) * float(sigma.orientation_rad) ** 2
-    return out
-
-
-def vo_cov_in_imu(cov_cam0: np.ndarray, T_prev_curr_cam0: np.ndarray,
-                  T_cam0_imu: np.ndarray) -> np.ndarray:
-    """Covariance of VO steps turned from cam0 into the IMU frame, cross terms included.
-
-    A cam0 step error ``T_vo = [R exp(phi), t + dt]`` moves the IMU step
-    (:func:`vo_in_imu`) by ``phi_imu = R_ci^T phi`` and ``dt_imu = R_ci^T (dt - R [p]_x
-    phi)``, with ``R_ci``, ``p`` the rotation and translation of ``T_cam0_imu`` (the lever
-    arm term ``R [p]_x phi`` is the IMU origin swung by the rotation error). So ``C_imu =
-    B C B^T`` with ``B = [[R_ci^T, -R_ci^T R [p]_x], [0, R_ci^T]]``.
-
-    Parameters
-    ----------
-    cov_cam0 : (..., 6, 6) covariances of ``[dt (m, previous cam0), phi (rad)]``.
-    T_prev_curr_cam0 : (..., 4, 4) the cam0 steps. T_cam0_imu : (4, 4) IMU to cam0.
-    """
-    T_ci = np.asarray(T_cam0_imu, float)
-    Rt = T_ci[:3, :3].T
-    p = T_ci[:3, 3]
-    px = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
-    R = np.asarray(T_prev_curr_cam0, float)[..., :3, :3]
-    B = np.zeros(R.shape[:-2] + (6, 6))
-    B[..., :3, :3] = Rt
-    B[..., 3:, 3:] = Rt
-    B[..., :3, 3:] = -Rt @ R @ px
-    C = B @ np.asarray(cov_cam0, float) @ np.swapaxes(B, -1, -2)
-    return 0.5 * (C + np.swapaxes(C, -1, -2))

@@ -7,16 +7,15 @@ from typing import Any
 
 import numpy as np
 
+from odofuse.core.model_name import CAUSAL, SENSORS, ModelName
 from odofuse.core.types import Trajectory
 
 __all__ = ["CAUSAL", "SENSORS", "causal_track", "fused_models"]
 
 
-SENSORS = ("vision", "imu", "gps", "speed")
-"""The sensor names, in the order model names join them (``vision_imu_gps_speed``)."""
 
 
-def fused_models(sensors: Iterable[str]) -> list[str]:
+def fused_models(sensors: Iterable[str]) -> list[ModelName]:
     """Fused sensor models of a run: the full set, and vision_imu inside vision_imu_gps.
 
     ``speed`` (the vehicle's forward speed) is fused by the joint filter with the IMU: it
@@ -25,17 +24,10 @@ def fused_models(sensors: Iterable[str]) -> list[str]:
     order = [s for s in SENSORS if s in sensors]
     models = []
     if {"vision", "imu", "gps"} <= set(order):
-        models.append("vision_imu")
+        models.append(ModelName(("vision", "imu")))
     if len([s for s in order if s != "speed"]) > 1 or {"imu", "speed"} <= set(order):
-        models.append("_".join(order))
+        models.append(ModelName(tuple(order)))
     return models
-
-
-CAUSAL = ".causal"
-"""Suffix of a fused model's causal (forward, online) estimate in ``metrics.json`` and the
-trajectories: ``models["imu_gps"]`` is the estimator's output (smoothed when its
-``n_smoother_passes`` figure is 1), ``models["imu_gps.causal"]`` the estimate each frame had when it
-was processed (``trajectories/imu_gps.causal.tum.txt``)."""
 
 
 def causal_track(res: Any) -> tuple[Trajectory, np.ndarray] | None:

@@ -30,7 +30,8 @@ from odofuse.core.geometry import make_T, rot_z, wrap_angle
 from odofuse.core.noise import chi2_quantile
 from odofuse.core.types import Trajectory
 from odofuse.errors import ConfigError, FusionError
-from odofuse.fusion.inputs import FusionInputs, FusionResult, align_gps
+from odofuse.fusion.inputs import FusionInputs, align_gps
+from odofuse.fusion.result import FusionResult
 
 __all__ = ["PeerParams", "run_ekf", "run_ukf", "GtsamParams", "run_gtsam"]
 

@@ -233,9 +233,9 @@ def _headline(metrics: Mapping[str, Any]) -> float | None:
     models = metrics.get("models", {})
     if not models:
         return None
-    from odofuse.fusion.models import CAUSAL  # after a run: the fusion package is loaded
+    from odofuse.core.model_name import ModelName
 
-    last = [m for m in models if not m.endswith(CAUSAL)][-1]
+    last = [m for m in models if not ModelName.parse(m).causal][-1]
     value = models[last].get("ate_rmse_m")
     return None if value is None else float(value)
 

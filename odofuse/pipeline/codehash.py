@@ -10,7 +10,7 @@ A step's fingerprint (:func:`step_code_fingerprint`) covers
 - the installed versions of the numeric libraries anywhere in that closure that shape
   results (numpy, scipy, OpenCV, filterpy, gtsam, numba).
 
-Editing ``odofuse/fusion/joint.py`` therefore changes the fusion step's key (and so its
+Editing ``odofuse/fusion/joint/run.py`` therefore changes the fusion step's key (and so its
 dependants' keys) but not the vo step's. Sources are parsed with :mod:`ast`, never
 executed. Like redun's task hashing and joblib.Memory's code check, a change to comments or
 formatting of a covered module counts as a change (safe, if conservative).

@@ -77,10 +77,9 @@ def _build_base() -> type:
     from odofuse.core.faults import FaultParams
     from odofuse.core.gnss import GpsParams
     from odofuse.core.imu import ImuParams
-    from odofuse.core.metrics import MetricsParams
-    from odofuse.data.synthetic import SyntheticParams
-    from odofuse.vision.depth import DepthParams
-    from odofuse.vision.vo import VoParams
+    from odofuse.core.standard_metrics import MetricsParams
+    from odofuse.pipeline.vision_params import vo_schema
+    from odofuse.sim.params import SyntheticParams
 
     dataset = make_dataclass("DatasetConf", [
         ("name", str, field(default="synthetic")),
@@ -106,8 +105,8 @@ def _build_base() -> type:
         ("sigma", SigmaConf),
         ("calibration", CalibrationConf),
         ("fusion", Any),  # one schema per estimator: conf/fusion/<name>.yaml (fusion_params)
-        ("depth", schema_of(DepthParams)),
-        ("vo", schema_of(VoParams)),
+        ("depth", Any),  # one schema per stereo method: conf/depth/<name>.yaml (vision_params)
+        ("vo", vo_schema()),  # vo.features and vo.refine: one schema per option
         ("imu", schema_of(ImuParams)),
         ("gps", schema_of(GpsParams)),
         ("faults", schema_of(FaultParams)),
@@ -137,10 +136,13 @@ def register_configs() -> None:
     if _REGISTERED:
         return
     from odofuse.pipeline.fusion_params import fusion_schemas
+    from odofuse.pipeline.vision_params import vision_schemas
 
     cs = ConfigStore.instance()
     base = _build_base()
     cs.store(name="base_config", node=base)
     for name, schema in fusion_schemas().items():
         cs.store(group="fusion", name=name, node=schema)
+    for (group, name), schema in vision_schemas().items():
+        cs.store(group=group, name=name, node=schema)
     _REGISTERED = True

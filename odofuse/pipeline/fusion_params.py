@@ -123,9 +123,11 @@ def platform_settings(params: FusionParams, platform: str
         return params, {"platform": platform, "nhc": False, "zupt": False,
                         "mounting_angles": False}
     if platform != "car":
-        s = dataclasses.replace(s, nhc=False, zupt=False, init_mount_pitch_sigma_rad=0.0,
-                                init_mount_yaw_sigma_rad=0.0)
+        s = dataclasses.replace(
+            s, nhc=dataclasses.replace(s.nhc, enabled=False, init_mount_pitch_sigma_rad=0.0,
+                                       init_mount_yaw_sigma_rad=0.0),
+            zupt=dataclasses.replace(s.zupt, enabled=False))
         params = dataclasses.replace(params, settings=s)
-    return params, {"platform": platform, "nhc": s.nhc, "zupt": s.zupt,
-                    "mounting_angles": bool(s.init_mount_pitch_sigma_rad > 0
-                                            or s.init_mount_yaw_sigma_rad > 0)}
+    return params, {"platform": platform, "nhc": s.nhc.enabled, "zupt": s.zupt.enabled,
+                    "mounting_angles": bool(s.nhc.init_mount_pitch_sigma_rad > 0
+                                            or s.nhc.init_mount_yaw_sigma_rad > 0)}

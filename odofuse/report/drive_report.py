@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from odofuse.core.model_name import ModelName
 from odofuse.fusion.models import CAUSAL
 from odofuse.report._jobs import (
     DRIVE_KEYS,
@@ -94,7 +95,8 @@ def _drive_block(table: pd.DataFrame, key: str, metric: str, reference: str) -> 
         wide = wide[[m for m in dict.fromkeys(ok["model"].astype(str)) if m in wide.columns]]
     wide.index = wide.index.astype(str)
     wide.columns = [str(c) for c in wide.columns]
-    fused = [m for m in wide.columns if m != reference and reference in m.split("_")]
+    fused = [m for m in wide.columns if m != reference
+             and (n := ModelName.try_parse(m)) is not None and n.uses(reference)]
     for m in fused if reference in wide.columns else []:
         wide[f"{m}/{reference}"] = wide[m] / wide[reference]
     agg = {"median": wide.median(), "worst": wide.max()}

@@ -11,13 +11,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Literal
 
-from odofuse.core.metrics import (
-    POSITION_KEYS,
-    AlignMode,
-    associate_by_time,
-    ate,
-    standard_metrics,
-)
+from odofuse.core.metrics import AlignMode, associate_by_time, ate
+from odofuse.core.standard_metrics import POSITION_KEYS, standard_metrics
 from odofuse.errors import ConfigError, DataFormatError
 from odofuse.io.trajectory_files import (
     detect_trajectory_format,
@@ -69,10 +64,11 @@ def evaluate_files(
     ``cam0_first``, y down); TUM files by timestamp within ``max_diff_s`` (world z up).
     ``fmt`` ``"auto"`` detects the format of each file (both must be in the same one).
     ``align`` picks the alignment of the extra ``ate_<align>_*`` keys (``none``, ``origin``,
-    ``se3``, ``sim3``); :func:`~odofuse.core.metrics.standard_metrics` keys are always there.
+    ``se3``, ``sim3``); :func:`~odofuse.core.standard_metrics.standard_metrics` keys are
+    always there.
     ``option`` names the format setting in error messages. A reference of positions only
     (a run's NavSatFix truth, :func:`~odofuse.io.trajectory_files.positions_only`) gives the
-    :data:`~odofuse.core.metrics.POSITION_KEYS` alone.
+    :data:`~odofuse.core.standard_metrics.POSITION_KEYS` alone.
     """
     if align not in ("none", "origin", "se3", "sim3"):
         raise ConfigError(f"eval.align: {align!r} is not one of none, origin, se3, sim3")

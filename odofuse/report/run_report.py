@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from odofuse.core.model_name import ModelName
 from odofuse.core.types import Trajectory
-from odofuse.fusion.models import CAUSAL
 from odofuse.report._models import sensors_of, sensors_text
 from odofuse.report._render import Table, fmt_num, html_page, png_data_uri
 from odofuse.report.plots import (
@@ -42,7 +42,7 @@ __all__ = [
     "write_run_report",
 ]
 
-# Headline metrics shown for every model (keys of odofuse.core.metrics.standard_metrics).
+# Headline metrics shown for every model (keys of odofuse.core.standard_metrics.standard_metrics).
 STANDARD_COLUMNS: tuple[str, ...] = (
     "ate_rmse_m",
     "ate_se3_rmse_m",
@@ -186,10 +186,14 @@ def _all_metrics_table(metrics: Mapping[str, Mapping[str, float]]) -> Table:
 def _spreads_to_plot(spreads: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """``spreads`` less each ``<model>.causal`` that equals its model's (a filter's output is
     causal itself: the same line twice)."""
-    return {m: s for m, s in spreads.items() if not (
-        m.endswith(CAUSAL) and m.removesuffix(CAUSAL) in spreads
-        and np.array_equal(np.asarray(s), np.asarray(spreads[m.removesuffix(CAUSAL)]),
-                           equal_nan=True))}
+    def _repeats_its_output(m: str, s: np.ndarray) -> bool:
+        n = ModelName.try_parse(m)
+        if n is None or not n.causal or str(n.estimator_output()) not in spreads:
+            return False
+        return bool(np.array_equal(np.asarray(s), np.asarray(spreads[str(n.estimator_output())]),
+                                   equal_nan=True))
+
+    return {m: s for m, s in spreads.items() if not _repeats_its_output(m, s)}
 
 
 def _plots(
@@ -240,7 +244,7 @@ def render_run_report(
     trajectories : model key (``imu``, ``vision``, ``vision_imu``, ``gps``,
         ``vision_imu_gps``, or any other) -> estimated trajectory.
     ground_truth : reference trajectory in the same world, or None (no error plots).
-    metrics : model key -> :func:`odofuse.core.metrics.standard_metrics` dict.
+    metrics : model key -> :func:`odofuse.core.standard_metrics.standard_metrics` dict.
     spreads : model key -> (N,) or (N, k) spread the estimator reports of its position
         (m): a particle cloud's, or a Kalman filter's covariance; may be empty.
     sigmas : sensor (``vision``, ``imu``, ``gps``) -> ``{"position_m": .., "orientation_rad":
@@ -346,8 +350,9 @@ def init_gps_note(imu_init: Mapping[str, Any] | None,
     if not imu_init or "gps_used_s" not in imu_init:
         return None
     used, drive = float(imu_init["gps_used_s"]), float(imu_init.get("drive_s", 0.0))
-    parts = {m: m.removesuffix(".causal").split("_") for m in models}
-    without = [m for m, p in parts.items() if "imu" in p and "gps" not in p]
+    names = {m: ModelName.try_parse(m) for m in models}
+    without = [m for m, n in names.items() if n is not None and n.uses("imu")
+               and not n.uses("gps")]
     if not without or drive <= 0 or used < 0.9 * drive:
         return None
     return (f"the IMU's initial state used {used:.1f} s of GPS fixes of this {drive:.1f} s "

@@ -1,4 +1,5 @@
-"""odofuse.vision: the only package that imports OpenCV (depth, VO, image I/O, rendering)."""
+"""odofuse.vision: depth, VO and image I/O; with the synthetic drive's renderer
+(:mod:`odofuse.sim.render`) the only code that imports OpenCV."""
 
 from __future__ import annotations
 

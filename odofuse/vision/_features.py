@@ -166,7 +166,7 @@ def make_detector(detector: str, n_features: int, **klt: float) -> cv2.Feature2D
                               edgeThreshold=19, patchSize=19, fastThreshold=12)
     if detector == "klt":
         return KltTracker(n_features, **klt)  # type: ignore[arg-type]
-    raise ConfigError(f"vo.detector: unknown {detector!r} (sift, orb, klt)")
+    raise ConfigError(f"vo/features: unknown detector {detector!r} (sift, orb, klt)")
 
 
 def match_ids(ids_a: np.ndarray, ids_b: np.ndarray) -> np.ndarray:

@@ -13,7 +13,10 @@ import pytest
 
 from odofuse.core import metrics as M
 from odofuse.core._align import umeyama
-from odofuse.core.geometry import chain_relative, make_T, so3_exp
+from odofuse.core.geometry import make_T, so3_exp
+from odofuse.core.kitti_devkit import KITTI_SEGMENT_LENGTHS_M, kitti_segment_errors
+from odofuse.core.standard_metrics import POSITION_KEYS, MetricsParams, standard_metrics
+from odofuse.core.thesis_metrics import common_frame_rms, thesis_metrics
 from odofuse.core.types import Trajectory
 from odofuse.errors import OdofuseError
 from odofuse.io.trajectory_files import read_kitti_trajectory
@@ -137,12 +140,12 @@ def test_rpe_all_pairs_by_distance_equals_evo() -> None:
 @pytest.mark.kitti
 @pytest.mark.parametrize("name", NAMES)
 def test_kitti_segment_errors_equal_devkit_stats(kitti00: dict, name: str) -> None:
-    seg = M.kitti_segment_errors(kitti00[name], kitti00["gt"])
+    seg = kitti_segment_errors(kitti00[name], kitti00["gt"])
     t_ref, r_ref = DEVKIT_STATS[name]
     assert seg.t_err_pct == pytest.approx(t_ref * 100, rel=1e-6)
     assert seg.r_err_deg_per_100m == pytest.approx(r_ref * 100 * 180 / np.pi, rel=1e-6)
     assert len(seg.length_m) == 3283
-    seg64 = M.kitti_segment_errors(kitti00[name], kitti00["gt"], precision="float64")
+    seg64 = kitti_segment_errors(kitti00[name], kitti00["gt"], precision="float64")
     np.testing.assert_array_equal(seg64.last_frame, seg.last_frame)
     assert seg64.t_err_pct == pytest.approx(seg.t_err_pct, rel=1e-5)
     assert seg64.r_err_deg_per_100m == pytest.approx(seg.r_err_deg_per_100m, rel=1e-3)
@@ -218,7 +221,7 @@ def test_kitti_segment_errors_equal_compiled_devkit(kitti00: dict, tmp_path: Pat
             timeout=60,
         ).stdout
         dev = np.loadtxt(out.splitlines())
-        seg = M.kitti_segment_errors(kitti00[name], kitti00["gt"])
+        seg = kitti_segment_errors(kitti00[name], kitti00["gt"])
         np.testing.assert_array_equal(seg.first_frame, dev[:, 0])
         np.testing.assert_array_equal(seg.last_frame, dev[:, 1])
         np.testing.assert_allclose(seg.t_err_per_m, dev[:, 3], rtol=1e-6, atol=1e-9)
@@ -231,18 +234,18 @@ def test_kitti_segment_errors_known_answer() -> None:
     p = np.column_stack([np.zeros(n), np.zeros(n), np.arange(n, dtype=float)])
     ref = Trajectory(np.arange(n) * 0.1, make_T(np.broadcast_to(np.eye(3), (n, 3, 3)), p))
     est = Trajectory(ref.t_s, make_T(ref.R_world_body, p * 1.01))
-    seg = M.kitti_segment_errors(est, ref, precision="float64")
+    seg = kitti_segment_errors(est, ref, precision="float64")
     # first frame whose distance exceeds len: len + 1 frames on
     assert np.all(seg.last_frame - seg.first_frame == seg.length_m + 1)
     np.testing.assert_allclose(seg.t_err_per_m, 0.01 * (seg.length_m + 1) / seg.length_m)
     assert seg.r_err_deg_per_100m == 0.0
-    assert set(seg.by_length()) == set(map(float, M.KITTI_SEGMENT_LENGTHS_M))
+    assert set(seg.by_length()) == set(map(float, KITTI_SEGMENT_LENGTHS_M))
 
 
 def test_kitti_nan_when_shorter_than_100m() -> None:
     rng = np.random.default_rng(0)
     ref = _random_traj(rng, 50)  # 49 m
-    m = M.standard_metrics(_perturb(ref, rng), ref)
+    m = standard_metrics(_perturb(ref, rng), ref)
     assert np.isnan(m["kitti_t_err_pct"]) and np.isnan(m["kitti_r_err_deg_per_100m"])
     assert np.isfinite(m["ate_se3_rmse_m"])
 
@@ -250,7 +253,7 @@ def test_kitti_nan_when_shorter_than_100m() -> None:
 # --------------------------------------------------------------------------- synthetic
 def test_identical_trajectories_give_zero() -> None:
     ref = _random_traj(np.random.default_rng(1), 300)
-    m = M.standard_metrics(ref, ref)
+    m = standard_metrics(ref, ref)
     for key, val in m.items():
         if key in ("n_poses", "path_length_m") or key.endswith("_scale"):
             continue
@@ -323,14 +326,14 @@ def test_thesis_metrics_known_offsets() -> None:
     ref = _random_traj(rng, 100)
     T = ref.T_world_body.copy()
     T[:, :3, 3] += [3.0, 4.0, 0.0]
-    m = M.thesis_metrics(Trajectory(ref.t_s, T, ref.world), ref)
+    m = thesis_metrics(Trajectory(ref.t_s, T, ref.world), ref)
     assert m["position_rms_m"] == pytest.approx(5.0)
     assert m["position_rms_2d_m"] == pytest.approx(5.0)
     assert m["position_err_std_m"] == pytest.approx(0.0, abs=1e-9)
     assert m["position_step_err_std_m"] == pytest.approx(0.0, abs=1e-9)
     assert m["orientation_rms_rad"] == pytest.approx(0.0, abs=1e-9)
     T[:, :3, :3] = so3_exp(np.array([0, 0, 0.1])) @ T[:, :3, :3]
-    m = M.thesis_metrics(Trajectory(ref.t_s, T, ref.world), ref)
+    m = thesis_metrics(Trajectory(ref.t_s, T, ref.world), ref)
     assert m["orientation_rms_rad"] == pytest.approx(0.1)
     assert m["heading_rms_rad"] == pytest.approx(0.1)
     assert m["orientation_step_err_std_rad"] == pytest.approx(0.0, abs=1e-9)
@@ -339,7 +342,7 @@ def test_thesis_metrics_known_offsets() -> None:
 def test_thesis_std_matches_noise_sigma() -> None:
     rng = np.random.default_rng(11)
     ref = _random_traj(rng, 4000)
-    m = M.thesis_metrics(_perturb(ref, rng, sp=0.2, sr=0.01), ref)
+    m = thesis_metrics(_perturb(ref, rng, sp=0.2, sr=0.01), ref)
     assert m["position_err_std_m"] == pytest.approx(0.2, rel=0.05)
     assert m["orientation_err_std_rad"] == pytest.approx(0.01, rel=0.05)
     assert m["position_rms_m"] == pytest.approx(0.2 * np.sqrt(3), rel=0.05)
@@ -365,9 +368,9 @@ def test_heading_end_error_is_the_last_poses_absolute_heading_error() -> None:
     yaw[50] = np.radians(5.0)
     T = ref.T_world_body.copy()
     T[:, :3, :3] = so3_exp(np.column_stack([np.zeros((100, 2)), yaw])) @ T[:, :3, :3]
-    m = M.standard_metrics(Trajectory(ref.t_s, T, ref.world, ref.body), ref)
+    m = standard_metrics(Trajectory(ref.t_s, T, ref.world, ref.body), ref)
     assert m["heading_end_error_deg"] == pytest.approx(3.0, abs=1e-9)
-    assert M.standard_metrics(ref, ref)["heading_end_error_deg"] == pytest.approx(0.0, abs=1e-9)
+    assert standard_metrics(ref, ref)["heading_end_error_deg"] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_drift_pct() -> None:
@@ -391,8 +394,6 @@ def test_errors_on_bad_input() -> None:
 
 
 def test_common_frame_rms_uses_only_frames_every_model_has() -> None:
-    from odofuse.core.metrics import common_frame_rms
-
     n = 10
     t = np.arange(n) * 0.1
     ref = Trajectory(t, np.tile(np.eye(4), (n, 1, 1)))
@@ -409,46 +410,6 @@ def test_common_frame_rms_uses_only_frames_every_model_has() -> None:
     with pytest.raises(OdofuseError):
         common_frame_rms({"bad": (full, ref.slice(np.s_[1:]))})
     assert common_frame_rms({}) == ({}, 0)
-
-
-# ------------------------------------------------------- errors without a reference
-
-def _noisy(T: np.ndarray, sigma_m: float, sigma_rad: float,
-           rng: np.random.Generator) -> np.ndarray:
-    """``T @ dT`` with dT of per-axis translation noise sigma_m and rotation noise sigma_rad."""
-    dT = np.stack([make_T(so3_exp(rng.normal(0.0, sigma_rad, 3)), rng.normal(0.0, sigma_m, 3))
-                   for _ in range(len(T))])
-    return T @ dT
-
-
-def _chained(T_rel: np.ndarray) -> Trajectory:
-    """The trajectory whose one-frame relative poses are ``T_rel`` (N, 4, 4)."""
-    T = chain_relative(T_rel)
-    return Trajectory(0.1 * np.arange(len(T)), T, "w", "b")
-
-
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_three_cornered_hat_recovers_independent_error_levels(seed: int) -> None:
-    rng = np.random.default_rng(seed)
-    n = 4000
-    T = np.stack([make_T(so3_exp(rng.normal(0, 0.02, 3)), np.array([0, 0, 1.0])
-                         + rng.normal(0, 0.05, 3)) for _ in range(n)])
-    sig = {"x": (0.002, 0.0002), "a": (0.004, 0.0004), "b": (0.008, 0.0001)}
-    est = {k: _chained(_noisy(T, s_m, s_r, rng)) for k, (s_m, s_r) in sig.items()}
-    msd = {}
-    for p in est:
-        for q in est:
-            if p != q:
-                r = M.rpe(est[p], est[q])  # one-frame pairs: the relative poses' differences
-                msd[(p, q)] = (np.mean(r["trans_m"] ** 2), np.mean(r["rot_rad"] ** 2))
-    for x, (a, b) in {"x": ("a", "b"), "a": ("x", "b"), "b": ("x", "a")}.items():
-        for k in (0, 1):
-            var = M.three_cornered_hat(msd[(x, a)][k], msd[(x, b)][k], msd[(a, b)][k])
-            assert np.sqrt(var) == pytest.approx(np.sqrt(3) * sig[x][k], rel=0.15)
-
-
-def test_three_cornered_hat_clips_negative() -> None:
-    assert M.three_cornered_hat(1.0, 1.0, 5.0) == 0.0
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -482,9 +443,9 @@ def test_anchor_at_first_needs_a_pose_at_the_reference_start() -> None:
 
 
 def test_metrics_params_name_a_bad_filled_truth_choice() -> None:
-    assert M.MetricsParams().filled_truth == "drop"
-    with pytest.raises(OdofuseError, match="metrics.filled_truth: 'drop' or 'keep'"):
-        M.MetricsParams(filled_truth="ignore")
+    assert MetricsParams().filled_truth == "drop"
+    with pytest.raises(OdofuseError, match="metrics.filled_truth: must be one of drop, keep"):
+        MetricsParams(filled_truth="ignore")
 
 
 def test_a_reference_of_positions_only_keeps_the_figures_of_its_positions() -> None:
@@ -497,12 +458,12 @@ def test_a_reference_of_positions_only_keeps_the_figures_of_its_positions() -> N
     bare = Trajectory(ref.t_s, make_T(np.broadcast_to(np.eye(3), (300, 3, 3)), ref.p_world_m),
                       ref.world, ref.body)
     lengths = (50.0, 100.0)  # the path is 300 m: the segment errors are figures here
-    full = M.standard_metrics(est, ref, kitti_lengths_m=lengths)
-    wrong = M.standard_metrics(est, bare, kitti_lengths_m=lengths)
-    kept = M.standard_metrics(est, bare, kitti_lengths_m=lengths, orientation=False)
-    assert set(kept) == M.POSITION_KEYS
+    full = standard_metrics(est, ref, kitti_lengths_m=lengths)
+    wrong = standard_metrics(est, bare, kitti_lengths_m=lengths)
+    kept = standard_metrics(est, bare, kitti_lengths_m=lengths, orientation=False)
+    assert set(kept) == POSITION_KEYS
     assert all(np.isfinite(v) for v in full.values())
     changed = {k for k in full if not np.isclose(full[k], wrong[k], rtol=1e-9, atol=1e-12)}
-    assert changed == set(full) - M.POSITION_KEYS
+    assert changed == set(full) - POSITION_KEYS
     for key, value in kept.items():
         assert value == pytest.approx(full[key], rel=1e-12, abs=1e-12), key

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -12,8 +10,11 @@ from odofuse.core.gnss import GpsParams, simulate_gps
 from odofuse.core.imu import ImuParams, imu_mounting
 from odofuse.core.mounting import Mounting, given_mounting, to_car_frame
 from odofuse.core.types import GpsFixes, ImuSamples
-from odofuse.data.synthetic import SyntheticParams, imu_readings, simulate_motion, synthetic_scene
 from odofuse.errors import ConfigError, MissingDataError
+from odofuse.sim.drive import synthetic_scene
+from odofuse.sim.params import CameraRig, ImuSim, Route, SyntheticParams
+from odofuse.sim.route import simulate_motion
+from odofuse.sim.sensors import imu_readings
 
 MOUNT_DEG = (0.0, 2.0, 3.0)  # roll, pitch, yaw of the IMU in the car
 
@@ -22,7 +23,8 @@ def _drive(seed: int, mount_deg: tuple[float, float, float], service: str = "DGP
            imu: str = "tactical_mems") -> tuple[ImuSamples, GpsFixes]:
     """The default 30 s synthetic drive (no images) with its IMU turned by ``mount_deg``,
     and its fixes degraded to ``service``."""
-    params = SyntheticParams(render_images=False, imu=imu, imu_mount_rpy_deg=mount_deg)
+    params = SyntheticParams(camera=CameraRig(render_images=False),
+                             imu=ImuSim(grade=imu, mount_rpy_deg=mount_deg))
     scene = synthetic_scene(params, np.random.default_rng(seed))
     t = scene.motion.t_s
     p = scene.motion.T_level_imu[:, :3, 3]
@@ -55,19 +57,20 @@ def test_bad_mounting_settings_fail_with_the_key() -> None:
         ImuParams(mount_rpy_deg=(1.0, 2.0))  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="imu.mount_window_s"):
         ImuParams(mount_window_s=0.0)
-    with pytest.raises(ConfigError, match="dataset.synthetic.imu_mount_rpy_deg"):
-        SyntheticParams(imu_mount_rpy_deg=(0.0, float("nan"), 0.0))
+    with pytest.raises(ConfigError, match=r"dataset\.synthetic\.imu\.mount_rpy_deg"):
+        ImuSim(mount_rpy_deg=(0.0, float("nan"), 0.0))
     with pytest.raises(ConfigError):
         Mounting(np.array([0.0, np.inf, 0.0]))
 
 
 def test_synthetic_mounting_turns_the_readings_only() -> None:
     """Error-free readings of a mounted IMU are ``R_car_imu^T`` times the car's."""
-    quiet = SyntheticParams(render_images=False, n_frames=40, accel_bias_mps2=0.0,
-                            accel_noise_mps2=0.0, gyro_bias_radps=0.0, gyro_noise_radps=0.0)
+    quiet = SyntheticParams(camera=CameraRig(render_images=False), route=Route(n_frames=40),
+                            imu=ImuSim(accel_bias_mps2=0.0, accel_noise_std_mps2=0.0,
+                                       gyro_bias_radps=0.0, gyro_noise_std_radps=0.0))
     motion = simulate_motion(quiet, np.random.default_rng(3))
     f0, w0 = imu_readings(motion, quiet, np.random.default_rng(4))
-    mounted = dataclasses.replace(quiet, imu_mount_rpy_deg=MOUNT_DEG)
+    mounted = quiet.with_parts(imu={"mount_rpy_deg": MOUNT_DEG})
     f1, w1 = imu_readings(motion, mounted, np.random.default_rng(4))
     R = rot_from_rpy(*np.radians(MOUNT_DEG))[0]
     np.testing.assert_allclose(f1, f0 @ R, atol=1e-12)

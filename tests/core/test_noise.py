@@ -38,7 +38,7 @@ def test_grade_table_is_ordered_by_quality() -> None:
     for attr in ("gyro_density_radps_per_sqrt_hz", "accel_density_mps2_per_sqrt_hz",
                  "gyro_bias_instability_radps", "accel_bias_instability_mps2"):
         assert getattr(rt, attr) < getattr(tac, attr) < getattr(con, attr), attr
-    with pytest.raises(ConfigError, match=r"dataset\.synthetic\.imu: unknown IMU grade"):
+    with pytest.raises(ConfigError, match=r"dataset\.synthetic\.imu\.grade: unknown IMU grade"):
         imu_grade("mems9000")
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from odofuse.core.metrics import truth_quality
+from odofuse.core.standard_metrics import truth_quality
 
 
 def test_truth_quality_flags_a_poor_reference() -> None:

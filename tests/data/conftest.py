@@ -8,11 +8,13 @@ import pytest
 
 from odofuse.data.loaders import load_synthetic
 from odofuse.data.sequence import Sequence
-from odofuse.data.synthetic import SyntheticParams
+from odofuse.sim.params import CameraRig, GeoTime, Route, SyntheticParams
 
-TINY = SyntheticParams(n_frames=20, image_width_px=256, image_height_px=96, fx_px=200.0,
-                       fy_px=200.0, cx_px=127.5, cy_px=47.5, texture_size_px=512,
-                       rest_start_s=0.4, max_accel_mps2=8.0, date="2030_01_02", drive="0007")
+TINY = SyntheticParams(
+    camera=CameraRig(image_width_px=256, image_height_px=96, fx_px=200.0, fy_px=200.0,
+                     cx_px=127.5, cy_px=47.5, texture_size_px=512),
+    route=Route(n_frames=20, rest_start_s=0.4, max_accel_mps2=8.0),
+    geo=GeoTime(date="2030_01_02", drive="0007"))
 TINY_SEED = 11
 
 

@@ -15,6 +15,7 @@ from odofuse.data.loaders import (
     load_kitti_odometry,
     load_kitti_raw,
     load_synthetic,
+    synthetic_drive,
     synthetic_key,
 )
 from odofuse.data.sequence import Sequence
@@ -187,44 +188,45 @@ def _copy(tiny_cache: Path, tmp_path: Path) -> Path:
 
 
 def test_synthetic_loads_as_raw(tiny_seq: Sequence, tiny_cache: Path) -> None:
-    assert len(tiny_seq) == TINY.n_frames and tiny_seq.has_cameras
+    assert len(tiny_seq) == TINY.route.n_frames and tiny_seq.has_cameras
     assert tiny_seq.ground_truth.world == "cam0_first"
-    assert tiny_seq.calib.baseline_m == pytest.approx(TINY.baseline_m)
-    again = load_kitti_raw(_drive(tiny_cache), TINY.date, TINY.drive)
+    assert tiny_seq.calib.baseline_m == pytest.approx(TINY.camera.baseline_m)
+    again = load_kitti_raw(_drive(tiny_cache), TINY.geo.date, TINY.geo.drive)
     assert again.fingerprint == tiny_seq.fingerprint
-    np.testing.assert_allclose(tiny_seq.t_s, np.arange(TINY.n_frames) / TINY.rate_hz,
+    np.testing.assert_allclose(tiny_seq.t_s, np.arange(TINY.route.n_frames) / TINY.route.rate_hz,
                                atol=1e-9)
 
 
 def test_filled_oxts_records_are_flagged(tiny_cache: Path, tmp_path: Path) -> None:
     root = _copy(tiny_cache, tmp_path)
-    assert not load_kitti_raw(root, TINY.date, TINY.drive).oxts.filled.any()
-    f = root / TINY.date / f"{TINY.date}_drive_{TINY.drive}_sync" / "oxts" / "data" / (
+    assert not load_kitti_raw(root, TINY.geo.date, TINY.geo.drive).oxts.filled.any()
+    f = root / TINY.geo.date / f"{TINY.geo.date}_drive_{TINY.geo.drive}_sync" / "oxts" / "data" / (
         f"{3:010d}.txt")
     values = f.read_text().split()
     values[27:30] = ["-1"] * 3  # posmode, velmode, orimode of a record the logger filled in
     f.write_text(" ".join(values) + "\n")
-    seq = load_kitti_raw(root, TINY.date, TINY.drive)
+    seq = load_kitti_raw(root, TINY.geo.date, TINY.geo.drive)
     np.testing.assert_array_equal(np.flatnonzero(seq.oxts.filled), [3])
     np.testing.assert_array_equal(seq.oxts.filled_mask(), seq.oxts.filled)
 
 
 def test_frame_count_mismatch(tiny_cache: Path, tmp_path: Path) -> None:
     root = _copy(tiny_cache, tmp_path)
-    drive = root / TINY.date / f"{TINY.date}_drive_{TINY.drive}_sync"
+    drive = root / TINY.geo.date / f"{TINY.geo.date}_drive_{TINY.geo.drive}_sync"
     for cam in ("image_00", "image_01"):
-        (drive / cam / "data" / f"{TINY.n_frames - 1:010d}.png").unlink()
+        (drive / cam / "data" / f"{TINY.route.n_frames - 1:010d}.png").unlink()
     with pytest.raises(DataFormatError, match="frame-count mismatch") as info:
-        load_kitti_raw(root, TINY.date, TINY.drive)
+        load_kitti_raw(root, TINY.geo.date, TINY.geo.drive)
     assert str(drive / "image_00" / "data") in str(info.value)
     assert str(drive / "oxts" / "data") in str(info.value)
 
 
 def test_unreadable_png_in_drive(tiny_cache: Path, tmp_path: Path) -> None:
     root = _copy(tiny_cache, tmp_path)
-    png = root / TINY.date / f"{TINY.date}_drive_{TINY.drive}_sync/image_01/data/0000000003.png"
+    png = (root / TINY.geo.date / f"{TINY.geo.date}_drive_{TINY.geo.drive}_sync"
+           / "image_01/data/0000000003.png")
     png.write_bytes(b"not a png")
-    seq = load_kitti_raw(root, TINY.date, TINY.drive)
+    seq = load_kitti_raw(root, TINY.geo.date, TINY.geo.drive)
     seq.frames.right(2)
     with pytest.raises(DataFormatError, match="unreadable image") as info:
         seq.frames.right(3)
@@ -233,14 +235,15 @@ def test_unreadable_png_in_drive(tiny_cache: Path, tmp_path: Path) -> None:
 
 def test_fingerprint_follows_content(tiny_cache: Path, tmp_path: Path) -> None:
     root = _copy(tiny_cache, tmp_path)
-    a = load_kitti_raw(root, TINY.date, TINY.drive)
-    f = root / TINY.date / f"{TINY.date}_drive_{TINY.drive}_sync/oxts/data/0000000005.txt"
+    a = load_kitti_raw(root, TINY.geo.date, TINY.geo.drive)
+    f = (root / TINY.geo.date / f"{TINY.geo.date}_drive_{TINY.geo.drive}_sync"
+         / "oxts/data/0000000005.txt")
     vals = f.read_text().split()
     vals[12] = "0.5"
     f.write_text(" ".join(vals) + "\n")
-    b = load_kitti_raw(root, TINY.date, TINY.drive)
+    b = load_kitti_raw(root, TINY.geo.date, TINY.geo.drive)
     assert a.fingerprint != b.fingerprint
-    c = load_kitti_raw(root, TINY.date, TINY.drive, last=TINY.n_frames - 2)
+    c = load_kitti_raw(root, TINY.geo.date, TINY.geo.drive, last=TINY.route.n_frames - 2)
     assert c.fingerprint != b.fingerprint
 
 
@@ -250,7 +253,7 @@ def test_load_synthetic_failure_leaves_nothing(tmp_path: Path,
         (Path(out_dir) / "half").mkdir()
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(loaders, "generate_drive", broken)
+    monkeypatch.setattr(synthetic_drive, "generate_drive", broken)
     with pytest.raises(RuntimeError, match="disk full"):
         load_synthetic(tmp_path, TINY, 1)
     # only the drive's (empty) lock file, never a half-written drive
@@ -267,11 +270,11 @@ def test_load_synthetic_race(tiny_cache: Path, tmp_path: Path,
         shutil.copytree(_drive(tiny_cache), target)
         (Path(out_dir) / "ours").mkdir()
 
-    monkeypatch.setattr(loaders, "generate_drive", other_process_wins)
+    monkeypatch.setattr(synthetic_drive, "generate_drive", other_process_wins)
     seq = load_synthetic(tmp_path, TINY, TINY_SEED)
     assert sorted(p.name for p in (tmp_path / "synthetic").iterdir()) == [
         f".lock-{target.name}", target.name]
-    assert not (target / "ours").exists() and len(seq) == TINY.n_frames
+    assert not (target / "ours").exists() and len(seq) == TINY.route.n_frames
 
 
 def test_bad_selection(tiny_cache: Path) -> None:
@@ -279,25 +282,25 @@ def test_bad_selection(tiny_cache: Path) -> None:
 
     root = _drive(tiny_cache)
     with pytest.raises(ConfigError, match="bad frame selection"):
-        load_kitti_raw(root, TINY.date, TINY.drive, first=5, last=2)
+        load_kitti_raw(root, TINY.geo.date, TINY.geo.drive, first=5, last=2)
     with pytest.raises(ConfigError, match="bad frame selection"):
-        load_kitti_raw(root, TINY.date, TINY.drive, step=0)
+        load_kitti_raw(root, TINY.geo.date, TINY.geo.drive, step=0)
     with pytest.raises(MissingDataError, match="frames 0..19"):
-        load_kitti_raw(root, TINY.date, TINY.drive, first=20)
+        load_kitti_raw(root, TINY.geo.date, TINY.geo.drive, first=20)
 
 
 def test_truth_is_at_the_camera_timestamps(tiny_cache: Path, tmp_path: Path) -> None:
     # KITTI's synced OXTS record is the nearest 100 Hz one, up to 5 ms off the image: the
     # truth of an image is the OXTS motion interpolated to the image's own timestamp
     root = _copy(tiny_cache, tmp_path)
-    drive = root / TINY.date / f"{TINY.date}_drive_{TINY.drive}_sync"
-    before = load_kitti_raw(root, TINY.date, TINY.drive)
+    drive = root / TINY.geo.date / f"{TINY.geo.date}_drive_{TINY.geo.drive}_sync"
+    before = load_kitti_raw(root, TINY.geo.date, TINY.geo.drive)
     stamps = drive / "image_00" / "timestamps.txt"
     t_ns = kitti.read_raw_timestamps_ns(stamps)
     shift_s = 0.003
     t_ns[4] += int(shift_s * 1e9)
     kitti.write_raw_timestamps(stamps, t_ns)
-    after = load_kitti_raw(root, TINY.date, TINY.drive)
+    after = load_kitti_raw(root, TINY.geo.date, TINY.geo.drive)
     assert after.t_s[4] == pytest.approx(before.t_s[4] + shift_s, abs=1e-9)
     p0, p1 = before.ground_truth.T_world_body[:, :3, 3], after.ground_truth.T_world_body[:, :3, 3]
     f = shift_s / (before.t_s[5] - before.t_s[4])

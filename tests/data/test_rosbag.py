@@ -30,7 +30,7 @@ def tiny_root(tiny_seq: Sequence) -> Path:
 @pytest.fixture(scope="module")
 def bags(tiny_root: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("bags")
-    return {s: write_kitti_raw_bag(tiny_root, TINY.date, TINY.drive,
+    return {s: write_kitti_raw_bag(tiny_root, TINY.geo.date, TINY.geo.drive,
                                    out / ("tiny.bag" if s == "rosbag1" else f"tiny_{s}"), s)
             for s in STORAGES}
 
@@ -54,7 +54,7 @@ def _same(bag: Sequence, ref: Sequence, atol: float = 1e-12) -> None:
 def test_bag_of_the_synthetic_drive_reads_back_as_the_drive(bags: dict[str, Path],
                                                             tiny_root: Path, storage: str) -> None:
     bag = load_rosbag(bags[storage], KITTI2BAG_TOPICS)
-    ref = load_kitti_raw(tiny_root, TINY.date, TINY.drive)
+    ref = load_kitti_raw(tiny_root, TINY.geo.date, TINY.geo.drive)
     _same(bag, ref)
     assert bag.calib.image_size_px == ref.calib.image_size_px
     np.testing.assert_array_equal(bag.calib.K, ref.calib.K)
@@ -71,7 +71,7 @@ def test_bag_of_the_synthetic_drive_reads_back_as_the_drive(bags: dict[str, Path
 
 def test_frame_selection_and_fingerprint(bags: dict[str, Path], tiny_root: Path) -> None:
     a = load_rosbag(bags["mcap"], KITTI2BAG_TOPICS, first=2, last=10, step=2)
-    ref = load_kitti_raw(tiny_root, TINY.date, TINY.drive, 2, 10, 2)
+    ref = load_kitti_raw(tiny_root, TINY.geo.date, TINY.geo.drive, 2, 10, 2)
     _same(a, ref)
     again = load_rosbag(bags["mcap"], KITTI2BAG_TOPICS, first=2, last=10, step=2)
     assert a.fingerprint == again.fingerprint
@@ -87,7 +87,7 @@ def test_imu_only_topics_give_an_oxts_style_sequence(bags: dict[str, Path],
     assert seq.frames is None and seq.calib is None
     assert (seq.ground_truth.world, seq.ground_truth.body) == ("level", "imu")
     np.testing.assert_allclose(seq.ground_truth.p_world_m[0], 0.0, atol=1e-12)
-    assert len(seq) == TINY.n_frames
+    assert len(seq) == TINY.route.n_frames
 
 
 def test_navsatfix_truth_is_positions_in_the_level_frame_of_the_fixes(
@@ -123,7 +123,7 @@ def test_open_dataset_and_contents_name_missing_topics(bags: dict[str, Path]) ->
     with pytest.raises(ConfigError, match="dataset.path: .* does not exist"):
         dataset_contents({**ds, "path": str(bags["sqlite3"]) + "_nope"})
     seq = open_dataset({**ds, "topics": KITTI2BAG_TOPICS}, Path("/nonexistent"))
-    assert seq.name.startswith("rosbag/") and len(seq) == TINY.n_frames
+    assert seq.name.startswith("rosbag/") and len(seq) == TINY.route.n_frames
 
 
 def test_wrong_message_type_and_position_truth_with_images_are_errors(
@@ -139,7 +139,7 @@ def test_wrong_message_type_and_position_truth_with_images_are_errors(
 
 def test_kalibr_camchain_stands_in_for_camera_info(bags: dict[str, Path], tiny_root: Path,
                                                    tmp_path: Path) -> None:
-    ref = load_kitti_raw(tiny_root, TINY.date, TINY.drive)
+    ref = load_kitti_raw(tiny_root, TINY.geo.date, TINY.geo.drive)
     chain = tmp_path / "camchain.yaml"
     write_camchain(chain, ref.calib)
     topics = {**KITTI2BAG_TOPICS, "left_info": None, "right_info": None}
@@ -202,7 +202,7 @@ def test_unrectified_kalibr_pair_is_rectified_on_read(bags: dict[str, Path], tin
     from odofuse.io.kalibr import read_camchain_pair
     from odofuse.vision.rectify import rectify_stereo
 
-    ref = load_kitti_raw(tiny_root, TINY.date, TINY.drive)
+    ref = load_kitti_raw(tiny_root, TINY.geo.date, TINY.geo.drive)
     chain = tmp_path / "camchain.yaml"
     write_camchain(chain, ref.calib)
     doc = yaml.safe_load(chain.read_text())

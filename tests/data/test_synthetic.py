@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -13,23 +12,17 @@ from odofuse.core.geometry import inv_T, so3_log
 from odofuse.core.noise import IMU_GRADES, density_to_sample_std
 from odofuse.data.loaders import load_kitti_raw, load_synthetic
 from odofuse.data.sequence import Sequence
-from odofuse.data.synthetic import (
-    CAMERA_POSES_FILE,
-    GRAVITY_MPS2,
-    SyntheticParams,
-    generate_drive,
-    render_stereo,
-    simulate_motion,
-    synthetic_scene,
-    synthetic_T_cam0_imu,
-)
 from odofuse.errors import ConfigError
 from odofuse.io import kitti
+from odofuse.sim.drive import CAMERA_POSES_FILE, generate_drive, render_stereo, synthetic_scene
+from odofuse.sim.params import CameraRig, SyntheticParams
+from odofuse.sim.route import GRAVITY_MPS2, simulate_motion
+from odofuse.sim.sensors import synthetic_T_cam0_imu
 from tests.data.conftest import TINY, TINY_SEED
 
-NO_IMAGES = SyntheticParams(render_images=False)
-NOISE_FREE = dataclasses.replace(NO_IMAGES, accel_noise_mps2=0.0, accel_bias_mps2=0.0,
-                                 gyro_noise_radps=0.0, gyro_bias_radps=0.0)
+NO_IMAGES = SyntheticParams(camera=CameraRig(render_images=False))
+NOISE_FREE = NO_IMAGES.with_parts(imu={"accel_noise_std_mps2": 0.0, "accel_bias_mps2": 0.0,
+                                       "gyro_noise_std_radps": 0.0, "gyro_bias_radps": 0.0})
 
 
 def _files(root: Path) -> dict[str, bytes]:
@@ -38,7 +31,7 @@ def _files(root: Path) -> dict[str, bytes]:
 
 
 def test_same_seed_gives_identical_bytes(tmp_path: Path) -> None:
-    small = dataclasses.replace(TINY, n_frames=4)
+    small = TINY.with_parts(route={"n_frames": 4})
     for name, seed in (("a", 5), ("b", 5), ("c", 6)):
         generate_drive(tmp_path / name, small, np.random.default_rng(seed))
     a, b, c = (_files(tmp_path / n) for n in "abc")
@@ -50,7 +43,7 @@ def test_same_seed_gives_identical_bytes(tmp_path: Path) -> None:
 
 
 def test_parallel_rendering_gives_identical_bytes(tmp_path: Path) -> None:
-    small = dataclasses.replace(TINY, n_frames=23)
+    small = TINY.with_parts(route={"n_frames": 23})
     told: dict[str, list[int]] = {"one": [], "two": []}
     generate_drive(tmp_path / "one", small, np.random.default_rng(5),
                    progress=told["one"].append)
@@ -67,7 +60,7 @@ def test_reader_ground_truth_is_generator_trajectory(tiny_seq: Sequence) -> None
     T = scene.T_level_cam0
     np.testing.assert_allclose(tiny_seq.ground_truth.T_world_body, inv_T(T[0]) @ T, atol=1e-6)
     np.testing.assert_allclose(tiny_seq.calib.T_cam0_imu, synthetic_T_cam0_imu(), atol=1e-12)
-    np.testing.assert_allclose(tiny_seq.calib.K, TINY.K)
+    np.testing.assert_allclose(tiny_seq.calib.K, TINY.camera.K)
     np.testing.assert_array_equal(tiny_seq.imu.accel_mps2, scene.accel_mps2)
     np.testing.assert_allclose(tiny_seq.gps.p_enu_m, scene.motion.T_level_imu[:, :3, 3],
                                atol=1e-6)
@@ -94,8 +87,9 @@ def _photometric_error(img0: np.ndarray, img1: np.ndarray, uv0: np.ndarray,
 
 
 #: A tiny drive with every realism option: road grades, banking, frame-time jitter, an IMU grade.
-REAL = dataclasses.replace(TINY, max_grade_pct=6.0, max_bank_pct=5.0, frame_jitter_std_s=0.004,
-                           imu="tactical_mems", drive="0008")
+REAL = TINY.with_parts(route={"max_grade_pct": 6.0, "max_bank_pct": 5.0},
+                       camera={"frame_jitter_std_s": 0.004}, imu={"grade": "tactical_mems"},
+                       geo={"drive": "0008"})
 
 
 @pytest.fixture(scope="module")
@@ -142,7 +136,7 @@ def _check_image_geometry(tiny_seq: Sequence, params: SyntheticParams) -> None:
     img0 = tiny_seq.frames.left(0)
     moved = np.linalg.norm(gt[-1, :3, 3])
     assert moved > 0.3
-    for j in (10, params.n_frames - 1):
+    for j in (10, params.route.n_frames - 1):
         T_j0 = inv_T(gt[j]) @ gt[0]
         uvj = _project(K, X0 @ T_j0[:3, :3].T + T_j0[:3, 3])
         err = _photometric_error(img0, tiny_seq.frames.left(j), uv0, uvj)
@@ -160,7 +154,7 @@ def _check_image_geometry(tiny_seq: Sequence, params: SyntheticParams) -> None:
 def test_motion_is_car_like() -> None:
     m = simulate_motion(NO_IMAGES, np.random.default_rng(0))
     speed = np.linalg.norm(m.v_level_mps, axis=1)
-    dt = 1.0 / NO_IMAGES.rate_hz
+    dt = 1.0 / NO_IMAGES.route.rate_hz
     assert len(m.t_s) == 300 and speed.max() <= 15.0 and speed.max() > 8.0
     rest = speed < 1e-6
     assert rest[: int(2.9 / dt)].all()  # starts with ~3 s at rest
@@ -192,7 +186,7 @@ def test_noise_free_imu_is_consistent_with_the_trajectory() -> None:
     scene = synthetic_scene(NOISE_FREE, np.random.default_rng(1))
     T = scene.motion.T_level_imu
     R = T[:, :3, :3]
-    _assert_imu_matches_motion(scene, 1.0 / NOISE_FREE.rate_hz)
+    _assert_imu_matches_motion(scene, 1.0 / NOISE_FREE.route.rate_hz)
     np.testing.assert_allclose(scene.accel_mps2[0], R[0].T @ [0, 0, GRAVITY_MPS2], atol=1e-12)
 
 
@@ -200,25 +194,27 @@ def test_imu_errors_have_the_configured_size() -> None:
     a = synthetic_scene(NO_IMAGES, np.random.default_rng(2))
     b = synthetic_scene(NOISE_FREE, np.random.default_rng(2))
     da, dg = a.accel_mps2 - b.accel_mps2, a.gyro_radps - b.gyro_radps
-    assert np.std(da - da.mean(0)) == pytest.approx(NO_IMAGES.accel_noise_mps2, rel=0.15)
-    assert np.std(dg - dg.mean(0)) == pytest.approx(NO_IMAGES.gyro_noise_radps, rel=0.15)
-    assert np.abs(da.mean(0)).max() < 5 * NO_IMAGES.accel_bias_mps2
+    assert np.std(da - da.mean(0)) == pytest.approx(NO_IMAGES.imu.accel_noise_std_mps2, rel=0.15)
+    assert np.std(dg - dg.mean(0)) == pytest.approx(NO_IMAGES.imu.gyro_noise_std_radps, rel=0.15)
+    assert np.abs(da.mean(0)).max() < 5 * NO_IMAGES.imu.accel_bias_mps2
     assert np.linalg.norm(a.accel_mps2[:20].mean(0)) == pytest.approx(9.81, abs=0.3)
 
 
 @pytest.mark.parametrize("grade_pct", [0.0, 6.0])
 def test_oxts_only_drive(tmp_path: Path, grade_pct: float) -> None:
-    p = dataclasses.replace(NO_IMAGES, n_frames=40, rest_start_s=1.0, max_grade_pct=grade_pct,
-                            max_bank_pct=grade_pct)
+    p = NO_IMAGES.with_parts(route={"n_frames": 40, "rest_start_s": 1.0,
+                                    "max_grade_pct": grade_pct, "max_bank_pct": grade_pct})
     generate_drive(tmp_path, p, np.random.default_rng(3))
-    seq = load_kitti_raw(tmp_path, p.date, p.drive)
+    geo = p.geo
+    seq = load_kitti_raw(tmp_path, geo.date, geo.drive)
     scene = synthetic_scene(p, np.random.default_rng(3))
     assert seq.frames is None and seq.ground_truth.world == "level"
     np.testing.assert_allclose(seq.ground_truth.T_world_body, scene.motion.T_level_imu,
                                atol=1e-6)
-    rec = kitti.read_oxts(tmp_path / p.date / f"{p.date}_drive_{p.drive}_sync" / "oxts")
+    rec = kitti.read_oxts(tmp_path / geo.date / f"{geo.date}_drive_{geo.drive}_sync" / "oxts")
     np.testing.assert_allclose(rec[:, [7, 6, 10]], scene.motion.v_level_mps)
-    np.testing.assert_allclose(rec[0, :3], [p.origin_lat_deg, p.origin_lon_deg, p.origin_alt_m])
+    np.testing.assert_allclose(rec[0, :3],
+                               [geo.origin_lat_deg, geo.origin_lon_deg, geo.origin_alt_m])
 
 
 def test_full_size_frames_suit_stereo_and_feature_matching() -> None:
@@ -226,8 +222,9 @@ def test_full_size_frames_suit_stereo_and_feature_matching() -> None:
     consecutive frames agree with the true motion (what stereo VO needs)."""
     import cv2
 
-    p = SyntheticParams()
-    scene = synthetic_scene(p, np.random.default_rng(0))
+    params = SyntheticParams()
+    p = params.camera
+    scene = synthetic_scene(params, np.random.default_rng(0))
     k = 150  # driving at speed
     assert np.linalg.norm(scene.motion.v_level_mps[k]) > 5.0
     rng = np.random.default_rng(1)
@@ -257,8 +254,8 @@ def test_full_size_frames_suit_stereo_and_feature_matching() -> None:
 
 
 # ------------------------------------------------------------------ realism options
-HILLY = dataclasses.replace(NOISE_FREE, n_frames=900, legs=3, max_grade_pct=6.0,
-                            max_bank_pct=5.0, max_speed_mps=14.0)
+HILLY = NOISE_FREE.with_parts(route={"n_frames": 900, "legs": 3, "max_grade_pct": 6.0,
+                                      "max_bank_pct": 5.0, "max_speed_mps": 14.0})
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -275,7 +272,7 @@ def test_road_grades_stay_within_the_bound_and_reach_it(seed: int) -> None:
     assert np.abs(pitch + np.arctan(grade)).max() < np.radians(1.5)
     # banked curves: against the same drive unbanked, the car leans into each turn (roll
     # against the sign of the yaw rate), by at most atan(5 %)
-    flat = simulate_motion(dataclasses.replace(HILLY, max_bank_pct=0.0),
+    flat = simulate_motion(HILLY.with_parts(route={"max_bank_pct": 0.0}),
                            np.random.default_rng(seed))
     bank = m.rpy_rad[:, 0] - flat.rpy_rad[:, 0]
     turning = np.abs(m.omega_imu_radps[:, 2]) > 0.1
@@ -283,15 +280,15 @@ def test_road_grades_stay_within_the_bound_and_reach_it(seed: int) -> None:
     assert np.all(np.sign(bank[turning]) == -np.sign(m.omega_imu_radps[turning, 2]))
     assert np.abs(bank).max() <= np.arctan(0.05) + 1e-12
     assert np.abs(bank).max() > 0.5 * np.arctan(0.05)
-    stops = (speed < 1e-6)[int(5 * HILLY.rate_hz):]
-    assert stops.sum() / HILLY.rate_hz > 4.0  # it stops between legs
+    stops = (speed < 1e-6)[int(5 * HILLY.route.rate_hz):]
+    assert stops.sum() / HILLY.route.rate_hz > 4.0  # it stops between legs
 
 
 def test_noise_free_imu_is_consistent_with_grades_and_banking() -> None:
     """Integration check of the default test, on hilly banked ground: the gyro reproduces the
     attitude increments, the accelerometer (with gravity) the position's second difference."""
     scene = synthetic_scene(HILLY, np.random.default_rng(4))
-    dt = 1.0 / HILLY.rate_hz
+    dt = 1.0 / HILLY.route.rate_hz
     p = scene.motion.T_level_imu[:, :3, 3]
     assert np.ptp(p[:, 2]) > 1.0
     _assert_imu_matches_motion(scene, dt)
@@ -308,7 +305,7 @@ def test_dead_reckoning_the_noise_free_imu_follows_the_hilly_truth() -> None:
     from odofuse.core.geometry import so3_exp
 
     scene = synthetic_scene(HILLY, np.random.default_rng(4))
-    T, dt = scene.motion.T_level_imu, 1.0 / HILLY.rate_hz
+    T, dt = scene.motion.T_level_imu, 1.0 / HILLY.route.rate_hz
     R, p, v = T[0, :3, :3].copy(), T[0, :3, 3].copy(), scene.motion.v_level_mps[0].copy()
     g = np.array([0.0, 0.0, -GRAVITY_MPS2])
     a = R @ scene.accel_mps2[0] + g
@@ -326,10 +323,10 @@ def test_dead_reckoning_the_noise_free_imu_follows_the_hilly_truth() -> None:
 @pytest.mark.parametrize("grade", sorted(IMU_GRADES))
 def test_imu_grade_errors_have_the_datasheet_size(grade: str) -> None:
     clean = synthetic_scene(NOISE_FREE, np.random.default_rng(2))
-    noisy = synthetic_scene(dataclasses.replace(NOISE_FREE, imu=grade), np.random.default_rng(2))
+    noisy = synthetic_scene(NOISE_FREE.with_parts(imu={"grade": grade}), np.random.default_rng(2))
     np.testing.assert_array_equal(noisy.motion.T_level_imu, clean.motion.T_level_imu)
     g = IMU_GRADES[grade]
-    dt = 1.0 / NOISE_FREE.rate_hz
+    dt = 1.0 / NOISE_FREE.route.rate_hz
     for meas, ref, density in ((noisy.accel_mps2, clean.accel_mps2,
                                 g.accel_density_mps2_per_sqrt_hz),
                                (noisy.gyro_radps, clean.gyro_radps,
@@ -341,22 +338,23 @@ def test_imu_grade_errors_have_the_datasheet_size(grade: str) -> None:
 
 
 def test_frame_jitter_moves_camera_times_only(tmp_path: Path) -> None:
-    p = dataclasses.replace(TINY, n_frames=12, frame_jitter_std_s=0.003)
+    p = TINY.with_parts(route={"n_frames": 12}, camera={"frame_jitter_std_s": 0.003})
     generate_drive(tmp_path, p, np.random.default_rng(7))
-    drive = tmp_path / p.date / f"{p.date}_drive_{p.drive}_sync"
+    date, rate_hz = p.geo.date, p.route.rate_hz
+    drive = tmp_path / date / f"{date}_drive_{p.geo.drive}_sync"
     t_cam_ns = kitti.read_raw_timestamps_ns(drive / "image_00" / "timestamps.txt")
     t_imu_ns = kitti.read_raw_timestamps_ns(drive / "oxts" / "timestamps.txt")
     t_cam, t_imu = (t_cam_ns - t_imu_ns[0]) * 1e-9, (t_imu_ns - t_imu_ns[0]) * 1e-9
-    np.testing.assert_allclose(np.diff(t_imu), 1.0 / p.rate_hz, atol=1e-8)  # IMU at its rate
+    np.testing.assert_allclose(np.diff(t_imu), 1.0 / rate_hz, atol=1e-8)  # IMU at its rate
     jit = t_cam - t_imu
-    assert 0.0005 < np.std(jit) < 0.008 and np.abs(jit).max() <= 0.25 / p.rate_hz + 1e-9
+    assert 0.0005 < np.std(jit) < 0.008 and np.abs(jit).max() <= 0.25 / rate_hz + 1e-9
     assert (drive / CAMERA_POSES_FILE).is_file()
-    plain = dataclasses.replace(p, frame_jitter_std_s=0.0)
+    plain = p.with_parts(camera={"frame_jitter_std_s": 0.0})
     generate_drive(tmp_path / "plain", plain, np.random.default_rng(7))
-    assert not (tmp_path / "plain" / p.date / drive.name / CAMERA_POSES_FILE).exists()
+    assert not (tmp_path / "plain" / date / drive.name / CAMERA_POSES_FILE).exists()
     # the OXTS records (truth at the OXTS times, IMU readings) do not depend on the jitter
     a = kitti.read_oxts(drive / "oxts")
-    b = kitti.read_oxts(tmp_path / "plain" / p.date / drive.name / "oxts")
+    b = kitti.read_oxts(tmp_path / "plain" / date / drive.name / "oxts")
     np.testing.assert_array_equal(a, b)
 
 
@@ -364,14 +362,15 @@ def test_raw_loader_truth_is_at_the_camera_times(tmp_path: Path) -> None:
     # the raw loader interpolates the OXTS poses to the images' times: on a jittered drive
     # that is the renderer's own camera-time truth (poses_cam0.txt) to a fraction of a mm,
     # while the OXTS record of the same frame is mm off
-    p = dataclasses.replace(TINY, n_frames=40, frame_jitter_std_s=0.003)
+    p = TINY.with_parts(route={"n_frames": 40}, camera={"frame_jitter_std_s": 0.003})
     generate_drive(tmp_path, p, np.random.default_rng(7))
-    generate_drive(tmp_path / "plain", dataclasses.replace(p, frame_jitter_std_s=0.0),
+    generate_drive(tmp_path / "plain", p.with_parts(camera={"frame_jitter_std_s": 0.0}),
                    np.random.default_rng(7))
-    drive = tmp_path / p.date / f"{p.date}_drive_{p.drive}_sync"
+    date, name = p.geo.date, p.geo.drive
+    drive = tmp_path / date / f"{date}_drive_{name}_sync"
     exact = kitti.read_poses(drive / CAMERA_POSES_FILE)[:, :3, 3]
-    interp = load_kitti_raw(tmp_path, p.date, p.drive).require_ground_truth()
-    nearest = load_kitti_raw(tmp_path / "plain", p.date, p.drive).require_ground_truth()
+    interp = load_kitti_raw(tmp_path, date, name).require_ground_truth()
+    nearest = load_kitti_raw(tmp_path / "plain", date, name).require_ground_truth()
 
     def rms(gt: np.ndarray) -> float:
         return float(np.sqrt(np.mean(np.sum((gt[:, :3, 3] - exact) ** 2, axis=1))))
@@ -381,17 +380,24 @@ def test_raw_loader_truth_is_at_the_camera_times(tmp_path: Path) -> None:
         rms(interp.T_world_body), rms(nearest.T_world_body))
 
 
-@pytest.mark.parametrize(("field", "value", "key"), [
-    ("imu", "mems9000", "dataset.synthetic.imu"),
-    ("max_grade_pct", -1.0, "dataset.synthetic.max_grade_pct"),
-    ("max_bank_pct", 40.0, "dataset.synthetic.max_bank_pct"),
-    ("frame_jitter_std_s", 0.5, "dataset.synthetic.frame_jitter_std_s"),
-    ("imu_bias_tau_s", 0.0, "dataset.synthetic.imu_bias_tau_s"),
-    ("legs", 0, "dataset.synthetic.legs"),
+@pytest.mark.parametrize(("part", "field", "value"), [
+    ("imu", "grade", "mems9000"),
+    ("route", "max_grade_pct", -1.0),
+    ("route", "max_bank_pct", 40.0),
+    ("camera", "frame_jitter_std_s", 0.5),
+    ("imu", "bias_tau_s", 0.0),
+    ("imu", "bias_tau_s", float("inf")),
+    ("route", "legs", 0),
+    ("route", "n_frames", 1),
+    ("camera", "texture_size_px", 100),
+    ("camera", "baseline_m", 0.0),
+    ("imu", "accel_noise_std_mps2", -0.1),
 ])
-def test_bad_realism_settings_name_the_key(field: str, value: object, key: str) -> None:
-    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
-        dataclasses.replace(NO_IMAGES, **{field: value})
+def test_bad_settings_name_the_full_key(part: str, field: str, value: object) -> None:
+    """An out-of-range value raises ConfigError naming dataset.synthetic.<part>.<field>."""
+    key = f"dataset.synthetic.{part}.{field}"
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.") + ": must be"):
+        NO_IMAGES.with_parts(**{part: {field: value}})
 
 
 def test_long_preset_is_a_long_drive_with_turns_stops_and_grades() -> None:
@@ -414,4 +420,4 @@ def test_long_preset_is_a_long_drive_with_turns_stops_and_grades() -> None:
     assert np.ptp(np.unwrap(m.rpy_rad[:, 2])) > 1.0
     grade = m.v_level_mps[speed > 0.5, 2] / speed[speed > 0.5]
     assert 0.03 < np.abs(grade).max() <= 0.06 + 1e-9
-    assert params.imu in IMU_GRADES and params.frame_jitter_std_s > 0
+    assert params.imu.grade in IMU_GRADES and params.camera.frame_jitter_std_s > 0

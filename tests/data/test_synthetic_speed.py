@@ -2,24 +2,20 @@
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from odofuse.data.loaders import load_synthetic
-from odofuse.data.synthetic import (
-    SyntheticParams,
-    imu_readings,
-    simulate_motion,
-    synthetic_scene,
-    wheel_speed,
-)
 from odofuse.errors import ConfigError, DataFormatError
 from odofuse.io.speed_files import SPEED_FILE, read_speed, write_speed
+from odofuse.sim.drive import synthetic_scene
+from odofuse.sim.params import CameraRig, SyntheticParams
+from odofuse.sim.route import simulate_motion
+from odofuse.sim.sensors import imu_readings, wheel_speed
 
-NO_IMAGES = SyntheticParams(render_images=False)
+NO_IMAGES = SyntheticParams(camera=CameraRig(render_images=False))
 
 
 def _true_forward_speed(scene) -> np.ndarray:  # noqa: ANN001 - SyntheticScene
@@ -28,7 +24,7 @@ def _true_forward_speed(scene) -> np.ndarray:  # noqa: ANN001 - SyntheticScene
 
 
 def test_wheel_speed_has_the_configured_scale_error_and_noise() -> None:
-    p = dataclasses.replace(NO_IMAGES, speed_scale_error=0.03, speed_noise_mps=0.05)
+    p = NO_IMAGES.with_parts(speed={"scale_error": 0.03, "noise_std_mps": 0.05})
     scene = synthetic_scene(p, np.random.default_rng(4))
     v = _true_forward_speed(scene)
     moving = v > 1.0
@@ -58,7 +54,7 @@ def test_wheel_speed_leaves_every_other_draw_as_it_was() -> None:
 
 
 def test_the_loader_reads_the_speed_on_the_frame_clock(tmp_path: Path) -> None:
-    p = dataclasses.replace(NO_IMAGES, n_frames=60, rest_start_s=1.0)
+    p = NO_IMAGES.with_parts(route={"n_frames": 60, "rest_start_s": 1.0})
     seq = load_synthetic(tmp_path, p, seed=3)
     scene = synthetic_scene(p, np.random.default_rng(3))
     assert seq.speed is not None and len(seq.speed) == len(seq)
@@ -84,9 +80,10 @@ def test_speed_file_round_trip_and_bad_records(tmp_path: Path) -> None:
             read_speed(path)
 
 
-@pytest.mark.parametrize(("field", "value"), [("speed_scale_error", 0.7),
-                                              ("speed_noise_mps", -0.1),
-                                              ("speed_noise_mps", float("nan"))])
+@pytest.mark.parametrize(("field", "value"), [("scale_error", 0.7), ("scale_error", -0.5),
+                                              ("noise_std_mps", -0.1),
+                                              ("noise_std_mps", float("nan"))])
 def test_bad_speed_settings_name_the_key(field: str, value: float) -> None:
-    with pytest.raises(ConfigError, match=rf"dataset\.synthetic\.{field}"):
-        dataclasses.replace(NO_IMAGES, **{field: value})
+    """An out-of-range wheel-speed setting raises ConfigError naming its full key."""
+    with pytest.raises(ConfigError, match=rf"dataset\.synthetic\.speed\.{field}: must be"):
+        NO_IMAGES.with_parts(speed={field: value})

@@ -80,5 +80,5 @@ def test_joint_recovers_from_imu_bias_step(kitti_root, drive) -> None:
     # estimated at the end: (0.1894, -0.1054) m/s^2, 0.005122 rad/s
     np.testing.assert_allclose(res.info["accel_bias_mps2"][-1, :2], [0.2, -0.1], atol=0.014)
     np.testing.assert_allclose(res.info["gyro_bias_radps"][-1, 2], 0.005, atol=0.00016)
-    off = run_fusion(inputs, "joint", {"bias_fault_window": 0}, IMU_GPS)
+    off = run_fusion(inputs, "joint", {"bias_fault": {"window": 0}}, IMU_GPS)
     assert rmse_2d_m(off.trajectory.p_world_m, truth.p_world_m) > NO_FAULT_TEST_OVER_TEST * err

@@ -10,6 +10,7 @@ from odofuse.core.consistency import nees
 from odofuse.core.types import GpsFixes
 from odofuse.fusion import JointParams, run_cascade, run_ekf, run_joint, run_ukf
 from odofuse.fusion.cascade import CascadeParams, Stage
+from odofuse.fusion.joint import ImuNoise, MotionNoise
 from tests.fusion import synth
 
 IMU_GPS = frozenset({"imu", "gps"})
@@ -34,7 +35,7 @@ def _pooled_nees(drive: synth.Drive, params: JointParams, seeds: int = 20
     out: dict[str, list[np.ndarray]] = {"causal": [], "smoothed": []}
     for seed in range(seeds):
         rng = np.random.default_rng(seed)
-        gps = _gps(drive, rng, 1.5, params.gps_vertical_factor)
+        gps = _gps(drive, rng, 1.5, params.gps.vertical_factor)
         res = run_joint(synth.inputs(drive, rng, vo=False, gps_sigma_m=1.5, gps=gps), params,
                         IMU_GPS)
         causal = res.info["T_level_imu_filtered"][:, :3, 3]
@@ -81,7 +82,9 @@ def test_joint_imu_gps_is_consistent_where_its_model_holds(drive) -> None:
     """Exact IMU readings, told as nearly exact; white GPS with the filter's sigmas: the
     causal and smoothed NEES are near 3 (measured over 20 seeds: 2.81 and 3.07), 3-sigma
     coverage in [0.95, 0.999] (0.983, 0.951)."""
-    prm = JointParams(accel_noise_mps2=1e-4, gyro_noise_radps=1e-6, pos_rw_mps=0.0)
+    prm = JointParams(imu=ImuNoise(accel_noise_density_mps2_per_sqrt_hz=1e-4,
+                                   gyro_noise_density_radps_per_sqrt_hz=1e-6),
+                      motion=MotionNoise(pos_rw_m_per_sqrt_s=0.0))
     d2 = _pooled_nees(drive, prm)
     assert 2.3 < np.mean(d2["causal"]) < 3.5
     assert 0.95 <= np.mean(d2["causal"] <= 9.0) <= 0.999

@@ -8,6 +8,7 @@ import pytest
 from odofuse.core.types import GpsFixes, ImuSamples
 from odofuse.fusion import JointParams, run_joint
 from odofuse.fusion.inputs import FusionInputs, gapfilled_imu_samples
+from odofuse.fusion.joint import ImuNoise, Smoother
 from tests.fusion import synth
 from tests.fusion.drive0020 import drive0020_inputs, rmse_2d_m
 
@@ -56,7 +57,7 @@ def test_gapfilled_imu_is_not_trusted(drive) -> None:
                        vo_failed=inp.vo_failed, T_cam0_imu=inp.T_cam0_imu, gps=inp.gps)
     vi = frozenset({"imu", "vision"})
     skip = run_joint(inp, JointParams(), vi)
-    trust = run_joint(inp, JointParams(skip_gapfilled_imu=False), vi)
+    trust = run_joint(inp, JointParams(imu=ImuNoise(skip_gapfilled=False)), vi)
     truth = drive.truth.p_world_m
     assert skip.info["imu_gapfilled"][:13].all() and not skip.info["imu_gapfilled"][13:].any()
     e_skip = rmse_2d_m(skip.trajectory.p_world_m, truth)
@@ -91,7 +92,7 @@ def test_flagged_filled_samples_are_not_trusted(drive) -> None:
 def test_smoother_beats_filter_with_gps(drive) -> None:
     inp = synth.inputs(drive, np.random.default_rng(2), vo=False, gps_sigma_m=1.5)
     smooth = run_joint(inp, JointParams(), IMU_GPS)
-    filt = run_joint(inp, JointParams(smoother=False), IMU_GPS)
+    filt = run_joint(inp, JointParams(smoother=Smoother(enabled=False)), IMU_GPS)
     truth = drive.truth.p_world_m
     assert smooth.info["smoothed"] and not filt.info["smoothed"]
     np.testing.assert_allclose(smooth.info["T_level_imu_filtered"], filt.trajectory.T_world_body)

@@ -11,10 +11,11 @@ from odofuse.errors import FusionError
 from odofuse.fusion import JointParams, run_joint
 from odofuse.fusion.gps_sigma import estimate_gps_sigma, maximise_loglik
 from odofuse.fusion.inputs import FusionInputs, align_gps_cov
+from odofuse.fusion.joint import GpsUpdate
 from tests.fusion import synth
 
 IMU_GPS = frozenset({"imu", "gps"})
-VERTICAL = JointParams().gps_vertical_factor
+VERTICAL = JointParams().gps.vertical_factor
 
 
 def _fixes(drive: synth.Drive, sigma_m: float, seed: int,
@@ -80,7 +81,7 @@ def test_fix_with_a_huge_covariance_has_no_effect() -> None:
     cov[k] = np.eye(3) * 1e8
     off = GpsFixes(base.t_s, base.lla_deg_deg_m, p, cov)
     without = base.slice(np.arange(120) != k)
-    params = JointParams(gps_gate_prob=1.0)  # no gate: only the noise weighs the fix
+    params = JointParams(gps=GpsUpdate(gate_prob=1.0))  # no gate: only the noise weighs the fix
     a = run_joint(_inputs(drive, off, 1.0), params, IMU_GPS)
     b = run_joint(_inputs(drive, without, 1.0), params, IMU_GPS)
     d = np.linalg.norm(a.trajectory.p_world_m - b.trajectory.p_world_m, axis=1)

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from odofuse.core.geometry import angle_between_rotations
-from odofuse.errors import FusionError
+from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion import JointParams, run_joint
 from odofuse.fusion.inputs import FusionInputs
+from odofuse.fusion.joint import GpsUpdate, ImuNoise, Nhc, Zupt
 from tests.fusion import synth
 from tests.fusion.drive0020 import rmse_2d_m
 
@@ -20,7 +21,8 @@ def drive() -> synth.Drive:
 
 def test_imu_only_with_true_start_is_dead_reckoning(drive) -> None:
     inp = synth.inputs(drive, np.random.default_rng(0), vo=False)
-    res = run_joint(inp, JointParams(nhc=False, zupt=False), frozenset({"imu"}))
+    res = run_joint(inp, JointParams(nhc=Nhc(enabled=False), zupt=Zupt(enabled=False)),
+                    frozenset({"imu"}))
     err = np.linalg.norm(res.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
     assert err.max() < 0.005  # trapezoid on exact readings over 30 s / 300 m: 0.0040 m
     assert angle_between_rotations(res.trajectory.R_world_body,
@@ -60,7 +62,7 @@ def test_gps_outliers_are_gated(drive) -> None:
     inp = synth.inputs(drive, rng, vo=False, gps_sigma_m=1.0, gps=gps)
     res = run_joint(inp, JointParams(), frozenset({"imu", "gps"}))
     assert res.n_gps_rejected == len(bad)
-    ungated = run_joint(inp, JointParams(gps_gate_prob=1.0), frozenset({"imu", "gps"}))
+    ungated = run_joint(inp, JointParams(gps=GpsUpdate(gate_prob=1.0)), frozenset({"imu", "gps"}))
     assert ungated.n_gps_rejected == 0
     truth = drive.truth.p_world_m
     assert rmse_2d_m(res.trajectory.p_world_m, truth) < 0.091 * rmse_2d_m(  # 0.0726
@@ -111,7 +113,8 @@ def test_zero_velocity_update_when_standing() -> None:
     res = run_joint(inp, JointParams(), frozenset({"imu"}))
     assert res.info["n_zupt"] > 90
     assert np.linalg.norm(res.info["v_level_mps"][-1]) < 2.5e-4  # 2.0e-4 m/s
-    off = run_joint(inp, JointParams(zupt=False, nhc=False), frozenset({"imu"}))
+    off = run_joint(inp, JointParams(zupt=Zupt(enabled=False), nhc=Nhc(enabled=False)),
+                    frozenset({"imu"}))
     assert np.linalg.norm(off.trajectory.p_world_m[-1]) > 2.3  # 2.87 m
 
 
@@ -122,10 +125,13 @@ def test_deterministic_and_errors(drive) -> None:
     np.testing.assert_array_equal(a.trajectory.T_world_body, b.trajectory.T_world_body)
     with pytest.raises(FusionError, match="vision"):
         run_joint(inp, None, frozenset({"vision"}))
-    with pytest.raises(FusionError, match="gps_gate_prob"):
-        JointParams(gps_gate_prob=0.0)
-    with pytest.raises(FusionError, match="accel_noise"):
-        JointParams(accel_noise_mps2=-1.0)
+    with pytest.raises(ConfigError, match=r"fusion.joint.gps.gate_prob: must be in \(0, 1\]"):
+        JointParams(gps=GpsUpdate(gate_prob=0.0))
+    with pytest.raises(ConfigError,
+                       match="fusion.joint.imu.accel_noise_density_mps2_per_sqrt_hz: must be"):
+        JointParams(imu=ImuNoise(accel_noise_density_mps2_per_sqrt_hz=-1.0))
+    with pytest.raises(ConfigError, match="fusion.joint.nhc: must be a Nhc, got dict"):
+        JointParams(nhc={"enabled": False})  # type: ignore[arg-type]
 
 
 def test_vo_noise_is_the_per_axis_sigma_in_the_imu_frame(drive) -> None:

@@ -12,7 +12,7 @@ from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion import JointParams, run_fusion, run_joint
 from odofuse.fusion.eskf import N_BASE, N_CLONE, EskfState, boxminus, boxplus
 from odofuse.fusion.inputs import FusionInputs, align_speed
-from odofuse.fusion.joint import eskf_params
+from odofuse.fusion.joint import SpeedUpdate, eskf_params
 from tests.fusion import synth
 
 
@@ -68,7 +68,8 @@ def test_scale_factor_is_estimated_with_gps(drive) -> None:
     inp = synth.inputs(drive, rng, vo=False, gps_sigma_m=1.5)
     inp = FusionInputs(inp.t_s, inp.init, inp.sigmas, imu=inp.imu, gps=inp.gps,
                        speed=_speed(drive, 0.03, 0.05, rng))
-    res = run_joint(inp, JointParams(speed_sigma_mps=0.05), frozenset({"imu", "gps", "speed"}))
+    res = run_joint(inp, JointParams(speed=SpeedUpdate(sigma_mps=0.05)),
+                    frozenset({"imu", "gps", "speed"}))
     assert res.info["n_speed_updates"] == len(drive.truth)
     # 0.0288 measured: the speed and the GPS-borne velocity make the scale observable
     assert res.info["speed_scale"][-1] == pytest.approx(0.03, abs=0.0015)
@@ -118,5 +119,5 @@ def test_speed_needs_the_imu_and_the_joint_estimator(drive) -> None:
         run_joint(inp, JointParams(), frozenset({"gps", "speed"}))
     with pytest.raises(ConfigError, match="joint estimator only"):
         run_fusion(inp, "ekf", None, frozenset({"imu", "gps", "speed"}))
-    with pytest.raises(FusionError, match="speed_sigma_mps"):
-        JointParams(speed_sigma_mps=0.0)
+    with pytest.raises(ConfigError, match="fusion.joint.speed.sigma_mps: must be > 0"):
+        JointParams(speed=SpeedUpdate(sigma_mps=0.0))

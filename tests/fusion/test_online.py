@@ -10,6 +10,7 @@ import pytest
 from odofuse.core.types import GpsFixes, StereoCalib
 from odofuse.errors import FusionError
 from odofuse.fusion import JointParams, align_gps, run_joint
+from odofuse.fusion.joint import GpsUpdate, ImuNoise
 from odofuse.online import OnlineFusion
 from tests.fusion import synth
 from tests.fusion.drive0020 import drive0020_inputs
@@ -59,10 +60,9 @@ def test_online_equals_batch_causal_synthetic(sensors) -> None:
 @pytest.mark.kitti
 def test_online_equals_batch_causal_drive0020(kitti_root) -> None:
     inputs, _ = drive0020_inputs(kitti_root, seed=0, outages_s=((40.0, 60.0),))
-    batch = run_joint(inputs, JointParams(skip_gapfilled_imu=False, skip_gapfilled_gps=False),
-                      frozenset({"imu", "gps"}))
-    online = _online_track(inputs, {"imu", "gps"},
-                           JointParams(skip_gapfilled_imu=False, skip_gapfilled_gps=False))
+    trust = JointParams(imu=ImuNoise(skip_gapfilled=False), gps=GpsUpdate(skip_gapfilled=False))
+    batch = run_joint(inputs, trust, frozenset({"imu", "gps"}))
+    online = _online_track(inputs, {"imu", "gps"}, trust)
     np.testing.assert_allclose(online, batch.info["T_level_imu_filtered"], atol=1e-9, rtol=0)
 
 
@@ -86,13 +86,13 @@ def test_add_stereo_runs_the_pipeline_default_vo(tmp_path) -> None:
     track of the same filter fed the batch VO of the pipeline's default, ``vo=klt_f2f``
     with ``depth=ncc_sub``, one pair at a time."""
     from odofuse.data.loaders import load_synthetic
-    from odofuse.vision.depth import DepthParams
-    from odofuse.vision.vo import VoParams, run_vo
+    from odofuse.pipeline.presets import vision_preset
+    from odofuse.vision.vo import run_vo
     from tests.data.conftest import TINY, TINY_SEED
 
     seq = load_synthetic(tmp_path, TINY, TINY_SEED)
     frames, calib = seq.require_frames(), seq.require_calib()
-    vo = run_vo(frames, calib, VoParams.klt_f2f(), DepthParams.ncc_sub())
+    vo = run_vo(frames, calib, *vision_preset("klt_f2f"))
     assert vo.n_failed < len(vo)
     inputs = synth.inputs(synth.circle_drive(n=len(frames)), np.random.default_rng(1))
     stereo, given = (OnlineFusion(inputs.init, inputs.sigmas, sensors={"vision", "imu"},

@@ -2,7 +2,7 @@
 
 160 synced stereo frames with their OXTS records (137 m). The first test needs no VO: it
 pins the finding that the OXTS rate of a synced record is the mean over the interval that
-ends there (``JointParams.gyro_end_weight``), on 0039 and on drive 0020. The second runs
+ends there (``fusion.joint.vo.gyro_end_weight``), on 0039 and on drive 0020. The second runs
 the KLT VO preset (fast) and the joint filter, sigmas from ground truth as
 ``sigma=ground_truth`` does; bounds are about 1.25x what was measured.
 """
@@ -52,18 +52,19 @@ def test_vision_imu_rotation_beats_vision_on_drive_0039(kitti_root: Path) -> Non
 
     from odofuse.core.gnss import GpsParams, simulate_gps
     from odofuse.core.imu import ImuParams, run_dead_reckoning
-    from odofuse.core.metrics import kitti_segment_errors, rpe
+    from odofuse.core.kitti_devkit import kitti_segment_errors
+    from odofuse.core.metrics import rpe
     from odofuse.core.sigma import sigma_from_ground_truth
     from odofuse.core.types import Trajectory
     from odofuse.fusion.inputs import FusionInputs
-    from odofuse.fusion.joint import JointParams, run_joint
-    from odofuse.vision.depth import DepthParams
-    from odofuse.vision.vo import VoParams, run_vo
+    from odofuse.fusion.joint import JointParams, VoUpdate, run_joint
+    from odofuse.pipeline.presets import vision_preset
+    from odofuse.vision.vo import run_vo
 
     cv2.setNumThreads(2)
     seq = load_kitti_raw(kitti_root / "raw", "2011_09_26", "0039")
     gt = seq.require_ground_truth()
-    res = run_vo(seq.require_frames(), seq.require_calib(), VoParams.klt(), DepthParams.ncc())
+    res = run_vo(seq.require_frames(), seq.require_calib(), *vision_preset("klt"))
     vo = Trajectory(gt.t_s, res.T_first_cam0(), gt.world, gt.body)
     gps = simulate_gps(seq.gps, GpsParams(sigma_m=1.5), np.random.default_rng(0))
     dr = run_dead_reckoning(seq.imu, ImuParams(), gps=gps)
@@ -100,7 +101,8 @@ def test_vision_imu_rotation_beats_vision_on_drive_0039(kitti_root: Path) -> Non
     t_vo, r_vo = figures(vo)
     fused = run_joint(inputs, JointParams(), frozenset({"imu", "vision"}))
     t_f, r_f = figures(in_cam0(fused.trajectory.T_world_body))
-    old = run_joint(inputs, JointParams(vo_gyro_end_weight=0.5, vo_gyro_noise_radps=3e-4),
+    old = run_joint(inputs, JointParams(vo=VoUpdate(gyro_end_weight=0.5,
+                                                    gyro_noise_density_radps_per_sqrt_hz=3e-4)),
                     frozenset({"imu", "vision"}))
     _, r_old = figures(in_cam0(old.trajectory.T_world_body))
     # measured against the truth at the images' times: VO t_err 0.424 %, RPE rot 0.0461 deg;

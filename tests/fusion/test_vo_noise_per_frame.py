@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from odofuse.core.geometry import make_T, so3_exp, so3_log
-from odofuse.errors import FusionError
+from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion import JointParams, run_joint
-from odofuse.fusion.inputs import FusionInputs, vo_cov_in_imu, vo_in_imu
+from odofuse.fusion.inputs import FusionInputs
+from odofuse.fusion.joint import ImuNoise, VoUpdate
+from odofuse.fusion.vo_frames import vo_cov_in_imu, vo_in_imu
 from tests.fusion import synth
 
 
@@ -75,10 +79,10 @@ def test_per_frame_noise_equal_to_the_calibrated_gives_the_same_track(drive) -> 
     per = _with_cov(inp, cov)
     sensors = frozenset({"imu", "vision"})
     a = run_joint(inp, JointParams(), sensors)
-    b = run_joint(per, JointParams(vo_noise="per_frame"), sensors)
+    b = run_joint(per, JointParams(vo=VoUpdate(noise="per_frame")), sensors)
     np.testing.assert_allclose(b.trajectory.T_world_body, a.trajectory.T_world_body,
                                atol=1e-7)
-    c = run_joint(per, JointParams(vo_noise="per_frame", vo_noise_scale=4.0), sensors)
+    c = run_joint(per, JointParams(vo=VoUpdate(noise="per_frame", noise_scale=4.0)), sensors)
     assert np.abs(c.trajectory.p_world_m - a.trajectory.p_world_m).max() > 1e-4
 
 
@@ -89,19 +93,20 @@ def test_frames_without_a_covariance_use_the_calibrated_noise(drive) -> None:
     nan = np.full((len(inp.vo_T_prev_curr), 6, 6), np.nan)
     sensors = frozenset({"imu", "vision"})
     a = run_joint(inp, JointParams(), sensors)
-    b = run_joint(_with_cov(inp, nan), JointParams(vo_noise="per_frame"), sensors)
+    b = run_joint(_with_cov(inp, nan), JointParams(vo=VoUpdate(noise="per_frame")), sensors)
     np.testing.assert_array_equal(a.trajectory.T_world_body, b.trajectory.T_world_body)
 
 
 def test_gyro_priors_of_the_imu_grade(drive) -> None:
-    """``vo_gyro_priors="imu"`` is the filter with the VO gyro noise and bias prior set to
-    the ones without VO."""
+    """``fusion.joint.vo.gyro_priors=imu`` is the filter with the VO gyro noise and bias
+    prior set to the ones without VO."""
     inp = synth.inputs(drive, np.random.default_rng(3))
     sensors = frozenset({"imu", "vision"})
-    p = JointParams(gyro_noise_radps=2e-4, init_gyro_bias_sigma_radps=1e-5)
-    a = run_joint(inp, JointParams(**{**p.__dict__, "vo_gyro_priors": "imu"}), sensors)
-    b = run_joint(inp, JointParams(**{**p.__dict__, "vo_gyro_noise_radps": 2e-4,
-                                      "vo_gyro_bias_sigma_radps": 1e-5}), sensors)
+    p = JointParams(imu=ImuNoise(gyro_noise_density_radps_per_sqrt_hz=2e-4,
+                                 init_gyro_bias_sigma_radps=1e-5))
+    a = run_joint(inp, replace(p, vo=VoUpdate(gyro_priors="imu")), sensors)
+    b = run_joint(inp, replace(p, vo=VoUpdate(gyro_noise_density_radps_per_sqrt_hz=2e-4,
+                                              init_gyro_bias_sigma_radps=1e-5)), sensors)
     c = run_joint(inp, p, sensors)
     np.testing.assert_array_equal(a.trajectory.T_world_body, b.trajectory.T_world_body)
     assert np.abs(c.trajectory.p_world_m - a.trajectory.p_world_m).max() > 1e-6
@@ -109,14 +114,14 @@ def test_gyro_priors_of_the_imu_grade(drive) -> None:
 
 def test_option_errors(drive) -> None:
     """Unknown option values and a per-frame run without covariances are refused by name."""
-    with pytest.raises(FusionError, match="vo_noise"):
-        JointParams(vo_noise="diagonal")  # type: ignore[arg-type]
-    with pytest.raises(FusionError, match="vo_noise_scale"):
-        JointParams(vo_noise_scale=0.0)
-    with pytest.raises(FusionError, match="vo_gyro_priors"):
-        JointParams(vo_gyro_priors="gps")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="fusion.joint.vo.noise: must be one of"):
+        JointParams(vo=VoUpdate(noise="diagonal"))  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="fusion.joint.vo.noise_scale: must be > 0"):
+        JointParams(vo=VoUpdate(noise_scale=0.0))
+    with pytest.raises(ConfigError, match="fusion.joint.vo.gyro_priors"):
+        JointParams(vo=VoUpdate(gyro_priors="gps"))  # type: ignore[arg-type]
     inp = synth.inputs(drive, np.random.default_rng(2))
     with pytest.raises(FusionError, match="vo_cov_prev_curr"):
-        run_joint(inp, JointParams(vo_noise="per_frame"), frozenset({"imu", "vision"}))
+        run_joint(inp, JointParams(vo=VoUpdate(noise="per_frame")), frozenset({"imu", "vision"}))
     with pytest.raises(FusionError, match="vo_cov_prev_curr"):
         _with_cov(inp, np.zeros((3, 6, 6)))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from odofuse.core.geometry import make_T, rot_z
@@ -9,6 +11,7 @@ from odofuse.core.imu import InitialState
 from odofuse.core.types import ImuSamples, Trajectory
 from odofuse.fusion import JointParams, run_joint
 from odofuse.fusion.inputs import FusionInputs
+from odofuse.fusion.joint import InitialPrior, MotionNoise, Smoother
 from tests.fusion import synth
 from tests.fusion.drive0020 import rmse_2d_m
 
@@ -77,16 +80,16 @@ def test_gate_recovery_reconverges_instead_of_locking_out() -> None:
     bad = InitialState(init.p_level_m + [30.0, -20.0, 0.0], init.v_level_mps,
                        init.R_level_imu, "gps")
     inp = FusionInputs(inp.t_s, bad, inp.sigmas, imu=inp.imu, gps=inp.gps)
-    params = JointParams(init_pos_sigma_m=1.0, pos_rw_mps=0.0)
+    params = JointParams(prior=InitialPrior(pos_sigma_m=1.0),
+                         motion=MotionNoise(pos_rw_m_per_sqrt_s=0.0))
     res = run_joint(inp, params, IMU_GPS)
     assert res.info["n_gate_recoveries"] >= 1
-    assert res.n_gps_rejected <= 3 * params.gps_max_rejects  # not a lock-out (~270)
+    assert res.n_gps_rejected <= 3 * params.gps.max_rejects  # not a lock-out (~270)
     err = np.linalg.norm(res.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
     gps_err = rmse_2d_m(inp.gps.p_enu_m, drive.truth.p_world_m)
     assert rmse_2d_m(res.trajectory.p_world_m[30:], drive.truth.p_world_m[30:]) < 0.12 * gps_err
     assert err[-50:].max() < 0.66  # 0.52 m (0.090 x GPS alone above)
     # the causal filter re-converges too
-    causal = run_joint(inp, JointParams(init_pos_sigma_m=1.0, pos_rw_mps=0.0, smoother=False),
-                       IMU_GPS)
+    causal = run_joint(inp, replace(params, smoother=Smoother(enabled=False)), IMU_GPS)
     err_c = np.linalg.norm(causal.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
     assert err_c[-100:].max() < 1.3  # 0.97 m

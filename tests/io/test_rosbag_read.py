@@ -156,7 +156,7 @@ def test_sensor_bag_on_a_jittery_imu_clock_keeps_every_fix(tmp_path: Path) -> No
     assert len(seq) == n and len(seq.gps) == n // 10 and len(seq.speed) == n // 2
     np.testing.assert_array_equal(seq.speed.speed_mps, 7.5)
     with rb.open_bag(bag) as r:
-        _, _, msg = next(rb._messages(r, "/imu/data", ("sensor_msgs/msg/Imu",), bag))
+        _, _, msg = next(rb.messages(r, "/imu/data", ("sensor_msgs/msg/Imu",), bag))
     assert msg.orientation_covariance[0] == -1.0
 
 

@@ -16,15 +16,15 @@ from odofuse.pipeline.config import register_configs
 
 # A 6 s drive at 320x120 px: every step runs in a few seconds.
 TINY = [
-    "dataset.synthetic.n_frames=60",
-    "dataset.synthetic.image_width_px=320",
-    "dataset.synthetic.image_height_px=120",
-    "dataset.synthetic.fx_px=250",
-    "dataset.synthetic.fy_px=250",
-    "dataset.synthetic.cx_px=159.5",
-    "dataset.synthetic.cy_px=59.5",
-    "dataset.synthetic.texture_size_px=512",
-    "dataset.synthetic.rest_start_s=1.0",
+    "dataset.synthetic.route.n_frames=60",
+    "dataset.synthetic.camera.image_width_px=320",
+    "dataset.synthetic.camera.image_height_px=120",
+    "dataset.synthetic.camera.fx_px=250",
+    "dataset.synthetic.camera.fy_px=250",
+    "dataset.synthetic.camera.cx_px=159.5",
+    "dataset.synthetic.camera.cy_px=59.5",
+    "dataset.synthetic.camera.texture_size_px=512",
+    "dataset.synthetic.route.rest_start_s=1.0",
     "fusion.particles=200",  # every cascade stage; the other estimators ignore it
     "runtime.progress=false",
 ]

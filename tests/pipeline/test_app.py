@@ -62,11 +62,12 @@ def test_second_run_executes_nothing_and_changes_rerun_only_dependants(
     steps = json.loads((tmp_path / "r2" / "steps.json").read_text())
     assert {r["cache"] for r in steps if r["step"] not in ("dataset", "depth")} == {"hit"}
     calls.clear()
-    run_and_write(compose_plain(out, ["fusion.joint.gps_gate_prob=0.999"]), tmp_path / "r3",
+    run_and_write(compose_plain(out, ["fusion.joint.gps.gate_prob=0.999"]), tmp_path / "r3",
                   on_call=on_call)
     assert set(calls) == {"fusion", "metrics", "report"}
     calls.clear()
-    run_and_write(compose_plain(out, ["vo.ratio=0.7"]), tmp_path / "r4", on_call=on_call)
+    run_and_write(compose_plain(out, ["vo.pnp.reprojection_error_px=1.5"]), tmp_path / "r4",
+                  on_call=on_call)
     assert "vo" in calls and "imu" not in calls and "gps" not in calls
     assert {"calibration", "fusion", "metrics", "report"} <= set(calls)
 
@@ -174,7 +175,7 @@ def test_sigkill_mid_step_then_rerun_recomputes(tmp_path: Path) -> None:
     keeps the kill inside the step."""
     run_dir = tmp_path / "killed"
     env = {**os.environ, "ODOFUSE_OUTPUT_DIR": str(tmp_path / "outputs"), "CI": "1"}
-    args = [*TINY, "dataset.synthetic.n_frames=200", "vo=sift", "runtime.threads=1",
+    args = [*TINY, "dataset.synthetic.route.n_frames=200", "vo=sift", "runtime.threads=1",
             f"hydra.run.dir={run_dir}"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "odofuse", *args], cwd=tmp_path, env=env,

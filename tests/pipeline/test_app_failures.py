@@ -79,7 +79,7 @@ def test_a_sweep_whose_override_does_not_compose_leaves_no_sweep_folder(tmp_path
 
 def test_a_bad_setting_of_a_sweep_job_is_recorded_and_the_others_finish(tmp_path: Path) -> None:
     sweep = tmp_path / "sweep"
-    res = _cli(["-m", *TINY, "dataset.synthetic.n_frames=40", "sensors=imu_gps",
+    res = _cli(["-m", *TINY, "dataset.synthetic.route.n_frames=40", "sensors=imu_gps",
                 "fusion.particles=0,200", f"hydra.sweep.dir={sweep}"], tmp_path,
                tmp_path / "out")
     assert res.returncode == 2, res.stderr[-3000:]
@@ -111,7 +111,7 @@ def test_ctrl_c_is_one_line_exit_130_and_the_run_folder_says_so(tmp_path: Path) 
     run = tmp_path / "run"
     env = {**os.environ, "ODOFUSE_OUTPUT_DIR": str(tmp_path / "out"), "CI": "1"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "odofuse", *TINY, "dataset.synthetic.n_frames=200", "vo=sift",
+        [sys.executable, "-m", "odofuse", *TINY, "dataset.synthetic.route.n_frames=200", "vo=sift",
          "runtime.threads=1", f"hydra.run.dir={run}"], cwd=tmp_path, env=env,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     seen = []

@@ -128,11 +128,12 @@ def test_prune_never_removes_an_entry_a_running_job_holds(filled: Cache, how: st
 
 def test_a_loaded_synthetic_drive_is_held_until_the_run_ends(tmp_path: Path) -> None:
     from odofuse.data.loaders import load_synthetic, synthetic_key
-    from odofuse.data.synthetic import SyntheticParams
+    from odofuse.sim.params import CameraRig, Route, SyntheticParams
 
-    params = SyntheticParams(n_frames=4, image_width_px=64, image_height_px=32, fx_px=50.0,
-                             fy_px=50.0, cx_px=31.5, cy_px=15.5, texture_size_px=128,
-                             rest_start_s=0.0)
+    params = SyntheticParams(
+        camera=CameraRig(image_width_px=64, image_height_px=32, fx_px=50.0, fy_px=50.0,
+                         cx_px=31.5, cy_px=15.5, texture_size_px=128),
+        route=Route(n_frames=4, rest_start_s=0.0))
     load_synthetic(tmp_path, params, seed=3)
     lock = tmp_path / "synthetic" / f".lock-{synthetic_key(params, 3)}"
     try:

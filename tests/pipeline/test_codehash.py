@@ -98,7 +98,7 @@ def test_editing_a_module_reruns_its_step_and_dependants_only(tmp_path: Path) ->
     again = _run(copy, tmp_path / "r2", cache)
     assert {s: c for s, c in again.items() if c != "uncached"} == {
         s: "hit" for s, c in again.items() if c != "uncached"}
-    joint = copy / "odofuse" / "fusion" / "joint.py"
+    joint = copy / "odofuse" / "fusion" / "joint" / "run.py"
     joint.write_text(joint.read_text() + "\n_EDITED_FOR_A_TEST = 1\n")
     edited = _run(copy, tmp_path / "r3", cache)
     assert {s: edited[s] for s in ("gps", "imu", "calibration")} == dict.fromkeys(

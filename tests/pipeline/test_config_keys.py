@@ -105,17 +105,58 @@ def test_every_schema_key_is_read_by_a_step(tiny_raw: Path, tmp_path: Path,
 ])
 def test_each_vo_option_brings_its_stereo(tmp_path: Path, overrides: list[str], detector: str,
                                          method: str) -> None:
-    from odofuse.vision.depth import DepthParams
-    from odofuse.vision.vo import VoParams
-
     cfg = compose_plain(tmp_path, overrides)
-    assert (cfg["vo"]["detector"], cfg["depth"]["method"]) == (detector, method)
-    presets = {"vo=klt_dense": VoParams.klt_dense(), "": VoParams.klt_f2f()}
-    if " ".join(overrides) in presets:
-        # the YAML preset is the Python one
-        vo = presets[" ".join(overrides)]
-        assert cfg["depth"]["ncc_subpixel"] is True and cfg["vo"]["klt_err_ratio"] == 3.0
-        for key, value in cfg["vo"].items():
-            assert getattr(vo, key) == value, key
-        for key, value in cfg["depth"].items():
-            assert getattr(DepthParams.ncc_sub(), key) == value, key
+    assert (cfg["vo"]["features"]["detector"], cfg["depth"]["method"]) == (detector, method)
+
+
+def test_the_vo_key_holds_only_the_chosen_options_settings(tmp_path: Path) -> None:
+    """A ``vo=sift`` run's vo-step key holds the settings of SIFT, SGBM and the LM
+    refinement and no KLT, NCC or stereo-BA one; a KLT or NCC setting on such a run fails
+    at compose time; a setting the chosen option reads changes the key."""
+    from dataclasses import fields
+
+    from hydra.errors import ConfigCompositionException
+
+    from odofuse.pipeline.dag import load_dag
+    from odofuse.vision.depth import NccParams, SgbmParams
+    from odofuse.vision.vo import KltFeatures, LmRefine, SiftFeatures, StereoBaRefine
+
+    spec = load_dag().steps["vo"]
+
+    def key(overrides: list[str]) -> Any:
+        return spec.key_config(runner._subtree(compose_plain(tmp_path, overrides), spec.config))
+
+    def names(cls: type) -> set[str]:
+        return {f.name for f in fields(cls)}
+
+    sift = key(["vo=sift"])
+    assert set(sift["vo"]["features"]) == names(SiftFeatures) | {"detector"}
+    assert set(sift["vo"]["refine"]) == names(LmRefine) | {"method"}
+    assert set(sift["depth"]) == names(SgbmParams) | {"method"}
+    unread = (names(KltFeatures) | names(NccParams) | names(StereoBaRefine)) - (
+        names(SiftFeatures) | names(SgbmParams) | names(LmRefine))
+    assert unread and not {k.rsplit(".", 1)[-1] for k in _leaves(sift)} & unread
+    for bad in ("vo.features.win_px=5", "vo.features.max_age=2", "depth.subpixel=true",
+                "vo.refine.huber_px=2.0"):
+        with pytest.raises(ConfigCompositionException, match=bad.split("=")[0]):
+            compose_plain(tmp_path, ["vo=sift", bad])
+    assert key(["vo=sift", "vo.features.ratio=0.7"]) != sift
+    assert key(["vo=klt", "vo.features.win_px=5"]) != key(["vo=klt"])
+
+
+def test_an_option_node_with_keys_its_option_does_not_read_fails(tmp_path: Path) -> None:
+    """A composed node whose option name was changed by a key override (``depth.method=bm``
+    on SGBM settings, ``vo.features.detector=sift`` on KLT ones), or names no option, fails
+    before any step runs, naming the keys."""
+    from odofuse.errors import ConfigError
+    from odofuse.pipeline.vision_params import depth_params, vo_params
+
+    cfg = compose_plain(tmp_path, ["vo=sift", "depth.method=bm"])
+    with pytest.raises(ConfigError, match=r"depth: mode, p1, p2 not read by depth.method=bm"):
+        depth_params(cfg["depth"])
+    cfg = compose_plain(tmp_path, ["vo=klt", "vo.features.detector=sift"])
+    with pytest.raises(ConfigError, match=r"vo.features: .*win_px not read"):
+        vo_params(cfg["vo"])
+    with pytest.raises(ConfigError, match="depth.method: 'zncc' is not one of"):
+        depth_params({"method": "zncc"})
+    assert depth_params(compose_plain(tmp_path, ["depth=bm"])["depth"]).method == "bm"

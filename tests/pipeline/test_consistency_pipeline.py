@@ -54,9 +54,9 @@ def test_synthetic_drive_imu_gps_consistency(tmp_path: Path) -> None:
     under the IMU+GPS filter, which keeps the biases fixed by default (right for KITTI's
     bias-compensated OXTS): its causal track is overconfident, measured NEES 3.90 and
     3-sigma coverage 0.877; the smoothed track 1.62 and 1.000. Bounds near those."""
-    plain = compose_plain(tmp_path, ["dataset.synthetic.n_frames=300",
-                                     "dataset.synthetic.rest_start_s=3.0",
-                                     "dataset.synthetic.render_images=false",
+    plain = compose_plain(tmp_path, ["dataset.synthetic.route.n_frames=300",
+                                     "dataset.synthetic.route.rest_start_s=3.0",
+                                     "dataset.synthetic.camera.render_images=false",
                                      "sensors=imu_gps"])
     run_and_write(plain, tmp_path / "run")
     models = json.loads((tmp_path / "run" / "metrics.json").read_text())["models"]

@@ -16,8 +16,9 @@ from odofuse.pipeline.app import execute, run_and_write
 from tests.pipeline.conftest import compose_plain
 
 # the settings dataset=euroc brings, given to the synthetic drive itself
-SAME_AS_EUROC = ["imu.init_source=ground_truth", "fusion.joint.nhc=false",
-                 "fusion.joint.zupt=false", "fusion.joint.init_mount_pitch_sigma_rad=0"]
+SAME_AS_EUROC = ["imu.init_source=ground_truth", "fusion.joint.nhc.enabled=false",
+                 "fusion.joint.zupt.enabled=false",
+                 "fusion.joint.nhc.init_mount_pitch_sigma_rad=0"]
 
 
 @pytest.fixture(scope="module")

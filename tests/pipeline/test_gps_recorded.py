@@ -13,7 +13,7 @@ import pytest
 from odofuse.errors import ConfigError, DataFormatError, MissingDataError
 from odofuse.io.nmea import write_nmea
 from odofuse.pipeline.app import execute
-from odofuse.pipeline.steps import gps_key_config
+from odofuse.pipeline.steps.gps import gps_key_config
 from tests.pipeline.conftest import compose_plain
 
 IMU_GPS = ["sensors=imu_gps"]

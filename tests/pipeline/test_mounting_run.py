@@ -15,8 +15,9 @@ from odofuse.pipeline.app import execute
 from odofuse.pipeline.config import register_configs
 
 # the default 30 s drive without images (IMU + GPS need none), the IMU turned in the car
-DRIVE = ["sensors=imu_gps", "runtime.progress=false", "dataset.synthetic.render_images=false"]
-TURNED = ["dataset.synthetic.imu_mount_rpy_deg=[0,2,3]"]
+DRIVE = ["sensors=imu_gps", "runtime.progress=false",
+         "dataset.synthetic.camera.render_images=false"]
+TURNED = ["dataset.synthetic.imu.mount_rpy_deg=[0,2,3]"]
 
 
 def _metrics(output_dir: Path, overrides: list[str]) -> dict[str, Any]:

@@ -139,9 +139,10 @@ def test_vision_on_an_oxts_only_drive_fails_before_any_step(tiny_raw: Path,
     ("gps.error_model=pink", "gps.error_model"),
     ("gps.correlation_time_s=0", "gps.correlation_time_s"),
     ("gps.multipath_rate_hz=-0.1", "gps.multipath_rate_hz"),
-    ("dataset.synthetic.imu=mems9000", "dataset.synthetic.imu"),
-    ("dataset.synthetic.max_grade_pct=-2", "dataset.synthetic.max_grade_pct"),
-    ("dataset.synthetic.frame_jitter_std_s=0.5", "dataset.synthetic.frame_jitter_std_s"),
+    ("dataset.synthetic.imu.grade=mems9000", "dataset.synthetic.imu.grade"),
+    ("dataset.synthetic.route.max_grade_pct=-2", "dataset.synthetic.route.max_grade_pct"),
+    ("dataset.synthetic.camera.frame_jitter_std_s=0.5",
+     "dataset.synthetic.camera.frame_jitter_std_s"),
 ])
 def test_bad_setting_fails_before_the_first_step(tmp_path: Path, override: str,
                                                  key: str) -> None:

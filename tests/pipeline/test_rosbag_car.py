@@ -17,18 +17,20 @@ from omegaconf import OmegaConf
 
 from odofuse.__main__ import CONF_DIR
 from odofuse.core.geodesy import level_m_to_lla
-from odofuse.core.metrics import POSITION_KEYS
-from odofuse.data.synthetic import SyntheticParams, synthetic_scene
+from odofuse.core.standard_metrics import POSITION_KEYS
 from odofuse.io.rosbag_write import write_sensor_bag
 from odofuse.pipeline.app import execute, run_and_write
 from odofuse.pipeline.config import register_configs
 from odofuse.report.evaluate import evaluate_files
+from odofuse.sim.drive import synthetic_scene
+from odofuse.sim.params import CameraRig, ImuSim, Route, SyntheticParams
 
 TOPICS = {"imu": "/imu/data", "gnss": "/gps/fix", "speed": "/vehicle/speed",
           "truth": "/ground_truth/fix"}
 # the drive: 60 s at 100 Hz, a consumer MEMS IMU (BMI160 noise), no images
-DRIVE = SyntheticParams(n_frames=6000, rate_hz=100.0, render_images=False,
-                        imu="consumer_mems", max_speed_mps=15.0, rest_start_s=3.0)
+DRIVE = SyntheticParams(camera=CameraRig(render_images=False), imu=ImuSim(grade="consumer_mems"),
+                        route=Route(n_frames=6000, rate_hz=100.0, max_speed_mps=15.0,
+                                    rest_start_s=3.0))
 T0_NS = 1_700_000_000_000_000_000
 ROTATION_WORDS = ("rot", "rpe", "kitti", "heading", "orientation", "drift", "origin")
 
@@ -53,7 +55,7 @@ def write_car_bag(out: Path) -> tuple[Path, float]:
     t_imu = T0_NS + np.round((scene.motion.t_s + rng.uniform(-1e-3, 1e-3, n)) * 1e9)
     t_ns = T0_NS + np.round(scene.motion.t_s * 1e9).astype(np.int64)
     p_m = scene.motion.T_level_imu[:, :3, 3]
-    origin = np.array([DRIVE.origin_lat_deg, DRIVE.origin_lon_deg, DRIVE.origin_alt_m])
+    origin = np.array([DRIVE.geo.origin_lat_deg, DRIVE.geo.origin_lon_deg, DRIVE.geo.origin_alt_m])
     k_fix = np.arange(10, n, 10)  # the receiver's first fix 0.1 s after the IMU's first sample
     err = _offset_m(len(k_fix), 0.1, rng)
     k_speed, k_truth = np.arange(0, n, 2), np.arange(0, n, 10)

@@ -68,8 +68,8 @@ def _outage_error_m(out: Path, sensors: str) -> float:
     with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR)):
         cfg = compose("config", overrides=[
             f"paths.output_dir={out}", "runtime.progress=false", "dataset=synthetic_long",
-            "dataset.synthetic.render_images=false", "dataset.last=999", f"sensors={sensors}",
-            "gps.outages_s=[[60,80]]"])
+            "dataset.synthetic.camera.render_images=false", "dataset.last=999",
+            f"sensors={sensors}", "gps.outages_s=[[60,80]]"])
     results, _ = execute(OmegaConf.to_container(cfg, resolve=True), wanted=("metrics",))
     model = "imu_gps_speed" if "speed" in sensors else "imu_gps"
     return float(results["metrics"]["models"][f"{model}.causal"]["fault_gps0_during_rmse_m"])

@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 from odofuse.core.geometry import make_T, so3_exp
-from odofuse.core.metrics import standard_metrics
+from odofuse.core.standard_metrics import standard_metrics
 from odofuse.core.types import Trajectory
 from odofuse.errors import ConfigError, DataFormatError, OdofuseError
 from odofuse.io.trajectory_files import write_kitti_poses, write_tum
@@ -262,9 +262,9 @@ def _swept_estimators_table() -> pd.DataFrame:
             rows.append({
                 "job": str(j),
                 "paths.cache_dir": "/home/someone/projects/odometry/outputs/cache-shared",
-                "dataset.synthetic.image_width_px": "1226",
-                "dataset.synthetic.image_height_px": "370",
-                "dataset.synthetic.n_frames": "300",
+                "dataset.synthetic.camera.image_width_px": "1226",
+                "dataset.synthetic.camera.image_height_px": "370",
+                "dataset.synthetic.route.n_frames": "300",
                 "gps.sigma_m": "1.5",
                 "fusion": est,
                 "model": model,

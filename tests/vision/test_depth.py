@@ -7,7 +7,11 @@ import pytest
 
 from odofuse.errors import ConfigError, VisionError
 from odofuse.vision.depth import (
-    DepthParams,
+    BmParams,
+    LkParams,
+    NccParams,
+    SgbmParams,
+    SparseParams,
     depth_from_disparity,
     disparity_px,
     row_match_disparity_px,
@@ -31,13 +35,14 @@ def test_depth_from_disparity_rejects_bad_calib() -> None:
 
 
 def test_params_validation() -> None:
-    with pytest.raises(ConfigError):
-        DepthParams(num_disparities=100)
-    with pytest.raises(ConfigError):
-        DepthParams(method="magic")  # type: ignore[arg-type]
-    with pytest.raises(ConfigError):
-        DepthParams(method="bm", block_size=3)
-    assert DepthParams.fast().method == "sparse"
+    with pytest.raises(ConfigError, match="depth.num_disparities"):
+        SgbmParams(num_disparities=100)
+    with pytest.raises(ConfigError, match="depth.mode"):
+        SgbmParams(mode="magic")
+    with pytest.raises(ConfigError, match="depth.block_size"):
+        BmParams(block_size=3)
+    assert SgbmParams(block_size=3).block_size == 3
+    assert (SgbmParams.method, BmParams.method, SparseParams.method) == ("sgbm", "bm", "sparse")
 
 
 def _textured_pair(shift_px: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -54,8 +59,8 @@ def _textured_pair(shift_px: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray
 @pytest.mark.parametrize("method", ["sgbm", "bm"])
 def test_dense_disparity_recovers_constant_shift(method: str) -> None:
     left, right = _textured_pair(12)
-    params = DepthParams(method=method, num_disparities=32,
-                         block_size=5 if method == "sgbm" else 9)
+    cls = SgbmParams if method == "sgbm" else BmParams
+    params = cls(num_disparities=32, block_size=5 if method == "sgbm" else 9)
     disp = disparity_px(left, right, params)
     assert disp.dtype == np.float32 and disp.shape == left.shape
     centre = disp[20:100, 60:340]
@@ -63,18 +68,16 @@ def test_dense_disparity_recovers_constant_shift(method: str) -> None:
     assert np.nanmedian(centre) == pytest.approx(12.0, abs=0.1)
 
 
-def test_dense_rejects_sparse_method_and_bad_images() -> None:
+def test_dense_rejects_bad_images() -> None:
     left, right = _textured_pair(8)
-    with pytest.raises(ConfigError):
-        disparity_px(left, right, DepthParams.fast())
     with pytest.raises(VisionError):
-        disparity_px(left, right[:, :-1], DepthParams())
+        disparity_px(left, right[:, :-1], SgbmParams())
 
 
 def test_row_search_and_sample_agree_on_shift() -> None:
     left, right = _textured_pair(9, seed=1)
     uv = np.array([[100.0, 50.0], [200.3, 60.0], [300.0, 80.0], [1.0, 1.0]])
-    d = row_search_disparity_px(left, right, uv, DepthParams(num_disparities=32))
+    d = row_search_disparity_px(left, right, uv, NccParams(num_disparities=32))
     np.testing.assert_allclose(d[:3], 9.0, atol=0.029)  # off by 0.023 px at most
     assert np.isnan(d[3])  # too close to the border for a patch
     dmap = np.full(left.shape, 9.0, dtype=np.float32)
@@ -89,7 +92,7 @@ def test_row_match_with_descriptors() -> None:
     uv = np.column_stack([rng.uniform(40, 350, 30), rng.integers(10, 110, 30)]).astype(float)
     desc = rng.integers(0, 256, size=(30, 32), dtype=np.uint8)
     ur = uv - [7.0, 0.0]
-    d = row_match_disparity_px(left, right, uv, desc, ur, desc.copy(), DepthParams.fast())
+    d = row_match_disparity_px(left, right, uv, desc, ur, desc.copy(), SparseParams())
     ok = np.isfinite(d)
     assert ok.mean() > 0.8
     np.testing.assert_allclose(d[ok], 7.0, atol=0.03)  # 0.024 px
@@ -101,17 +104,16 @@ def test_lk_disparity_recovers_shift_and_rejects_out_of_range() -> None:
     left, right = _textured_pair(11, seed=4)
     rng = np.random.default_rng(5)
     uv = np.column_stack([rng.uniform(40, 350, 40), rng.uniform(20, 100, 40)])
-    d = lk_disparity_px(left, right, uv, DepthParams.lk())
+    lk = LkParams(win_px=11, levels=5)
+    d = lk_disparity_px(left, right, uv, lk)
     ok = np.isfinite(d)
     assert ok.mean() > 0.8
     np.testing.assert_allclose(d[ok], 11.0, atol=0.071)  # 0.057 px
     # a disparity range that excludes 11 px rejects every match
-    assert np.isnan(lk_disparity_px(left, right, uv, DepthParams.lk().with_(
+    assert np.isnan(lk_disparity_px(left, right, uv, lk.with_(
         num_disparities=16, min_disparity=16))).all()
-    with pytest.raises(ConfigError):
-        DepthParams(lk_fb_max_px=0.0)
-    with pytest.raises(ConfigError):
-        disparity_px(left, right, DepthParams.lk())
+    with pytest.raises(ConfigError, match="depth.fb_max_px"):
+        LkParams(fb_max_px=0.0)
 
 
 def test_ncc_method_searches_rows_at_keypoints() -> None:
@@ -120,21 +122,20 @@ def test_ncc_method_searches_rows_at_keypoints() -> None:
     left, right = _textured_pair(13, seed=6)
     rng = np.random.default_rng(7)
     uv = np.column_stack([rng.uniform(40, 350, 40), rng.uniform(20, 100, 40)])
-    d = keypoint_disparity_px(left, right, uv, DepthParams.ncc())
+    ncc = NccParams(patch_radius_px=3)
+    d = keypoint_disparity_px(left, right, uv, ncc)
     ok = np.isfinite(d)
     assert ok.mean() > 0.8
     np.testing.assert_allclose(d[ok], 13.0, atol=0.086)  # 0.068 px
-    np.testing.assert_array_equal(d, row_search_disparity_px(left, right, uv, DepthParams.ncc()))
-    with pytest.raises(ConfigError):
-        disparity_px(left, right, DepthParams.ncc())
-    with pytest.raises(ConfigError):
-        DepthParams(method="zncc")
+    np.testing.assert_array_equal(d, row_search_disparity_px(left, right, uv, ncc))
+    with pytest.raises(ConfigError, match="depth.min_ncc"):
+        NccParams(min_ncc=1.5)
 
 
 def test_ncc_subpixel_measures_the_disparity_at_the_keypoint_itself() -> None:
     """A slanted surface (disparity 10 + 0.35 v px, like a road): the disparity of a keypoint
     at a fractional row differs from its rounded pixel's by up to 0.18 px; sampling the
-    patches at the keypoint (``ncc_subpixel``) removes that error."""
+    patches at the keypoint (``subpixel``) removes that error."""
     import cv2
 
     rng = np.random.default_rng(3)
@@ -151,7 +152,7 @@ def test_ncc_subpixel_measures_the_disparity_at_the_keypoint_itself() -> None:
     rounding = 0.35 * (np.rint(uv[:, 1]) - uv[:, 1])  # disparity(rounded pixel) - truth
     slope = {}
     for sub in (False, True):
-        d = row_search_disparity_px(left, right, uv, DepthParams.ncc().with_(ncc_subpixel=sub))
+        d = row_search_disparity_px(left, right, uv, NccParams(patch_radius_px=3, subpixel=sub))
         ok = np.isfinite(d) & (np.abs(d - truth) < 1.0)
         assert ok.mean() > 0.8
         slope[sub] = np.polyfit(rounding[ok], (d - truth)[ok], 1)[0]
@@ -164,43 +165,43 @@ def test_ncc_left_right_check_keeps_consistent_matches_and_validates() -> None:
     left, right = _textured_pair(13, seed=6)
     rng = np.random.default_rng(8)
     uv = np.column_stack([rng.uniform(40, 350, 60), rng.uniform(20, 100, 60)])
-    sub = DepthParams.ncc().with_(ncc_subpixel=True)
+    sub = NccParams(patch_radius_px=3, subpixel=True)
     d0 = row_search_disparity_px(left, right, uv, sub)
-    d1 = row_search_disparity_px(left, right, uv, sub.with_(ncc_lr_check_px=1.0))
+    d1 = row_search_disparity_px(left, right, uv, sub.with_(lr_check_px=1.0))
     assert np.isfinite(d0).mean() > 0.8
     # on a pure shift every correct match is consistent: the check drops none of them
     good = np.isfinite(d0) & (np.abs(d0 - 13.0) < 0.5)
     np.testing.assert_array_equal(d1[good], d0[good])
-    full = row_search_disparity_px(left, right, uv, sub.with_(ncc_full_range=True))
+    full = row_search_disparity_px(left, right, uv, sub.with_(full_range=True))
     # the full range (128 px) never fits in this 387 px image left of u = 130
     assert np.all(np.isnan(full[uv[:, 0] < 130]))
-    with pytest.raises(ConfigError):
-        DepthParams(ncc_lr_check_px=-1.0, ncc_subpixel=True)
-    with pytest.raises(ConfigError):
-        DepthParams(ncc_lr_check_px=1.0)
-    with pytest.raises(ConfigError):
-        DepthParams(ncc_full_range=True)
+    with pytest.raises(ConfigError, match="depth.lr_check_px"):
+        NccParams(lr_check_px=-1.0, subpixel=True)
+    with pytest.raises(ConfigError, match="depth.subpixel"):
+        NccParams(lr_check_px=1.0)
+    with pytest.raises(ConfigError, match="depth.subpixel"):
+        NccParams(full_range=True)
 
 
 def _row_search_reference(left: np.ndarray, right: np.ndarray, uv: np.ndarray,
-                          params: DepthParams) -> np.ndarray:
+                          params: NccParams) -> np.ndarray:
     """The row search as it was written before it searched all keypoints at once: one
     ``cv2.matchTemplate`` per keypoint (patches by ``cv2.getRectSubPix``), as a reference."""
     import cv2
 
-    from odofuse.vision.depth import _parabola_offset
+    from odofuse.vision.depth.common import parabola_offset
 
     h, w = left.shape
     r = params.patch_radius_px
     side = 2 * r + 1
     d_lo, d_hi = params.min_disparity, params.min_disparity + params.num_disparities - 1
     out = np.full(len(uv), np.nan)
-    for i, (u, v) in enumerate(uv if params.ncc_subpixel else np.rint(uv)):
+    for i, (u, v) in enumerate(uv if params.subpixel else np.rint(uv)):
         if not (r <= v <= h - 1 - r and r <= u <= w - 1 - r):
             continue
         hi = min(d_hi, int(np.floor(u - r)))
         lo = max(d_lo, int(np.ceil(u - (w - 1 - r))))
-        if hi - lo < 2 or (params.ncc_full_range and hi < d_hi):
+        if hi - lo < 2 or (params.full_range and hi < d_hi):
             continue
         tmpl = cv2.getRectSubPix(left, (side, side), (u, v), patchType=cv2.CV_32F)
         strip = cv2.getRectSubPix(right, (hi - lo + 1 + 2 * r, side), (u - 0.5 * (hi + lo), v),
@@ -212,9 +213,9 @@ def _row_search_reference(left: np.ndarray, right: np.ndarray, uv: np.ndarray,
             continue
         far = np.abs(np.arange(len(score)) - j) > 1
         if len(score) > 3 and (1.0 - float(score[far].max())) < \
-                (1.0 - best) * (1.0 + params.sparse_uniqueness) + 1e-3:
+                (1.0 - best) * (1.0 + params.uniqueness) + 1e-3:
             continue
-        off = float(_parabola_offset(score[j - 1:j], score[j:j + 1], score[j + 1:j + 2])[0])
+        off = float(parabola_offset(score[j - 1:j], score[j:j + 1], score[j + 1:j + 2])[0])
         out[i] = hi - j - off
     return out
 
@@ -229,7 +230,7 @@ def test_row_search_of_all_keypoints_at_once_equals_one_template_match_each(
     rounding noise (with sub-pixel patches it returns some disparities there), none is
     returned."""
     rng = np.random.default_rng(11 + subpixel)
-    params = DepthParams.ncc().with_(ncc_subpixel=subpixel)
+    params = NccParams(patch_radius_px=3, subpixel=subpixel)
     r = params.patch_radius_px
     n_kept, n_all = 0, 0
     for d_true in (3, 13, 47, 120):

@@ -13,7 +13,7 @@ from odofuse.vision._features import (
     mutual_check,
     ratio_test,
 )
-from odofuse.vision.depth import DepthParams, _ncc, _row_band_pairs
+from odofuse.vision.depth.sparse import SparseParams, _ncc, _row_band_pairs
 
 _POPCOUNT = np.array([bin(i).count("1") for i in range(256)])
 
@@ -159,7 +159,7 @@ def test_row_band_pairs_equal_brute_force(seed: int, band: float) -> None:
     ur = np.column_stack([rng.uniform(0, 600, 400), rng.uniform(0, 60, 400)])
     ur[:20] = uv[:20] - [[10.0, 0.0]]  # exact band and disparity edges
     ur[20:30] = uv[20:30] - [[0.0, band]]
-    params = DepthParams(method="sparse", num_disparities=64, row_band_px=band)
+    params = SparseParams(num_disparities=64, row_band_px=band)
     q, t = _row_band_pairs(uv, ur, params)
     du = uv[:, None, 0] - ur[None, :, 0]
     dv = np.abs(uv[:, None, 1] - ur[None, :, 1])

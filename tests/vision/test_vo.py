@@ -13,9 +13,16 @@ from odofuse.data.sequence import StereoFrames
 from odofuse.errors import ConfigError
 from odofuse.vision._features import Features
 from odofuse.vision._stereo_ba import StereoObs, refine_stereo_ba
-from odofuse.vision.depth import DepthParams
+from odofuse.vision.depth import SgbmParams
 from odofuse.vision.vo import (
+    REFINEMENTS,
     FrameFeatures,
+    KltFeatures,
+    LmRefine,
+    OrbFeatures,
+    PnpParams,
+    PointParams,
+    SiftFeatures,
     VoParams,
     VoResult,
     estimate_pair,
@@ -34,6 +41,14 @@ def _scene(rng: np.random.Generator, n: int = 300) -> tuple[np.ndarray, np.ndarr
     return p, T_prev_curr
 
 
+def _preset(vo: str, depth: str | None = None, overrides: tuple[str, ...] = ()) -> tuple:
+    """The VO and stereo settings of ``vo=<vo>`` (``depth=<depth>``) as the config
+    composes them."""
+    from odofuse.pipeline.presets import vision_preset
+
+    return vision_preset(vo, depth, overrides)
+
+
 def _project(p_cam: np.ndarray) -> np.ndarray:
     uv = p_cam @ K.T
     return uv[:, :2] / uv[:, 2:3]
@@ -47,7 +62,7 @@ def test_pnp_recovers_known_motion_with_outliers(seed: int, refine: str) -> None
     uv = _project(transform_points(inv_T(T_prev_curr), p_prev)) + rng.normal(0, 0.3, (300, 2))
     bad = rng.choice(300, 60, replace=False)
     uv[bad] += rng.uniform(-80, 80, (60, 2))
-    vo = VoParams(refine=refine, seed=seed)  # type: ignore[arg-type]
+    vo = VoParams(refine=REFINEMENTS[refine](), pnp=PnpParams(seed=seed))
     T_curr_prev, inliers = estimate_pose_pnp(p_prev, uv, K, vo)
     assert T_curr_prev is not None
     T_est = inv_T(T_curr_prev)
@@ -70,16 +85,16 @@ def test_lm_inlier_ratio_drops_biased_inliers(seed: int) -> None:
     uv[biased, 0] += rng.uniform(0.7, 0.9, 60)
     errs, inl = {}, {}
     for ratio in (0.0, 2.0):
-        T_cp, inl[ratio] = estimate_pose_pnp(p_prev, uv, K, VoParams(lm_inlier_ratio=ratio,
-                                                                      seed=seed))
+        vo = VoParams(refine=LmRefine(inlier_ratio=ratio), pnp=PnpParams(seed=seed))
+        T_cp, inl[ratio] = estimate_pose_pnp(p_prev, uv, K, vo)
         assert T_cp is not None
         errs[ratio] = np.linalg.norm(so3_log(inv_T(T_cp)[:3, :3].T @ T_prev_curr[:3, :3]))
     assert len(np.intersect1d(inl[0.0], biased)) > 40  # one pass keeps most of them
     assert len(np.intersect1d(inl[2.0], biased)) < 10
     assert len(inl[2.0]) > 200
     assert errs[2.0] < 0.5 * errs[0.0], errs
-    with pytest.raises(ConfigError, match="lm_inlier_ratio"):
-        VoParams(lm_inlier_ratio=0.5)
+    with pytest.raises(ConfigError, match="vo.refine.inlier_ratio"):
+        LmRefine(inlier_ratio=0.5)
 
 
 def test_stereo_ba_refines_towards_truth() -> None:
@@ -102,15 +117,18 @@ def test_stereo_ba_refines_towards_truth() -> None:
 
 
 def test_vo_params_validation_and_presets() -> None:
-    with pytest.raises(ConfigError):
-        VoParams(pnp="P4P")
-    with pytest.raises(ConfigError):
-        VoParams(detector="surf")  # type: ignore[arg-type]
-    with pytest.raises(ConfigError):
-        VoParams(min_inliers=3)
-    assert VoParams.fast().detector == "orb" and VoParams().detector == "sift"
+    with pytest.raises(ConfigError, match="vo.pnp.solver"):
+        PnpParams(solver="P4P")
+    with pytest.raises(ConfigError, match="vo.features"):
+        VoParams(features="surf")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="vo.pnp.min_inliers"):
+        PnpParams(min_inliers=3)
+    with pytest.raises(ConfigError, match="vo.points.max_depth_m"):
+        PointParams(min_depth_m=5.0, max_depth_m=5.0)
+    assert _preset("orb")[0].detector == "orb" and VoParams().detector == "sift"
     assert VoParams().depth_limit_m(0.5) == pytest.approx(20.0)
-    assert VoParams(max_depth_m=30.0).depth_limit_m(0.5) == 30.0
+    assert VoParams(points=PointParams(max_depth_m=30.0)).depth_limit_m(0.5) == 30.0
+    assert _preset("sift") == (VoParams(), SgbmParams())  # the classes' defaults: vo=sift
 
 
 def _kitti_frames(kitti_root: Path, last: int) -> tuple[StereoFrames, StereoCalib, np.ndarray]:
@@ -132,8 +150,7 @@ def _black_then(frames: StereoFrames, black: set[int]) -> StereoFrames:
 def test_black_frame_pair_is_marked_failed_not_a_crash(kitti_root: Path) -> None:
     frames, calib, _ = _kitti_frames(kitti_root, 4)
     calls: list[int] = []
-    res = run_vo(_black_then(frames, {2}), calib, VoParams.fast(), DepthParams.fast(),
-                 progress=calls.append)
+    res = run_vo(_black_then(frames, {2}), calib, *_preset("orb"), progress=calls.append)
     assert isinstance(res, VoResult)
     assert sum(calls) == len(frames) == 5
     np.testing.assert_array_equal(res.failed, [False, True, True, False])
@@ -158,7 +175,7 @@ def test_sift_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
 
     cv2.setNumThreads(2)
     frames, calib, T_gt = _kitti_frames(kitti_root, 50)
-    res = run_vo(frames, calib, VoParams(), DepthParams())
+    res = run_vo(frames, calib, *_preset("sift"))
     rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
     assert res.n_failed == 0
     assert rmse_m <= 0.25, rmse_m
@@ -182,25 +199,29 @@ def test_guided_pair_recovers_motion_and_falls_back(guess: str) -> None:
     prev = _frame(p_prev, desc)
     curr = _frame(p_curr[perm], desc[perm])
     calib_like = type("C", (), {"K": K, "baseline_m": BASELINE_M})()
-    vo = VoParams.fast()
+    vo = _preset("orb")[0]
     T_guess = {"true": T_prev_curr, "off": make_T(np.eye(3), [3.0, 0.0, 0.0]), "none": None}
     est = estimate_pair(prev, curr, calib_like, vo, T_guess[guess])  # type: ignore[arg-type]
     assert est.T_prev_curr is not None
     np.testing.assert_allclose(est.T_prev_curr, T_prev_curr, atol=1e-6)
     assert est.n_inliers >= 300
     if guess == "off":  # the guided attempt alone fails: the result came from the fallback
-        from odofuse.vision.vo import _estimate_pair
+        from odofuse.vision.vo.pose import _estimate_pair
 
         alone = _estimate_pair(prev, curr, calib_like, vo, T_guess[guess])  # type: ignore[arg-type]
-        assert alone.T_prev_curr is None or alone.n_inliers < vo.guided_min_inliers
+        assert alone.T_prev_curr is None or alone.n_inliers < vo.features.guided_min_inliers
 
 
 def test_new_vo_params_validation() -> None:
-    with pytest.raises(ConfigError):
-        VoParams(guided_radius_px=-1.0)
-    with pytest.raises(ConfigError):
-        VoParams(max_descriptor_distance=0.0)
-    assert VoParams().guided_radius_px == 0.0 and VoParams.fast().guided_radius_px > 0
+    with pytest.raises(ConfigError, match="vo.features.guided_radius_px"):
+        OrbFeatures(guided_radius_px=-1.0)
+    with pytest.raises(ConfigError, match="vo.features.max_descriptor_distance"):
+        SiftFeatures(max_descriptor_distance=0.0)
+    with pytest.raises(ConfigError, match="vo.features.n_features"):
+        OrbFeatures(n_features=0)
+    assert SiftFeatures(n_features=0).n_features == 0  # SIFT: keep all
+    assert VoParams().features.guided_radius_px == 0.0
+    assert _preset("orb")[0].features.guided_radius_px > 0
 
 
 @pytest.mark.kitti
@@ -209,7 +230,7 @@ def test_fast_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
 
     cv2.setNumThreads(2)
     frames, calib, T_gt = _kitti_frames(kitti_root, 50)
-    res = run_vo(frames, calib, VoParams.fast(), DepthParams.fast())
+    res = run_vo(frames, calib, *_preset("orb"))
     rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
     assert res.n_failed == 0
     assert rmse_m <= 0.27, rmse_m  # 0.211 m
@@ -217,16 +238,17 @@ def test_fast_vo_on_kitti06_meets_targets(kitti_root: Path) -> None:
 
 
 def test_klt_params_validation() -> None:
-    with pytest.raises(ConfigError):
-        VoParams(detector="klt", klt_fb_max_px=0.0)
-    with pytest.raises(ConfigError):
-        VoParams(detector="klt", n_features=0)
-    with pytest.raises(ConfigError, match="klt_max_age"):
-        VoParams(detector="klt", klt_max_age=-1)
-    with pytest.raises(ConfigError, match="klt_err_ratio"):
-        VoParams(detector="klt", klt_err_ratio=float("nan"))
-    assert VoParams.klt().detector == "klt" and DepthParams.lk().method == "lk"
-    assert DepthParams.ncc().method == "ncc" and DepthParams.ncc().patch_radius_px == 3
+    with pytest.raises(ConfigError, match="vo.features.fb_max_px"):
+        KltFeatures(fb_max_px=0.0)
+    with pytest.raises(ConfigError, match="vo.features.n_features"):
+        KltFeatures(n_features=0)
+    with pytest.raises(ConfigError, match="vo.features.max_age"):
+        KltFeatures(max_age=-1)
+    with pytest.raises(ConfigError, match="vo.features.err_ratio"):
+        KltFeatures(err_ratio=float("nan"))
+    vo, ncc = _preset("klt")
+    assert vo.detector == "klt" and _preset("klt", "lk")[1].method == "lk"
+    assert ncc.method == "ncc" and ncc.patch_radius_px == 3
 
 
 @pytest.mark.kitti
@@ -243,7 +265,7 @@ def test_klt_vo_on_kitti06(kitti_root: Path, depth: str, max_rmse_m: float,
 
     cv2.setNumThreads(2)
     frames, calib, T_gt = _kitti_frames(kitti_root, 50)
-    res = run_vo(frames, calib, VoParams.klt(), getattr(DepthParams, depth)())
+    res = run_vo(frames, calib, *_preset("klt", depth))
     rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
     assert res.n_failed == 0
     assert rmse_m <= max_rmse_m, rmse_m
@@ -256,12 +278,13 @@ def test_klt_preset_vo_on_drive_0039(kitti_root: Path) -> None:
     measured (KITTI t_err 0.44 %, ATE after SE(3) alignment 0.205 m)."""
     import cv2
 
-    from odofuse.core.metrics import ate, kitti_segment_errors
+    from odofuse.core.kitti_devkit import kitti_segment_errors
+    from odofuse.core.metrics import ate
     from odofuse.data.loaders import load_kitti_raw
 
     cv2.setNumThreads(2)
     seq = load_kitti_raw(kitti_root / "raw", "2011_09_26", "0039")
-    res = run_vo(seq.require_frames(), seq.require_calib(), VoParams.klt(), DepthParams.ncc())
+    res = run_vo(seq.require_frames(), seq.require_calib(), *_preset("klt"))
     gt = seq.require_ground_truth()
     est = type(gt)(gt.t_s, res.T_first_cam0(), gt.world, gt.body)
     t_err = float(np.mean(kitti_segment_errors(est, gt).t_err_per_m))
@@ -278,10 +301,7 @@ def test_feature_threads_change_no_result(tmp_path: Path, preset: str) -> None:
     from tests.data.conftest import TINY, TINY_SEED
 
     seq = load_synthetic(tmp_path, TINY, TINY_SEED)
-    vo = {"sift": VoParams(), "orb": VoParams.fast(), "klt": VoParams.klt(),
-          "klt_f2f": VoParams.klt_f2f()}[preset]
-    depth = {"sift": DepthParams(num_disparities=32), "orb": DepthParams.fast(),
-             "klt": DepthParams.ncc(), "klt_f2f": DepthParams.ncc_sub()}[preset]
+    vo, depth = _preset(preset, overrides=("depth.num_disparities=32",) * (preset == "sift"))
     one, two = (run_vo(seq.require_frames(), seq.require_calib(), vo, depth, n_threads=n)
                 for n in (1, 2))
     assert one.n_failed < len(one)
@@ -298,12 +318,12 @@ def test_feature_thread_errors_reach_the_caller(preset: str) -> None:
 
     img = np.zeros((96, 256), np.uint8)
     calib = StereoCalib(K=K, baseline_m=BASELINE_M, image_size_px=(256, 96))
-    vo = VoParams() if preset == "sift" else VoParams.klt_f2f()
+    vo = _preset(preset)[0]
 
     def features(i: int, detector: object = None, deferred: bool = False) -> object:
         if i == 3:
             raise DataFormatError(f"frame {i}: unreadable")
-        rest = frame_features_deferred(img, img, calib, vo, DepthParams(num_disparities=16),
+        rest = frame_features_deferred(img, img, calib, vo, SgbmParams(num_disparities=16),
                                        detector)
         if i == 5:
             def fail() -> FrameFeatures:
@@ -334,11 +354,12 @@ def test_klt_presets_on_kitti06_and_drive_0039(kitti_root: Path, preset: str,
     ``vo=klt_dense`` (KLT tracks kept, 9 px window) on both KITTI drives."""
     import cv2
 
-    from odofuse.core.metrics import ate, kitti_segment_errors
+    from odofuse.core.kitti_devkit import kitti_segment_errors
+    from odofuse.core.metrics import ate
     from odofuse.data.loaders import load_kitti_raw
 
     cv2.setNumThreads(2)
-    vo, depth = getattr(VoParams, preset)(), DepthParams.ncc_sub()
+    vo, depth = _preset(preset)  # both bring depth=ncc_sub
     frames, calib, T_gt = _kitti_frames(kitti_root, 50)
     res = run_vo(frames, calib, vo, depth)
     rmse_m, drift = _rmse_drift(res.T_first_cam0(), T_gt)
@@ -358,17 +379,17 @@ def test_klt_presets_on_kitti06_and_drive_0039(kitti_root: Path, preset: str,
 
 def test_stereo_of_tracks_in_their_last_frame_is_skipped_without_changing_a_pose(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """With ``vo.klt_max_age=1`` (the default ``klt_f2f``) every frame's tracked corners end
+    """With ``vo.features.max_age=1`` (the default ``klt_f2f``) every frame's tracked corners end
     there: their depth is NaN, the new corners' is the row search's, and the poses are those
     of a run that computes the depth of all of them."""
-    import odofuse.vision.vo as vo_mod
+    import odofuse.vision.vo.frame as vo_mod
     from odofuse.data.loaders import load_synthetic
     from odofuse.vision.depth import keypoint_disparity_px
     from tests.data.conftest import TINY, TINY_SEED
 
     seq = load_synthetic(tmp_path, TINY, TINY_SEED)
     frames, calib = seq.require_frames(), seq.require_calib()
-    vo, depth = VoParams.klt_f2f(), DepthParams.ncc_sub()
+    vo, depth = _preset("klt_f2f")
     det = vo.make_detector()
     n_skipped = 0
     for i in range(4):

@@ -8,7 +8,15 @@ import pytest
 from odofuse.core.geometry import inv_T, make_T, so3_exp, so3_log, transform_points
 from odofuse.errors import VisionError
 from odofuse.vision._features import Features
-from odofuse.vision.vo import FrameFeatures, VoParams, VoResult, estimate_pair
+from odofuse.vision.vo import (
+    FrameFeatures,
+    OrbFeatures,
+    PnpParams,
+    PointParams,
+    VoParams,
+    VoResult,
+    estimate_pair,
+)
 
 K = np.array([[707.0, 0.0, 601.0], [0.0, 707.0, 183.0], [0.0, 0.0, 1.0]])
 BASELINE_M = 0.537
@@ -27,7 +35,9 @@ def test_pair_covariance_is_consistent_with_pixel_noise() -> None:
     pairs: 6 +- 0.8 at 2 sigma; measured 6.64)."""
     rng = np.random.default_rng(5)
     calib_like = type("C", (), {"K": K, "baseline_m": BASELINE_M})()
-    vo = VoParams.fast().with_(reprojection_error_px=3.0)
+    vo = VoParams(features=OrbFeatures(ratio=0.8, mutual=False, guided_radius_px=20.0),
+                  pnp=PnpParams(reprojection_error_px=3.0),
+                  points=PointParams(max_depth_baselines=60.0))
     nees = []
     for _ in range(80):
         n = 300

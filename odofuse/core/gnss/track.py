@@ -1,0 +1,96 @@
+"""The "GPS alone" sensor: course over ground from the fixes and the track it gives."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from odofuse.core.geometry import make_T, rot_z
+from odofuse.core.types import GpsFixes, Trajectory
+
+__all__ = ["course_over_ground", "gps_trajectory"]
+
+
+def _local_slopes(t_s: np.ndarray, y: np.ndarray, half_window_s: float) -> np.ndarray:
+    """Least-squares slope of ``y`` (N, D) against time inside ``|t - t_k| <= half_window_s``.
+
+    Vectorised with prefix sums; a window with fewer than two samples gives NaN.
+    """
+    t = t_s - t_s[0]
+    tol = 1e-9 * max(1.0, float(t[-1]))  # so that float rounding keeps windows symmetric
+    lo = np.searchsorted(t, t - half_window_s - tol, side="left")
+    hi = np.searchsorted(t, t + half_window_s + tol, side="right")
+
+    def window_sum(a: np.ndarray) -> np.ndarray:
+        c = np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(a, axis=0)])
+        return c[hi] - c[lo]
+
+    n = (hi - lo).astype(float)[:, None]
+    s_t, s_tt = window_sum(t)[:, None], window_sum(t * t)[:, None]
+    s_y, s_ty = window_sum(y), window_sum(t[:, None] * y)
+    den = n * s_tt - s_t**2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = (n * s_ty - s_t * s_y) / den
+    slope[(n[:, 0] < 2) | (den[:, 0] <= 1e-12)] = np.nan
+    return slope
+
+
+def course_over_ground(
+    t_s: np.ndarray,
+    p_enu_m: np.ndarray,
+    window_s: float = 2.0,
+    min_speed_mps: float = 2.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Course (yaw of the velocity) and horizontal velocity from positions.
+
+    The velocity at each fix is the least-squares slope of the positions over the fixes within
+    ``window_s / 2`` of it (the noise-optimal finite difference; for SPS noise of 1.5 m and a
+    2 s window at 10 Hz its per-axis sigma is about 0.5 m/s). Where the speed is below
+    ``min_speed_mps`` the course is held from the previous fix (the first valid course is
+    held backwards); when no fix moves fast enough the course is 0 (east).
+
+    Parameters
+    ----------
+    t_s : (N,) seconds. p_enu_m : (N, 3) east, north, up (m).
+    window_s : width of the fitting window (s). min_speed_mps : speed below which yaw is held.
+
+    Returns
+    -------
+    yaw_rad : (N,) course, 0 = east, counter-clockwise positive (the OXTS convention).
+    v_enu_mps : (N, 3) fitted velocity (NaN where fewer than two fixes are in the window).
+    """
+    t = np.asarray(t_s, dtype=float)
+    p = np.asarray(p_enu_m, dtype=float)
+    if len(t) < 2:
+        return np.zeros(len(t)), np.full((len(t), 3), np.nan)
+    v = _local_slopes(t, p, window_s / 2.0)
+    speed = np.hypot(v[:, 0], v[:, 1])
+    valid = np.isfinite(speed) & (speed >= min_speed_mps)
+    if not valid.any():
+        return np.zeros(len(t)), v
+    yaw = np.where(valid, np.arctan2(v[:, 1], v[:, 0]), np.nan)
+    last = np.maximum.accumulate(np.where(valid, np.arange(len(t)), -1))
+    last[last < 0] = int(np.argmax(valid))
+    return yaw[last], v
+
+
+def gps_trajectory(
+    fixes: GpsFixes, window_s: float = 2.0, min_speed_mps: float = 2.0
+) -> Trajectory:
+    """The "GPS alone" sensor model as a track ``T_level_imu``.
+
+    Positions are the fixes' ENU coordinates; yaw is the course over ground
+    (:func:`course_over_ground`: local least-squares velocity over ``window_s``, held while
+    slower than ``min_speed_mps``); roll = pitch = 0 (a GPS does not observe them).
+
+    Parameters
+    ----------
+    fixes : GPS fixes (ENU about the dataset's first fix), at least one.
+
+    Returns
+    -------
+    ``Trajectory(fixes.t_s, T_level_imu, world="level", body="imu")``, one pose per fix
+    (fewer poses than frames where outages removed fixes).
+    """
+    yaw, _ = course_over_ground(fixes.t_s, fixes.p_enu_m, window_s, min_speed_mps)
+    T = make_T(rot_z(yaw), fixes.p_enu_m)
+    return Trajectory(fixes.t_s, T, world="level", body="imu")

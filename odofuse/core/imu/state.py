@@ -1,0 +1,96 @@
+"""The navigation state at the first IMU sample, and the dead reckoning from it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from odofuse.core.geometry import make_T
+from odofuse.core.imu.params import ImuParams
+from odofuse.core.strapdown import integrate_imu
+from odofuse.core.types import ImuSamples, Trajectory
+from odofuse.errors import FusionError
+
+__all__ = ["InitialState", "integrate_from", "dead_reckon"]
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Navigation state at the first IMU sample, and where it came from.
+
+    Attributes
+    ----------
+    p_level_m : (3,) position of the IMU in the level frame (m).
+    v_level_mps : (3,) velocity in the level frame (m/s).
+    R_level_imu : (3, 3) attitude.
+    source : ``"gps"``, ``"ground_truth"`` or ``"rest"`` (the stated source).
+    detail : how each part was obtained (for the run's manifest).
+    yaw_sigma_rad : std of the initial heading (rad) where the source estimated it (GPS
+        course, in-motion alignment); None: not stated (an estimator uses its own prior).
+    gps_used_s : seconds of GPS fixes, from the first sample, that the state was made from
+        (the latest fix its course fits, alignment or position fit read; 0 for a source
+        other than ``"gps"``). A model without GPS in its name uses no fix after it.
+    """
+
+    p_level_m: np.ndarray
+    v_level_mps: np.ndarray
+    R_level_imu: np.ndarray
+    source: str
+    detail: str = ""
+    yaw_sigma_rad: float | None = None
+    gps_used_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name, shape in (("p_level_m", (3,)), ("v_level_mps", (3,)), ("R_level_imu", (3, 3))):
+            arr = np.array(getattr(self, name), dtype=float)
+            if arr.shape != shape or not np.all(np.isfinite(arr)):
+                raise FusionError(f"InitialState.{name}: expected finite {shape}, got {arr.shape}")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        R = self.R_level_imu
+        if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+            raise FusionError("InitialState.R_level_imu is not a rotation matrix")
+        if self.yaw_sigma_rad is not None:
+            ys = float(self.yaw_sigma_rad)
+            if not (np.isfinite(ys) and ys > 0):
+                raise FusionError(f"InitialState.yaw_sigma_rad: must be finite > 0, got {ys}")
+            object.__setattr__(self, "yaw_sigma_rad", ys)
+
+
+def integrate_from(
+    imu: ImuSamples, init: InitialState, accel_bias_mps2: np.ndarray,
+    gyro_bias_radps: np.ndarray, params: ImuParams,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``R_level_imu`` (N, 3, 3), ``v_level_mps`` (N, 3), ``p_level_m`` (N, 3) integrated from
+    ``init`` with the biases removed (:func:`odofuse.core.strapdown.integrate_imu`)."""
+    return integrate_imu(
+        imu.t_s,
+        imu.accel_mps2 - np.asarray(accel_bias_mps2, dtype=float),
+        imu.gyro_radps - np.asarray(gyro_bias_radps, dtype=float),
+        init.R_level_imu, init.v_level_mps, init.p_level_m,
+        params.gravity_mps2, params.integration,
+    )
+
+
+def dead_reckon(
+    imu: ImuSamples,
+    init: InitialState,
+    accel_bias_mps2: np.ndarray,
+    gyro_bias_radps: np.ndarray,
+    params: ImuParams,
+) -> Trajectory:
+    """IMU-only track from ``init`` (equations: :mod:`odofuse.core.strapdown`).
+
+    Parameters
+    ----------
+    imu : samples in the IMU frame. init : state at ``imu.t_s[0]``.
+    accel_bias_mps2, gyro_bias_radps : (3,) biases subtracted from every sample.
+    params : gravity and integration scheme.
+
+    Returns
+    -------
+    ``Trajectory(imu.t_s, T_level_imu, world="level", body="imu")``.
+    """
+    R, _, p = integrate_from(imu, init, accel_bias_mps2, gyro_bias_radps, params)
+    return Trajectory(imu.t_s, make_T(R, p), world="level", body="imu")

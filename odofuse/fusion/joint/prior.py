@@ -1,0 +1,84 @@
+"""What the joint filter hands its state: the noise figures for the sensor set
+(:func:`eskf_params`) and the initial error stds (:func:`initial_sigmas`)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from odofuse.fusion.eskf import EskfParams
+from odofuse.fusion.joint.settings import JointParams
+
+__all__ = ["eskf_params", "initial_sigmas", "with_gyro_priors"]
+
+
+def with_gyro_priors(params: JointParams) -> JointParams:
+    """``params`` with the VO gyro settings of ``params.vo.gyro_priors`` (``"imu"``: the
+    gyro noise density and bias prior without VO, ``params.imu``'s)."""
+    if params.vo.gyro_priors == "vo":
+        return params
+    vo = dataclasses.replace(
+        params.vo,
+        gyro_noise_density_radps_per_sqrt_hz=params.imu.gyro_noise_density_radps_per_sqrt_hz,
+        init_gyro_bias_sigma_radps=params.imu.init_gyro_bias_sigma_radps)
+    return dataclasses.replace(params, vo=vo)
+
+
+def eskf_params(params: JointParams, use_vo: bool) -> EskfParams:
+    """The state's noise figures and constraint sigmas from ``params``: with VO the gyro's
+    end-sample weight and noise density are ``params.vo``'s (its per-frame error is weighed
+    against VO's rotation)."""
+    imu, motion, nhc = params.imu, params.motion, params.nhc
+    return EskfParams(
+        gravity_mps2=imu.gravity_mps2,
+        accel_noise_density_mps2_per_sqrt_hz=imu.accel_noise_density_mps2_per_sqrt_hz,
+        gyro_noise_density_radps_per_sqrt_hz=(
+            params.vo.gyro_noise_density_radps_per_sqrt_hz if use_vo
+            else imu.gyro_noise_density_radps_per_sqrt_hz),
+        accel_bias_rw_mps2_per_sqrt_s=imu.accel_bias_rw_mps2_per_sqrt_s,
+        gyro_bias_rw_radps_per_sqrt_s=imu.gyro_bias_rw_radps_per_sqrt_s,
+        pos_rw_m_per_sqrt_s=motion.pos_rw_m_per_sqrt_s,
+        mount_rw_rad_per_sqrt_s=nhc.mount_rw_rad_per_sqrt_s,
+        gyro_end_weight=params.vo.gyro_end_weight if use_vo else imu.gyro_end_weight,
+        accel_end_weight=imu.accel_end_weight,
+        cv_accel_noise_density_mps2_per_sqrt_hz=motion.cv_accel_noise_density_mps2_per_sqrt_hz,
+        cv_gyro_noise_density_radps_per_sqrt_hz=motion.cv_gyro_noise_density_radps_per_sqrt_hz,
+        nhc_lateral_sigma_mps=nhc.lateral_sigma_mps,
+        nhc_vertical_sigma_mps=nhc.vertical_sigma_mps,
+        zupt_sigma_mps=params.zupt.sigma_mps, speed_scale_sigma=params.speed.scale_sigma,
+        speed_scale_rw_per_sqrt_s=params.speed.scale_rw_per_sqrt_s)
+
+
+def initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,
+                   use_vo: bool) -> np.ndarray:
+    """(17,) initial error stds ``[dp, dv, dtheta, dba, dbg, dmount]`` of the filter."""
+    prior = params.prior
+    pos0 = prior.pos_sigma_m
+    if pos0 is None:
+        # The initial position is a fit over the first fixes (or the origin): it is not one
+        # fix, and a prior as tight as a cm-level GPS would gate out every fix once the fit
+        # is off. With GPS it is a fit over the very fixes the filter then uses: a prior as
+        # tight as one fix counts them twice (pos_gps_factor widens it).
+        pos0 = max(prior.pos_gps_factor * gps_sigma_m if gps_sigma_m is not None
+                   else 0.0, prior.pos_floor_m)
+    rp, yaw = prior.rollpitch_sigma_rad, prior.yaw_sigma_rad
+    yaw_src = getattr(init, "yaw_sigma_rad", None)
+    if prior.yaw_from_source and yaw_src is not None:
+        # the initial state's own heading std (GPS course / in-motion alignment)
+        yaw = max(float(yaw_src), prior.yaw_floor_rad)
+    if gps_sigma_m is None:
+        # Without an absolute sensor the heading is unobservable: the initial heading
+        # defines the output frame. A wide prior would only let linearisation errors of
+        # the VO updates rotate it (the known EKF-VIO inconsistency).
+        yaw = min(yaw, prior.no_gps_yaw_sigma_rad)
+    ba0, bg0 = params.imu.init_accel_bias_sigma_mps2, params.imu.init_gyro_bias_sigma_radps
+    if use_vo:
+        # VO's relative poses make both biases observable within seconds (VIO).
+        ba0 = max(ba0, params.vo.init_accel_bias_sigma_mps2)
+        bg0 = max(bg0, params.vo.init_gyro_bias_sigma_radps)
+    return np.concatenate([np.full(3, pos0), np.full(3, prior.vel_sigma_mps),
+                           [rp, rp, yaw], np.full(3, ba0), np.full(3, bg0),
+                           [params.nhc.init_mount_pitch_sigma_rad,
+                            params.nhc.init_mount_yaw_sigma_rad]])

@@ -1,0 +1,211 @@
+"""The joint filter's batch run (:func:`run_joint`): every frame of a
+:class:`~odofuse.fusion.inputs.FusionInputs` through :class:`JointFilter`, then the RTS pass.
+
+The filter is described in ``docs/joint_filter.md``; the measured choices behind its
+defaults are decision records in ``docs/decisions/``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import cast
+
+import numpy as np
+
+from odofuse.core.geometry import make_T
+from odofuse.core.timing import associate
+from odofuse.core.types import Trajectory
+from odofuse.errors import FusionError
+from odofuse.fusion.cross_covariance import (
+    filtered_cross_covariance,
+    smoothed_cross_covariance,
+)
+from odofuse.fusion.eskf import ATT, POS
+from odofuse.fusion.inputs import (
+    FusionInputs,
+    align_gps,
+    align_gps_cov,
+    align_speed,
+    gapfilled_imu_samples,
+)
+from odofuse.fusion.joint.filter import JointFilter, make_filter
+from odofuse.fusion.joint.settings import JointParams
+from odofuse.fusion.result import FusionResult
+
+_POS_ATT = np.ix_(*2 * (np.r_[POS.start:POS.stop, ATT.start:ATT.stop],))
+"""Index of the (6, 6) ``[position, attitude]`` block of the error covariance."""
+
+__all__ = ["filter_for", "run_joint"]
+
+
+def _stamped(t_s: np.ndarray, t_fix_s: np.ndarray, tol_s: float = 1e-3) -> np.ndarray:
+    """(N,) bool: frames ``t_s`` that carry a fix stamped within ``tol_s`` of the frame
+    (:func:`odofuse.core.timing.associate`)."""
+    out = np.zeros(len(t_s), bool)
+    i_frame, _ = associate(np.asarray(t_s, float), np.sort(np.asarray(t_fix_s, float)), tol_s)
+    out[i_frame] = True
+    return out
+
+
+
+def filter_for(inputs: FusionInputs, params: JointParams, sensors: frozenset[str],
+               record: bool = False) -> JointFilter:
+    """The :class:`JointFilter` that :func:`run_joint` runs over ``inputs`` with ``sensors``
+    (sigmas from ``inputs.sigmas``)."""
+    if "imu" in sensors and inputs.imu is None:
+        raise FusionError("run_joint: the joint filter needs raw IMU samples (inputs.imu)")
+    use_vo, use_gps = "vision" in sensors, "gps" in sensors
+    return make_filter(inputs.init, params, use_imu="imu" in sensors, use_vo=use_vo,
+                       use_gps=use_gps, gps_sigma=inputs.sigma("gps") if use_gps else None,
+                       vo_sigma=inputs.sigma("vision") if use_vo else None,
+                       T_cam0_imu=inputs.T_cam0_imu, record=record,
+                       use_speed="speed" in sensors)
+
+
+def _per_frame_vo_noise(inputs: FusionInputs,
+                        params: JointParams) -> list[np.ndarray | None] | None:
+    """The (6, 6) VO noise of each step with ``fusion.joint.vo.noise=per_frame`` (None for a step
+    whose VO gave no covariance: the calibrated noise), else None."""
+    if params.vo.noise != "per_frame":
+        return None
+    C = inputs.vo_noise_imu_per_frame() * params.vo.noise_scale
+    return [c if np.all(np.isfinite(c)) else None for c in C]
+
+
+def run_joint(
+    inputs: FusionInputs,
+    params: JointParams | None = None,
+    sensors: frozenset[str] | None = None,
+    rng: np.random.Generator | None = None,
+) -> FusionResult:
+    """Run the joint ESKF over ``inputs`` using only ``sensors``.
+
+    Parameters
+    ----------
+    inputs : estimator inputs (level frame). params : filter settings (defaults if None).
+    sensors : subset of {"imu", "vision", "gps", "speed"}; None uses every sensor present
+        (``speed`` needs ``imu``).
+    rng : unused (the filter is deterministic); accepted for a uniform estimator API.
+
+    Returns
+    -------
+    FusionResult with ``T_level_imu`` per frame, ``spread_m = sqrt(trace(P_pos))``, the
+    (N, 6, 6) position-and-attitude block of the error covariance (``pos_att_cov``: the
+    smoother's where smoothed) and ``info`` holding the GPS gating statistics, velocities
+    and biases, the causal track (``T_level_imu_filtered``, ``spread_filtered_m``, its
+    covariances ``pos_cov_filtered_m2``, ``pos_att_cov_filtered``), without GPS and with
+    the smoother the cross-covariances of each frame's ``[position, attitude]`` errors with
+    those of the frames in ``pos_att_cross_anchors`` (frame 0 and the first frame whose
+    record was not filled in; ``pos_att_cross``, ``pos_att_cross_filtered``: (anchors, N,
+    6, 6), :mod:`odofuse.fusion.cross_covariance`) and, with GPS, ``gps_loglik``:
+    the Gaussian log-likelihood of the GPS innovations (no ground truth in it; its maximum
+    over a noise figure calibrates that figure, ``fusion.joint.motion.pos_rw_m_per_sqrt_s``).
+    """
+    del rng
+    params = params or JointParams()
+    sensors = inputs.available() if sensors is None else frozenset(sensors)
+    missing = sensors - inputs.available()
+    if missing:
+        raise FusionError(f"run_joint: sensors {sorted(missing)} requested but absent from inputs")
+    t0 = time.perf_counter()
+    smooth = params.smoother.enabled and ("gps" in sensors or params.smoother.without_gps)
+    filt = filter_for(inputs, params, sensors, record=smooth)
+    use_imu, use_vo, use_gps = filt.use_imu, filt.use_vo, filt.use_gps
+    vo_T = inputs.vo_T_imuprev_imucurr() if use_vo else None
+    vo_C = _per_frame_vo_noise(inputs, params) if use_vo else None
+    z_gps = align_gps(inputs.t_s, inputs.gps) if use_gps else None
+    c_gps = align_gps_cov(inputs.t_s, inputs.gps) if use_gps else None
+    z_speed = align_speed(inputs.t_s, inputs.speed) if filt.use_speed else None
+    f = inputs.imu.accel_mps2 if use_imu and inputs.imu is not None else None
+    w = inputs.imu.gyro_radps if use_imu and inputs.imu is not None else None
+    n = inputs.n
+    T = np.empty((n, 4, 4))
+    v_out, ba_out, bg_out = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    mount_out = np.empty((n, 2))
+    scale_out = np.zeros(n)  # the speed sensor's scale-factor error, with speed
+    spread = np.empty(n)
+    cov = np.empty((n, 6, 6))  # [position, attitude] covariance per frame
+    detected = np.zeros(n, bool)
+    if use_imu:
+        assert inputs.imu is not None  # filter_for checked it
+        detected = gapfilled_imu_samples(inputs.imu)
+        if inputs.imu_filled is not None:
+            detected = detected | inputs.imu_filled
+    gapfilled = detected if params.imu.skip_gapfilled else np.zeros(n, bool)
+    # A GPS fix stamped with a gap-filled inertial record is part of the same filled
+    # record of an integrated GNSS/INS (KITTI OXTS): it measures nothing either.
+    gps_gapfilled = np.zeros(n, bool)
+    if use_gps and use_imu and params.gps.skip_gapfilled:
+        assert inputs.gps is not None  # use_gps: inputs.available() has it
+        gps_gapfilled = detected & _stamped(inputs.t_s, inputs.gps.t_s)
+    kf = filt.kf
+    for k in range(n):
+        vo_k = None
+        # each array is there exactly when its sensor is fused
+        if vo_T is not None and k > 0 and not cast(np.ndarray, inputs.vo_failed)[k - 1]:
+            vo_k = vo_T[k - 1]
+        ep = filt.step(inputs.t_s[k], None if f is None else f[k], None if w is None else w[k],
+                       bool(gapfilled[k]), vo_k, None if z_gps is None else z_gps[k],
+                       bool(gps_gapfilled[k]),
+                       speed_mps=None if z_speed is None else float(z_speed[k]),
+                       vo_noise=None if vo_C is None or vo_k is None else vo_C[k - 1],
+                       gps_cov_m2=None if c_gps is None else c_gps[k])
+        T[k] = ep.T_level_imu
+        v_out[k], ba_out[k], bg_out[k] = kf.v, kf.ba, kf.bg
+        mount_out[k] = kf.mount
+        scale_out[k] = kf.speed_scale[0]
+        spread[k] = ep.spread_m
+        cov[k] = kf.P[_POS_ATT]
+    filtered_T, filtered_spread, filtered_cov = T.copy(), spread.copy(), cov.copy()
+    if smooth:
+        x_s, P_s = filt.smoothed()
+        for k, (x, P) in enumerate(zip(x_s, P_s)):
+            T[k] = make_T(x.R, x.p)
+            v_out[k], ba_out[k], bg_out[k], mount_out[k] = x.v, x.ba, x.bg, x.mount
+            if filt.use_speed:
+                scale_out[k] = x.speed_scale[0]
+            spread[k] = np.sqrt(max(float(np.trace(P[POS, POS])), 0.0))
+            cov[k] = P[_POS_ATT]
+    cross = {}
+    if smooth and not use_gps:
+        # a track without an absolute sensor is scored relative to its first pose (or the
+        # first whose record the logger did not fill in): its errors' cross-covariances with
+        # that frame's give the covariance of the relative error
+        real = None if inputs.imu_filled is None else ~np.asarray(inputs.imu_filled, bool)
+        anchors = sorted({0, int(np.argmax(real)) if real is not None and real.any() else 0})
+        pa = _POS_ATT[0].ravel()
+        cross = {"pos_att_cross_anchors": np.array(anchors),
+                 "pos_att_cross_filtered": np.stack([filtered_cross_covariance(
+                     filt.P_f, filt.P_p, filt.F_p, pa, a) for a in anchors]),
+                 "pos_att_cross": np.stack([smoothed_cross_covariance(
+                     filt.P_f, filt.P_p, filt.F_p, P_s, pa, a) for a in anchors])}
+    info = {
+        "estimator": "joint",
+        "sensors": sorted(sensors),
+        "v_level_mps": v_out,
+        "accel_bias_mps2": ba_out,
+        "gyro_bias_radps": bg_out,
+        "mount_pitch_yaw_rad": mount_out,
+        "gps_mahalanobis2": np.asarray(filt.d2),
+        "n_zupt": filt.n_zupt,
+        "n_gate_recoveries": filt.n_recover,
+        "n_bias_reopened": filt.n_bias_reopened,
+        "motion_model": "imu" if use_imu else "constant_velocity",
+        "imu_gapfilled": gapfilled,
+        "gps_gapfilled": gps_gapfilled,
+        "smoothed": smooth,
+        "T_level_imu_filtered": filtered_T,
+        "spread_filtered_m": filtered_spread,
+        "pos_cov_filtered_m2": filtered_cov[:, :3, :3],
+        "pos_att_cov_filtered": filtered_cov,
+        **cross,
+        "seconds": time.perf_counter() - t0,
+    }
+    if use_gps:
+        info["gps_loglik"] = float(filt.gps_loglik)
+    if filt.use_speed:
+        info["n_speed_updates"] = filt.n_speed
+        info["speed_scale"] = scale_out
+    traj = Trajectory(inputs.t_s, T, world="level", body="imu")
+    return FusionResult(traj, spread, n_gps_rejected=filt.n_rejected, info=info,
+                        pos_att_cov=cov)

@@ -1,0 +1,103 @@
+"""The ``fusion`` step: one estimate per fused sensor model."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from odofuse.core.imu import ImuParams
+from odofuse.core.model_name import ModelName
+from odofuse.core.sigma import (
+    SensorSigma,
+)
+from odofuse.data.sequence import Sequence
+from odofuse.errors import MissingDataError
+from odofuse.fusion.models import fused_models
+from odofuse.pipeline.artefacts import Calibration, GpsTrack, ImuTrack, VoTrack
+from odofuse.pipeline.fusion_params import fusion_params, platform_settings
+from odofuse.pipeline.runner import StepContext
+from odofuse.pipeline.steps._common import STREAM, log
+
+__all__ = ["fusion_inputs", "fusion_step"]
+
+
+def fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
+                   gps: GpsTrack | None, calibration: Calibration,
+                   use_speed: bool = False) -> Any:
+    from odofuse.core.imu import initial_state
+    from odofuse.fusion.inputs import FusionInputs
+
+    if imu is not None:
+        init = imu.dead_reckoning.init
+    else:
+        init = initial_state(dataset.require_imu(), ImuParams(), gps=gps.fixes)
+    T_cam0_imu = dataset.calib.T_cam0_imu if dataset.calib is not None else None
+    return FusionInputs(
+        t_s=dataset.t_s, init=init, sigmas=dict(calibration.sigmas),
+        imu=imu.samples if imu is not None else None,
+        imu_track=imu.dead_reckoning.trajectory if imu is not None else None,
+        vo_T_prev_curr=vo.result.T_prev_curr if vo is not None else None,
+        vo_failed=vo.result.failed if vo is not None else None,
+        vo_cov_prev_curr=vo.result.cov_prev_curr if vo is not None else None,
+        T_cam0_imu=T_cam0_imu, gps=gps.fixes if gps is not None else None,
+        imu_filled=imu.filled if imu is not None else None,
+        speed=dataset.speed if use_speed else None)
+
+
+def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
+                gps: GpsTrack | None, calibration: Calibration, cfg: Mapping[str, Any],
+                ctx: StepContext) -> dict:
+    """``fusion``: one estimate per fused sensor model (``fusion.estimator`` chooses how).
+
+    Where the calibration gives no GPS sigma (recorded fixes that state none, on a drive
+    without a truth to measure one against), it is estimated first
+    (:func:`_estimated_gps_sigma`) and recorded in each result's
+    ``info["gps_sigma_estimate"]``."""
+    from odofuse.fusion import run_fusion
+
+    params, constraints = platform_settings(fusion_params(cfg["fusion"]), dataset.platform)
+    sensors = list(cfg["sensors"]["use"])
+    models = fused_models(sensors)
+    if not models:
+        return {}  # one sensor: nothing to fuse
+    if "speed" in sensors and dataset.speed is None:
+        raise MissingDataError(f"{dataset.name}: sensors.use has speed, but the dataset has "
+                               "no vehicle-speed records")
+    inputs = fusion_inputs(dataset, vo, imu, gps, calibration, "speed" in sensors)
+    with_gps = [m for m in models if m.uses("gps")]
+    estimate = None
+    if with_gps and gps is not None and "gps" not in inputs.sigmas:
+        inputs, estimate = _estimated_gps_sigma(inputs, params.settings, with_gps)
+    out = {}
+    for k, model in enumerate(models):
+        rng = np.random.default_rng([int(cfg["seed"]), STREAM["fusion"], k])
+        res = run_fusion(inputs, params.estimator, params.settings, frozenset(model.sensors),
+                         rng)
+        if estimate is not None and model.uses("gps"):
+            res.info["gps_sigma_estimate"] = estimate
+        res.info["car_constraints"] = constraints
+        out[str(model)] = res
+    return out
+
+
+def _estimated_gps_sigma(inputs: Any, settings: Any, models: list[ModelName]
+                         ) -> tuple[Any, dict[str, Any]]:
+    """``inputs`` with the GPS sigma that maximises the joint filter's GPS innovation
+    log-likelihood (:func:`odofuse.fusion.gps_sigma.estimate_gps_sigma`; the fused model
+    with the most sensors, the joint filter's settings where it is the estimator, else its
+    defaults), and the record of the search."""
+    from odofuse.fusion.gps_sigma import estimate_gps_sigma
+    from odofuse.fusion.joint import JointParams
+
+    joint = settings if isinstance(settings, JointParams) else JointParams()
+    model = max(models, key=lambda m: len(m.sensors))
+    est = estimate_gps_sigma(inputs, joint, frozenset(model.sensors))
+    log.info("gps: sigma estimated from the innovations (%s): %.3f m", model, est.sigma_m)
+    sigma = SensorSigma(est.sigma_m, None, "estimated", est.detail())
+    record = {"sigma_m": est.sigma_m, "loglik": est.loglik, "model": str(model),
+              "sigmas_m": list(est.sigmas_m), "logliks": list(est.logliks),
+              "at_bound": est.at_bound, "detail": est.detail()}
+    return dataclasses.replace(inputs, sigmas={**inputs.sigmas, "gps": sigma}), record

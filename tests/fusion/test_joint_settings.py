@@ -1,0 +1,70 @@
+"""The joint filter's composed settings (``fusion.joint.<part>.<key>``): composition, key
+checks at compose time and in ``run_fusion``, the platform switch and what the state is
+handed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hydra.errors import ConfigCompositionException
+
+from odofuse.errors import ConfigError
+from odofuse.fusion import make_params
+from odofuse.fusion.joint import ImuNoise, JointParams, Nhc, VoUpdate, eskf_params
+from odofuse.fusion.joint.prior import with_gyro_priors
+from odofuse.pipeline.fusion_params import fusion_params, platform_settings
+from tests.pipeline.conftest import compose_plain
+
+
+def test_nested_override_reaches_its_part(tmp_path: Path) -> None:
+    """A ``fusion.joint.<part>.<key>`` override composes into that part and no other."""
+    cfg = compose_plain(tmp_path, ["fusion.joint.nhc.enabled=false",
+                                   "fusion.joint.gps.gate_prob=0.99"])
+    s = fusion_params(cfg["fusion"]).settings
+    assert isinstance(s, JointParams)
+    assert s.nhc == Nhc(enabled=False) and s.gps.gate_prob == 0.99
+    assert s.zupt == JointParams().zupt and s.imu == JointParams().imu
+
+
+@pytest.mark.parametrize("key", ["fusion.joint.bogus=1", "fusion.joint.nhc.enabeld=false",
+                                 "fusion.joint.nhc_lateral_sigma_mps=0.3"])
+def test_misspelt_or_flat_key_fails_at_compose_time(tmp_path: Path, key: str) -> None:
+    """A misspelt key, nested or not, and a key of the flat layout fail at compose time."""
+    with pytest.raises(ConfigCompositionException) as err:
+        compose_plain(tmp_path, [key])
+    assert key.split("=")[0].rsplit(".", 1)[-1] in str(err.value.__cause__ or err.value)
+
+
+def test_run_fusion_mapping_builds_parts_and_names_a_bad_key() -> None:
+    """``run_fusion``'s mapping form builds the nested parts and names a misspelt key."""
+    p = make_params("joint", {"nhc": {"enabled": False}, "bias_fault": {"window": 0}})
+    assert p.nhc.enabled is False and p.bias_fault.window == 0
+    with pytest.raises(ConfigError, match=r"fusion.joint.nhc.enabeld: unknown key"):
+        make_params("joint", {"nhc": {"enabeld": False}})
+
+
+def test_platform_other_than_car_turns_the_car_constraints_off() -> None:
+    """On a MAV the NHC, ZUPT and mounting angles are off and the record says so."""
+    params = fusion_params({"estimator": "joint", "joint": {}})
+    car, rec_car = platform_settings(params, "car")
+    mav, rec_mav = platform_settings(params, "mav")
+    assert car.settings == JointParams()
+    assert rec_car == {"platform": "car", "nhc": True, "zupt": True, "mounting_angles": True}
+    s = mav.settings
+    assert not s.nhc.enabled and not s.zupt.enabled
+    assert s.nhc.init_mount_pitch_sigma_rad == 0.0 == s.nhc.init_mount_yaw_sigma_rad
+    assert rec_mav == {"platform": "mav", "nhc": False, "zupt": False, "mounting_angles": False}
+
+
+def test_state_is_handed_the_gyro_figures_of_its_sensor_set() -> None:
+    """With VO the state gets the VO part's gyro density and end weight; ``gyro_priors=imu``
+    gives it the IMU part's."""
+    p = JointParams(imu=ImuNoise(gyro_noise_density_radps_per_sqrt_hz=2e-4),
+                    vo=VoUpdate(gyro_noise_density_radps_per_sqrt_hz=3e-3, gyro_end_weight=0.9))
+    no_vo, vo = eskf_params(p, use_vo=False), eskf_params(p, use_vo=True)
+    assert (no_vo.gyro_noise_density_radps_per_sqrt_hz, no_vo.gyro_end_weight) == (2e-4, 0.5)
+    assert (vo.gyro_noise_density_radps_per_sqrt_hz, vo.gyro_end_weight) == (3e-3, 0.9)
+    imu_grade = with_gyro_priors(JointParams(imu=p.imu, vo=VoUpdate(gyro_priors="imu")))
+    assert eskf_params(imu_grade, use_vo=True).gyro_noise_density_radps_per_sqrt_hz == 2e-4
+    assert vo.pos_rw_m_per_sqrt_s == JointParams().motion.pos_rw_m_per_sqrt_s
