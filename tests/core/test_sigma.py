@@ -11,11 +11,13 @@ from odofuse.core.imu import ImuParams, run_dead_reckoning
 from odofuse.core.sigma import (
     SensorSigma,
     calibrate,
-    imu_sigma_from_datasheet,
     match_times,
     sigma_from_ground_truth,
-    sigma_from_manufacturer,
     step_errors,
+)
+from odofuse.core.sigma_datasheet import (
+    imu_sigma_from_datasheet,
+    sigma_from_manufacturer,
     vo_sigma_from_spec,
 )
 from odofuse.core.types import Trajectory

@@ -10,10 +10,10 @@ import numpy as np
 from odofuse.core.sigma import (
     SensorSigma,
     calibrate_on_drives,
-    manufacturer_sigmas,
     sigma_from_ground_truth,
     tracks_vs_truth,
 )
+from odofuse.core.sigma_datasheet import manufacturer_sigmas
 from odofuse.core.types import Trajectory
 from odofuse.data.sequence import Sequence
 from odofuse.errors import ConfigError
