@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from odofuse.core.checks import all_of, at_least, between, check, finite, one_of, optional
 from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.errors import ConfigError
 
@@ -62,11 +63,8 @@ class GpsFaults:
     def __post_init__(self) -> None:
         object.__setattr__(self, "outages_s",
                            _check_windows(self.outages_s, "faults.gps.outages_s"))
-        if not 0.0 <= self.jump_fraction <= 1.0:
-            raise ConfigError(
-                f"faults.gps.jump_fraction: must be in [0, 1], got {self.jump_fraction}")
-        if not (np.isfinite(self.jump_m) and self.jump_m >= 0.0):
-            raise ConfigError(f"faults.gps.jump_m: must be finite and >= 0, got {self.jump_m}")
+        check(self, "faults.gps", jump_fraction=between(0.0, 1.0),
+              jump_m=all_of(finite(), at_least(0.0)))
 
     @property
     def active(self) -> bool:
@@ -90,12 +88,8 @@ class VisionFaults:
     def __post_init__(self) -> None:
         object.__setattr__(self, "blackout_s",
                            _check_windows(self.blackout_s, "faults.vision.blackout_s"))
-        if self.mode not in ("drop", "black", "saturated"):
-            raise ConfigError(f"faults.vision.mode: {self.mode!r} is not one of drop, black, "
-                              "saturated")
-        if self.on_bad_frame not in ("error", "skip"):
-            raise ConfigError(f"faults.vision.on_bad_frame: {self.on_bad_frame!r} is not one "
-                              "of error, skip")
+        check(self, "faults.vision", mode=one_of("drop", "black", "saturated"),
+              on_bad_frame=one_of("error", "skip"))
 
     @property
     def active(self) -> bool:
@@ -117,10 +111,8 @@ class ImuFaults:
     def __post_init__(self) -> None:
         object.__setattr__(self, "noise_burst_s",
                            _check_windows(self.noise_burst_s, "faults.imu.noise_burst_s"))
-        if not (np.isfinite(self.timestamp_jitter_s) and self.timestamp_jitter_s >= 0):
-            raise ConfigError("faults.imu.timestamp_jitter_s: must be finite and >= 0")
-        if self.bias_step_t_s is not None and not np.isfinite(self.bias_step_t_s):
-            raise ConfigError("faults.imu.bias_step_t_s: must be finite")
+        check(self, "faults.imu", timestamp_jitter_s=all_of(finite(), at_least(0.0)),
+              bias_step_t_s=optional(finite()))
 
     @property
     def active(self) -> bool:

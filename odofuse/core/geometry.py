@@ -17,6 +17,7 @@ __all__ = [
     "chain_relative",
     "transform_points",
     "rot_from_rpy",
+    "nearest_rotation",
     "rpy_from_rot",
     "so3_exp",
     "so3_log",
@@ -103,6 +104,19 @@ def rpy_from_rot(R: np.ndarray) -> np.ndarray:
 
     R = np.asarray(R, dtype=float).reshape(-1, 3, 3)
     return Rotation.from_matrix(R).as_euler("ZYX")[:, ::-1]
+
+
+def nearest_rotation(R: np.ndarray) -> np.ndarray:
+    """The rotation nearest (Frobenius norm) to each (..., 3, 3) matrix: ``U diag(1, 1, d) V^T``
+    of its SVD, ``d`` making the determinant +1. A product of rounded calibration matrices is
+    a rotation only to ~1e-7; a quaternion (a ROS ``/tf_static``) keeps this projection."""
+    R = np.asarray(R, dtype=float)
+    U, _, Vt = np.linalg.svd(R)
+    d = np.sign(np.linalg.det(U @ Vt))
+    D = np.zeros(R.shape[:-2] + (3, 3))
+    D[..., 0, 0] = D[..., 1, 1] = 1.0
+    D[..., 2, 2] = d
+    return U @ D @ Vt
 
 
 def so3_exp(rotvec_rad: np.ndarray) -> np.ndarray:

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from odofuse.core.checks import above, all_of, at_least, check, finite, one_of, optional, require
 from odofuse.core.geometry import chain_relative, make_T
 from odofuse.core.types import Trajectory
 from odofuse.errors import ConfigError, FusionError
@@ -68,18 +69,10 @@ class Stage:
     init_spread: float | None = None
 
     def __post_init__(self) -> None:
-        if self.predict not in _PREDICTORS:
-            raise ConfigError(f"cascade stage: predict={self.predict!r}; choose one of "
-                              f"{_PREDICTORS}")
-        if self.update not in _UPDATERS:
-            raise ConfigError(f"cascade stage: update={self.update!r}; choose one of "
-                              f"{_UPDATERS}")
-        if int(self.particles) <= 0:
-            raise ConfigError(f"cascade stage: particles must be > 0, got {self.particles}")
-        for name in ("predict_sigma", "update_sigma", "init_spread"):
-            v = getattr(self, name)
-            if v is not None and not (np.isfinite(v) and v >= 0):
-                raise ConfigError(f"cascade stage: {name} must be >= 0, got {v}")
+        sigma = optional(all_of(finite(), at_least(0.0)))
+        check(self, "fusion.cascade stage", predict=one_of(*_PREDICTORS),
+              update=one_of(*_UPDATERS), particles=above(0), predict_sigma=sigma,
+              update_sigma=sigma, init_spread=sigma)
 
     @property
     def label(self) -> str:
@@ -130,16 +123,11 @@ class CascadeParams:
                                                             "position_stages"))
         object.__setattr__(self, "orientation_stages", _stages(self.orientation_stages,
                                                                "orientation_stages"))
-        for s in self.orientation_stages:
-            if s.update == "gps":
-                raise ConfigError("cascade.orientation_stages: GPS has no orientation to "
-                                  "update with")
+        require(all(s.update != "gps" for s in self.orientation_stages),
+                "fusion.cascade.orientation_stages: GPS has no orientation to update with")
         pf.get_resampler(self.resampling)
-        if self.fused_sigma not in ("predictor", "combined"):
-            raise ConfigError(f"cascade.fused_sigma: {self.fused_sigma!r}; choose 'predictor' "
-                              "or 'combined'")
-        if not (np.isfinite(self.ess_threshold) and 0.0 <= self.ess_threshold):
-            raise ConfigError(f"cascade.ess_threshold: must be >= 0, got {self.ess_threshold}")
+        check(self, "fusion.cascade", fused_sigma=one_of("predictor", "combined"),
+              ess_threshold=all_of(finite(), at_least(0.0)))
 
 
 @dataclass(frozen=True)

@@ -21,11 +21,12 @@ from __future__ import annotations
 
 import functools
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from types import ModuleType
 
 import numpy as np
 
+from odofuse.core.checks import all_of, at_least, between, check, finite
 from odofuse.core.geometry import make_T, rot_z, wrap_angle
 from odofuse.core.noise import chi2_quantile
 from odofuse.core.types import Trajectory
@@ -69,12 +70,9 @@ class PeerParams:
     ukf_kappa: float = 0.0
 
     def __post_init__(self) -> None:
-        for name, value in self.__dict__.items():
-            if name != "ukf_kappa" and not (np.isfinite(value) and value >= 0):
-                raise ConfigError(f"peers.{name}: must be finite and >= 0, got {value}")
-        if not 0.0 < self.gps_gate_prob <= 1.0:
-            raise ConfigError(f"peers.gps_gate_prob: must be in (0, 1], got "
-                              f"{self.gps_gate_prob}")
+        rules = {f.name: all_of(finite(), at_least(0.0)) for f in fields(self)}
+        rules.update(ukf_kappa=finite(), gps_gate_prob=between(0.0, 1.0, open_lo=True))
+        check(self, "fusion.peer", **rules)
 
 
 def _controls(inputs: FusionInputs, sensors: frozenset[str], g: float) -> np.ndarray:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from odofuse.core.geometry import make_T
+from odofuse.core.geometry import make_T, nearest_rotation
 from odofuse.core.types import StereoCalib
 from odofuse.errors import DataFormatError
 from odofuse.io.listing import nearest_listing
@@ -371,9 +371,12 @@ def write_rigid_calib(path: Path, T: np.ndarray) -> None:
 def T_cam0_imu_from_raw(R_rect_00: np.ndarray, T_cam_velo: np.ndarray,
                         T_velo_imu: np.ndarray) -> np.ndarray:
     """Pose of the IMU in the rectified cam0: ``R_rect_00(4x4) @ T_cam_velo @ T_velo_imu``
-    (pykitti's ``T_cam0_imu``)."""
+    (pykitti's ``T_cam0_imu``), its rotation projected onto the nearest rotation: the product
+    of KITTI's rounded matrices is orthonormal only to ~1e-7, and a rigid transform, as a
+    ROS bag's quaternion carries it, is a rotation."""
     R4 = make_T(np.asarray(R_rect_00, dtype=float), np.zeros(3))
-    return R4 @ np.asarray(T_cam_velo, dtype=float) @ np.asarray(T_velo_imu, dtype=float)
+    T = R4 @ np.asarray(T_cam_velo, dtype=float) @ np.asarray(T_velo_imu, dtype=float)
+    return make_T(nearest_rotation(T[:3, :3]), T[:3, 3])
 
 
 def read_raw_calib(date_dir: Path) -> StereoCalib:

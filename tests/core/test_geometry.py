@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from odofuse.core.geometry import interpolate_poses, make_T, so3_exp
+from odofuse.core.geometry import interpolate_poses, make_T, nearest_rotation, so3_exp
 
 
 def _screw(rng: np.random.Generator) -> Callable[[np.ndarray], np.ndarray]:
@@ -49,3 +49,21 @@ def test_bad_input_is_refused() -> None:
         interpolate_poses(np.array([0.0]), T[:1], np.array([0.5]))
     with pytest.raises(ValueError, match="poses"):
         interpolate_poses(np.array([0.0, 1.0]), T, np.array([0.5]))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_nearest_rotation_projects_a_perturbed_rotation_and_keeps_a_rotation(seed: int) -> None:
+    """A rotation comes back unchanged; a rotation plus 1e-7 noise comes back a rotation
+    (orthonormal, det +1) within the noise of the original, as scipy's quaternion does."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(seed)
+    R = so3_exp(rng.normal(size=(4, 3)))
+    np.testing.assert_allclose(nearest_rotation(R), R, atol=1e-15)
+    noisy = R + rng.normal(scale=1e-7, size=R.shape)
+    P = nearest_rotation(noisy)
+    np.testing.assert_allclose(np.einsum("nji,njk->nik", P, P), np.broadcast_to(np.eye(3), P.shape),
+                               atol=1e-15)
+    np.testing.assert_allclose(np.linalg.det(P), 1.0, atol=1e-15)
+    np.testing.assert_allclose(P, R, atol=5e-7)
+    np.testing.assert_allclose(P, Rotation.from_matrix(noisy).as_matrix(), atol=1e-12)

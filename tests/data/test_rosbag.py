@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from odofuse.core.geometry import inv_T
 from odofuse.data.loaders import load_kitti_raw
 from odofuse.data.open import dataset_contents, open_dataset
 from odofuse.data.rosbag import KITTI2BAG_TOPICS, load_rosbag
@@ -168,26 +167,17 @@ def test_kitti_0020_bag_reads_as_kitti_raw(kitti_root: Path, tmp_path: Path) -> 
     _same(seq, ref, atol=1e-12)
 
 
-def test_kitti_0039_bag_differs_only_by_the_quaternion_extrinsics(kitti_root: Path,
-                                                                  tmp_path: Path) -> None:
-    """A MCAP bag of 2011_09_26_drive_0039 (stereo, IMU, GPS) loads as ``kitti_raw`` does;
-    the one difference is ``T_cam0_imu``, which ``/tf_static`` carries as a quaternion:
-    KITTI's rotation is not exactly orthonormal, so the bag's extrinsics (and the camera
-    truth through them) move by float rounding of that projection, and by nothing else."""
+def test_kitti_0039_bag_loads_as_the_drive_folders(kitti_root: Path, tmp_path: Path) -> None:
+    """A MCAP bag of 2011_09_26_drive_0039 (stereo, IMU, GPS) loads as ``kitti_raw`` does:
+    ``T_cam0_imu``, which ``/tf_static`` carries as a quaternion, is a rotation in both (the
+    reader projects KITTI's product of rounded matrices onto the nearest rotation), so the
+    extrinsics and the camera truth through them agree to float rounding."""
     raw = kitti_root / "raw"
     bag = write_kitti_raw_bag(raw, "2011_09_26", "0039", tmp_path / "d0039", "mcap")
     seq = load_rosbag(bag, KITTI2BAG_TOPICS)
     ref = load_kitti_raw(raw, "2011_09_26", "0039")
-    T, Tb = ref.calib.T_cam0_imu, seq.calib.T_cam0_imu
-    R = T[:3, :3]
-    assert np.abs(R.T @ R - np.eye(3)).max() > 1e-8  # KITTI's: not a rotation to 1e-8
-    assert np.abs(Tb - T).max() < 6e-8  # measured 4.8e-8
-    np.testing.assert_allclose(seq.ground_truth.T_world_body, ref.ground_truth.T_world_body,
-                               rtol=0, atol=5.2e-6)  # measured 4.1e-6 m over the 137 m
-    # with KITTI's own extrinsics put back, the truth is KITTI's to rounding
-    fixed = T @ inv_T(Tb) @ seq.ground_truth.T_world_body @ Tb @ inv_T(T)
-    np.testing.assert_allclose(fixed, ref.ground_truth.T_world_body, rtol=0, atol=1e-11)
-    _same(dataclasses.replace(seq, ground_truth=ref.ground_truth), ref)
+    np.testing.assert_allclose(seq.calib.T_cam0_imu, ref.calib.T_cam0_imu, rtol=0, atol=1e-15)
+    _same(seq, ref)
     np.testing.assert_array_equal(seq.calib.K, ref.calib.K)
     assert seq.calib.baseline_m == ref.calib.baseline_m
     for i in (0, 80, len(ref) - 1):

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from odofuse.core.geometry import make_T, rot_from_rpy
+from odofuse.core.geometry import make_T, nearest_rotation, rot_from_rpy
 from odofuse.errors import DataFormatError
 from odofuse.io import kitti
 from odofuse.vision.image_io import png_size_px, read_gray, write_gray_png
@@ -131,8 +131,14 @@ def _provenance_T(kitti_root: Path, date: str) -> np.ndarray:
 @pytest.mark.kitti
 @pytest.mark.parametrize("date", ["2011_09_30", "2011_10_03"])
 def test_real_T_cam0_imu_matches_provenance(kitti_root: Path, date: str) -> None:
+    """The provenance's product of KITTI's matrices is a rotation only to ~1e-7; the reader
+    keeps its nearest rotation (measured: 7e-8 and 9e-8 from the product, 4e-13 and 1.4e-13
+    from its projection)."""
     cal = kitti.read_raw_calib(kitti_root / "raw" / date)
-    np.testing.assert_allclose(cal.T_cam0_imu, _provenance_T(kitti_root, date), atol=5e-9)
+    T = _provenance_T(kitti_root, date)
+    np.testing.assert_allclose(cal.T_cam0_imu, T, atol=1.2e-7)
+    np.testing.assert_allclose(cal.T_cam0_imu[:3, :3], nearest_rotation(T[:3, :3]), atol=1e-12)
+    np.testing.assert_allclose(cal.T_cam0_imu[:3, 3], T[:3, 3], atol=0)
     assert cal.baseline_m == pytest.approx(0.5371, abs=1e-4)
 
 
@@ -143,7 +149,8 @@ def test_real_2011_09_26_calib_with_all_keys(kitti_root: Path) -> None:
     assert cal.fx == pytest.approx(721.5377)
     assert cal.baseline_m == pytest.approx(387.5744 / 721.5377)
     R = cal.T_cam0_imu[:3, :3]
-    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-6)
+    np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-15)
+    assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-15)
     # the IMU sits behind and below cam0
     assert cal.T_cam0_imu[2, 3] < -0.5 and cal.T_cam0_imu[1, 3] > 0.5
 
