@@ -18,10 +18,10 @@ axes odofuse reads from KITTI; kitti2bag writes the forward-left-up ``af, al, au
 frame about the first record; kitti2bag has it only on ``/tf``) as
 ``geometry_msgs/PoseStamped`` on ``/kitti/oxts/pose``, the truth topic.
 
-What does not survive exactly: rotations travel as quaternions, so a rotation matrix that
-is not exactly orthonormal comes back as its nearest rotation. KITTI's ``T_cam0_imu``
-(a product of three rounded calibration matrices) is off orthonormal by ~1e-7, so the
-bag's extrinsics differ from the folders' by ~5e-8 (2011_09_26: 4.8e-8).
+Rotations travel as quaternions, so a matrix that is not exactly orthonormal would come
+back as its nearest rotation; the KITTI reader already keeps that nearest rotation of its
+``T_cam0_imu`` (:func:`odofuse.io.kitti.T_cam0_imu_from_raw`), so a bag's extrinsics are
+the folders' to float rounding.
 """
 
 from __future__ import annotations
