@@ -89,6 +89,28 @@ def test_imu_only_topics_give_an_oxts_style_sequence(bags: dict[str, Path],
     assert len(seq) == TINY.route.n_frames
 
 
+def test_gnss_only_topics_give_the_fixes_as_the_clock_read_once(
+        bags: dict[str, Path], monkeypatch: pytest.MonkeyPatch) -> None:
+    """A bag with only NavSatFix (and a pose truth): one frame per fix, the fixes on it, and
+    the GNSS topic is read once."""
+    from odofuse.data.rosbag import loader
+
+    calls: list[str] = []
+    read = loader.rb.read_navsatfix
+
+    def counted(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+        calls.append(args[1])
+        return read(*args, **kwargs)
+
+    monkeypatch.setattr(loader.rb, "read_navsatfix", counted)
+    topics = {**KITTI2BAG_TOPICS, "left": None, "right": None, "imu": None}
+    seq = load_rosbag(bags["mcap"], topics)
+    assert calls == ["/kitti/oxts/gps/fix"]
+    assert seq.imu is None and seq.frames is None
+    assert len(seq) == len(seq.gps) == TINY.route.n_frames
+    np.testing.assert_array_equal(seq.gps.t_s, seq.t_s)
+
+
 def test_navsatfix_truth_is_positions_in_the_level_frame_of_the_fixes(
         bags: dict[str, Path]) -> None:
     """A NavSatFix truth (here the drive's own fixes) without images: positions in the

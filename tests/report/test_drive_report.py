@@ -5,9 +5,6 @@ from __future__ import annotations
 
 import html as html_lib
 import io
-import json
-import re
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +18,7 @@ from odofuse.report.sweep_report import (
     sweep_title,
     write_sweep_report,
 )
-from tests.conftest import skip_or_fail
-from tests.report.test_report import _chromium
+from tests.report.browser import probe, screenshot
 
 MODELS = ("gps", "imu", "imu_gps", "imu_gps.causal")
 
@@ -171,31 +167,14 @@ window.addEventListener('load', () => {
 
 @pytest.mark.slow
 def test_drive_page_first_screen_in_headless_chromium(tmp_path: Path) -> None:
-    exe = _chromium()
-    if exe is None:
-        skip_or_fail("chromium not installed (Debian: apt-get install -y chromium)")
     table = _drive_sweep()
     page = write_sweep_report(tmp_path, table)["summary.html"]
-    probe = tmp_path / "probe.html"
-    probe.write_text(page.read_text().replace("</body>", _PROBE + "</body>"))
-    common = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-              "--no-first-run", "--disable-background-networking", "--disable-component-update",
-              "--disable-sync", "--hide-scrollbars", f"--user-data-dir={tmp_path / 'profile'}",
-              "--window-size=1280,800"]
-    shot = tmp_path / "first_screen.png"
-    subprocess.run([*common, f"--screenshot={shot}", page.resolve().as_uri()],
-                   capture_output=True, timeout=120, check=False)
-    assert shot.is_file(), "chromium wrote no screenshot"
+    shot = screenshot(page, tmp_path / "first_screen.png", tmp_path, (1280, 800))
     import matplotlib.image
 
     img = (matplotlib.image.imread(shot)[..., :3] * 255).astype(np.uint8)
     assert np.any(img < 245, axis=-1).mean() > 0.05
-    dom = subprocess.run([*common, "--virtual-time-budget=5000", "--dump-dom",
-                          probe.resolve().as_uri()], capture_output=True, text=True,
-                         timeout=120, check=False).stdout
-    found = re.search(r'<pre id="probe">(.*?)</pre>', dom, re.S)
-    assert found, dom[-2000:]
-    doc = json.loads(html_lib.unescape(found.group(1)))
+    doc = probe(page, _PROBE, tmp_path, (1280, 800))
 
     def inside(b: list[float]) -> bool:
         return b[0] >= 0 and b[1] >= 0 and b[2] <= doc["w"] and b[3] <= doc["h"]

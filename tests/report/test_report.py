@@ -3,10 +3,7 @@
 from __future__ import annotations
 
 import base64
-import html as html_lib
 import re
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +22,7 @@ from odofuse.report import (
     write_run_report,
     write_sweep_report,
 )
-from tests.conftest import skip_or_fail
+from tests.report.browser import probe, screenshot
 
 MODELS = {"imu": 3.0, "vision": 1.0, "vision_imu": 0.3, "gps": 0.1, "vision_imu_gps": 0.05}
 PLOTS = ("trajectories", "position_error", "heading_error", "error_histograms", "particle_spread")
@@ -210,40 +207,11 @@ def test_evaluate_files_on_kitti_reference(kitti_root: Path) -> None:
 
 
 # --------------------------------------------------------------------------- browser
-def _chromium() -> str | None:
-    for name in ("chromium", "chromium-browser", "google-chrome", "chrome"):
-        path = shutil.which(name)
-        if path:
-            return path
-    return None
-
-
 @pytest.mark.slow
 def test_report_html_renders_in_headless_chromium(
     run_report: dict[str, Path], tmp_path: Path
 ) -> None:
-    exe = _chromium()
-    if exe is None:
-        skip_or_fail("chromium not installed (Debian: apt-get install -y chromium)")
-    shot = tmp_path / "shot.png"
-    cmd = [
-        exe,
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-quic",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--hide-scrollbars",
-        f"--user-data-dir={tmp_path / 'profile'}",
-        f"--screenshot={shot}",
-        "--window-size=1280,4000",
-        run_report["report.html"].resolve().as_uri(),
-    ]
-    subprocess.run(cmd, check=False, capture_output=True, timeout=120)
-    assert shot.is_file(), "chromium wrote no screenshot"
+    shot = screenshot(run_report["report.html"], tmp_path / "shot.png", tmp_path, (1280, 4000))
     import matplotlib.image
 
     img = (matplotlib.image.imread(shot)[..., :3] * 255).astype(np.uint8)
@@ -311,28 +279,10 @@ window.addEventListener('load', () => {
 
 @pytest.mark.slow
 def test_sweep_summary_swept_values_on_the_first_screen(tmp_path: Path) -> None:
-    import json
 
-    exe = _chromium()
-    if exe is None:
-        skip_or_fail("chromium not installed (Debian: apt-get install -y chromium)")
     page = write_sweep_report(tmp_path, _swept_estimators_table(), "sweep")["summary.html"]
-    probe = tmp_path / "probe.html"
-    probe.write_text(page.read_text().replace("</body>", _PROBE + "</body>"))
-    common = [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-              "--no-first-run", "--disable-background-networking", "--disable-component-update",
-              "--disable-sync", "--hide-scrollbars", f"--user-data-dir={tmp_path / 'profile'}",
-              "--window-size=1280,800"]
-    shot = tmp_path / "first_screen.png"
-    subprocess.run([*common, f"--screenshot={shot}", page.resolve().as_uri()],
-                   capture_output=True, timeout=120, check=False)
-    assert shot.is_file(), "chromium wrote no screenshot"
-    dom = subprocess.run([*common, "--virtual-time-budget=5000", "--dump-dom",
-                          probe.resolve().as_uri()], capture_output=True, text=True,
-                         timeout=120, check=False).stdout
-    found = re.search(r'<pre id="probe">(.*?)</pre>', dom, re.S)
-    assert found, dom[-2000:]
-    doc = json.loads(html_lib.unescape(found.group(1)))
+    screenshot(page, tmp_path / "first_screen.png", tmp_path, (1280, 800))
+    doc = probe(page, _PROBE, tmp_path, (1280, 800))
     seen = {text for text, left, top, right, bottom in doc["cells"]
             if left >= 0 and top >= 0 and right <= doc["w"] and bottom <= doc["h"]}
     # every swept value has a cell within the first 1280x800 screen

@@ -60,7 +60,7 @@ def load_rosbag(path: Path, topics: Mapping[str, Any], kalibr: Mapping[str, Any]
         present = present_topics(topics, rb.bag_topics(reader))
         imu = (rb.read_imu(reader, present["imu"], path, on_bad_sample)
                if "imu" in present else None)
-        frames = None
+        frames = fixes = None
         if "left" in present and "right" in present:
             lt, lrec, cam_frame, size = rb.read_image_index(reader, present["left"], path,
                                                             on_bad_sample)
@@ -112,7 +112,7 @@ def load_rosbag(path: Path, topics: Mapping[str, Any], kalibr: Mapping[str, Any]
         pose_truth = ("truth" in present and rb.bag_topics(reader)[present["truth"]]
                       != "sensor_msgs/msg/NavSatFix")
         gps, gps_filled = _fixes(reader, present, path, t_s, t0_ns, tol, pose_truth,
-                                 on_bad_sample)
+                                 on_bad_sample, read=fixes)
         if gps is not None and gps_filled.any() and len(gps) != len(t_s):
             gps = gps.slice(~gps_filled)  # no truth attitude on every frame: drop NO_FIX
         speed = None
@@ -148,7 +148,7 @@ def _first_frame_id(reader: Any, topic: str, where: Path) -> str:
 
 
 def _fixes(reader: Any, present: dict[str, str], where: Path, t_s: np.ndarray, t0_ns: int,
-           tol: float, filled_ok: bool, on_bad: str = "error"
+           tol: float, filled_ok: bool, on_bad: str = "error", read: Any = None
            ) -> tuple[GpsFixes | None, np.ndarray]:
     """The GNSS fixes on the frame clock (fixes without a frame are left out), and an (M,)
     bool mask of NO_FIX records kept as "filled" ones.
@@ -157,10 +157,12 @@ def _fixes(reader: Any, present: dict[str, str], where: Path, t_s: np.ndarray, t
     NO_FIX record with a position within 1 km of the first real fix is kept and flagged,
     as KITTI's reader keeps the records its logger filled in (the GPS step drops them after
     the error model, the IMU holds its samples there, the metrics leave their truth out).
+    ``read``: the topic's records where the caller has read them already (a GNSS-only bag,
+    whose clock they are).
     """
     if "gnss" not in present:
         return None, np.zeros(0, bool)
-    fx = rb.read_navsatfix(reader, present["gnss"], where, on_bad)
+    fx = read if read is not None else rb.read_navsatfix(reader, present["gnss"], where, on_bad)
     t_ns, lla, cov = fx.t_ns, fx.lla_deg_deg_m, fx.cov_enu_m2
     filled = np.zeros(len(t_ns), bool)
     if filled_ok and len(fx.no_fix_t_ns) and len(t_ns) and cov is None:
