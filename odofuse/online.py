@@ -106,7 +106,7 @@ class OnlineFusion:
     vo, depth : ``odofuse.vision.vo.VoParams`` / ``odofuse.vision.depth.DepthParams`` of
         :meth:`add_stereo` (None: the pipeline's default, ``vo=klt_f2f`` with the stereo it
         brings, ``depth=ncc_sub``, composed from the config by
-        ``odofuse.pipeline.vision_params.vision_preset``).
+        ``odofuse.pipeline.presets.vision_preset``).
     tol_s : largest time difference (s) between an epoch and the IMU sample / GPS fix it
         takes.
     on_bad_sample : ``"error"`` (raise on a bad sample) or ``"skip"`` (drop it and count

@@ -17,7 +17,9 @@ mechanism works.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+import functools
+import typing
+from dataclasses import dataclass, field
 from typing import Literal
 
 from odofuse.core.checks import (
@@ -339,14 +341,14 @@ class JointParams:
     smoother: Smoother = field(default_factory=Smoother)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            part = getattr(self, f.name)
-            require(isinstance(part, _PARTS[f.name]),
-                    f"{_PREFIX}.{f.name}: must be a {_PARTS[f.name].__name__}, got "
+        for name, part_cls in _part_types().items():
+            part = getattr(self, name)
+            require(isinstance(part, part_cls),
+                    f"{_PREFIX}.{name}: must be a {part_cls.__name__}, got "
                     f"{type(part).__name__}")
 
 
-_PARTS: dict[str, type] = {"imu": ImuNoise, "gps": GpsUpdate, "vo": VoUpdate,
-                           "speed": SpeedUpdate, "motion": MotionNoise, "prior": InitialPrior,
-                           "nhc": Nhc, "zupt": Zupt, "bias_fault": BiasFault,
-                           "smoother": Smoother}
+@functools.cache
+def _part_types() -> dict[str, type]:
+    """Each part of :class:`JointParams` and its settings class (from the annotations)."""
+    return typing.get_type_hints(JointParams)

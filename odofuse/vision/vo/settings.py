@@ -268,7 +268,7 @@ class VoParams:
     """Visual odometry settings: the four parts (see the module docstring).
 
     The presets (``conf/vo/<name>.yaml``) are written once, in the config;
-    :func:`odofuse.pipeline.vision_params.vision_preset` builds one as Python objects.
+    :func:`odofuse.pipeline.presets.vision_preset` builds one as Python objects.
     """
 
     features: FeatureParams = field(default_factory=SiftFeatures)
