@@ -113,16 +113,20 @@ def init_gps_figures(names: Iterable[ModelName], fixes_span_s: float,
 
 
 def fusion_figures(name: ModelName, gps_rejected: int, smoothed: bool,
-                   gps_loglik: float | None) -> dict[ModelName, dict[str, float]]:
+                   gps_loglik: float | None, pos_rw_m_per_sqrt_s: float | None = None
+                   ) -> dict[ModelName, dict[str, float]]:
     """What a fused model's estimator recorded, for its output and its causal track:
     ``gps_rejected`` (fixes the gate refused), ``n_smoother_passes`` (1 where the output is
-    smoothed, 0 for the causal track) and ``gps_loglik`` (the causal filter's GPS innovation
-    log-likelihood, where it fuses GPS)."""
+    smoothed, 0 for the causal track), ``gps_loglik`` (the causal filter's GPS innovation
+    log-likelihood, where it fuses GPS) and ``pos_rw_m_per_sqrt_s`` (the position random
+    walk estimated from those innovations, where it was)."""
     out = {}
     for track, passes in ((name, float(bool(smoothed))), (name.causal_track(), 0.0)):
         figures = {"gps_rejected": float(gps_rejected), "n_smoother_passes": passes}
         if gps_loglik is not None:
             figures["gps_loglik"] = float(gps_loglik)
+        if pos_rw_m_per_sqrt_s is not None:
+            figures["pos_rw_m_per_sqrt_s"] = float(pos_rw_m_per_sqrt_s)
         out[track] = figures
     return out
 

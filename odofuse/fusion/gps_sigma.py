@@ -69,7 +69,7 @@ class GpsSigmaEstimate:
 
 def maximise_loglik(loglik: Callable[[float], float], lo_m: float = SIGMA_SEARCH_M[0],
                     hi_m: float = SIGMA_SEARCH_M[1], n_grid: int = SIGMA_SEARCH_M[2],
-                    rel_tol: float = 0.01) -> GpsSigmaEstimate:
+                    rel_tol: float = 0.01, what: str = "GPS sigma") -> GpsSigmaEstimate:
     """Maximise ``loglik(sigma)`` over ``[lo_m, hi_m]``: log grid, then bounded Brent.
 
     Parameters
@@ -77,13 +77,15 @@ def maximise_loglik(loglik: Callable[[float], float], lo_m: float = SIGMA_SEARCH
     loglik : sigma (m) -> log-likelihood (NaN counts as -inf).
     lo_m, hi_m : search range (m), ``0 < lo_m < hi_m``. n_grid : grid points (>= 3).
     rel_tol : relative tolerance of the refined sigma.
+    what : the figure searched, for the error messages (any positive noise figure:
+        :mod:`odofuse.fusion.pos_rw` searches the position random walk with it).
 
     Raises
     ------
     FusionError : a bad range, or no finite log-likelihood on the grid.
     """
     if not (0.0 < lo_m < hi_m and np.isfinite(hi_m)) or n_grid < 3:
-        raise FusionError(f"GPS sigma search: need 0 < lo < hi and >= 3 grid points, got "
+        raise FusionError(f"{what} search: need 0 < lo < hi and >= 3 grid points, got "
                           f"{lo_m}, {hi_m}, {n_grid}")
     seen: dict[float, float] = {}
 
@@ -96,8 +98,8 @@ def maximise_loglik(loglik: Callable[[float], float], lo_m: float = SIGMA_SEARCH
     grid = np.geomspace(lo_m, hi_m, n_grid)
     values = np.array([f(float(s)) for s in grid])
     if not np.isfinite(values).any():
-        raise FusionError("GPS sigma search: the log-likelihood is not finite at any sigma "
-                          f"of {grid.round(3).tolist()} m")
+        raise FusionError(f"{what} search: the log-likelihood is not finite at any value "
+                          f"of {grid.round(4).tolist()}")
     k = int(np.argmax(values))
     a, b = grid[max(k - 1, 0)], grid[min(k + 1, n_grid - 1)]
     # every evaluation lands in ``seen``: the best of them is the answer

@@ -78,10 +78,11 @@ def _outage_error_m(out: Path, sensors: str) -> float:
 def test_speed_halves_the_causal_error_in_a_gps_outage(tmp_path: Path) -> None:
     """100 s of the long synthetic drive (OXTS-grade IMU, wheel speed with a 1 % scale
     error), GPS off for 20 s of cruise at 13 m/s: the speed removes the along-track drift;
-    what is left is the error at the outage's start and the heading's cross-track drift."""
+    what is left is the error at the outage's start and the heading's cross-track drift.
+    Each model's position random walk is its own GPS innovations' (the default)."""
     without = _outage_error_m(tmp_path, "imu_gps")
     with_speed = _outage_error_m(tmp_path, "imu_gps_speed")
-    # measured: 1.373 m without speed, 0.756 m with it (0.550)
-    assert without > 1.1
-    assert with_speed < 0.95
-    assert with_speed < 0.69 * without
+    # measured: 1.485 m without speed, 0.647 m with it (0.436)
+    assert without > 1.19
+    assert with_speed < 0.81
+    assert with_speed <= 0.5 * without

@@ -176,7 +176,11 @@ class MotionNoise:
     ----------
     pos_rw_m_per_sqrt_s : random walk of the position beside the IMU's motion (m/sqrt(s);
         ``sigma^2 dt``): what moves the GPS and its reference without the car moving
-        (decision 0002).
+        (decision 0002); with ``estimate_pos_rw`` the value of the models without GPS.
+    estimate_pos_rw : each GPS-fused model takes the random walk that maximises its own GPS
+        innovation log-likelihood (:mod:`odofuse.fusion.pos_rw`, decision 0017); the
+        pipeline's fusion step runs the search, a direct :func:`run_joint` call uses
+        ``pos_rw_m_per_sqrt_s``.
     cv_accel_noise_density_mps2_per_sqrt_hz, cv_gyro_noise_density_radps_per_sqrt_hz :
         noise densities of the IMU-free constant-velocity model (also used over gap-filled
         IMU intervals): the velocity and attitude take ``sigma^2 dt``, the position the
@@ -184,6 +188,7 @@ class MotionNoise:
     """
 
     pos_rw_m_per_sqrt_s: float = 0.09
+    estimate_pos_rw: bool = True
     cv_accel_noise_density_mps2_per_sqrt_hz: float = 2.0
     cv_gyro_noise_density_radps_per_sqrt_hz: float = 0.2
 

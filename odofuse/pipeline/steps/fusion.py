@@ -74,13 +74,34 @@ def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
     out = {}
     for k, model in enumerate(models):
         rng = np.random.default_rng([int(cfg["seed"]), STREAM["fusion"], k])
-        res = run_fusion(inputs, params.estimator, params.settings, frozenset(model.sensors),
-                         rng)
+        settings, pos_rw = _model_settings(inputs, params.settings, model)
+        res = run_fusion(inputs, params.estimator, settings, frozenset(model.sensors), rng)
         if estimate is not None and model.uses("gps"):
             res.info["gps_sigma_estimate"] = estimate
+        if pos_rw is not None:
+            res.info["pos_rw_estimate"] = pos_rw
         res.info["car_constraints"] = constraints
         out[str(model)] = res
     return out
+
+
+def _model_settings(inputs: Any, settings: Any, model: ModelName
+                    ) -> tuple[Any, dict[str, Any] | None]:
+    """The estimator's settings for ``model``: the joint filter's with the position random
+    walk of the model's own GPS innovations where ``fusion.joint.motion.estimate_pos_rw``
+    asks for it and the model fuses GPS (:func:`odofuse.fusion.pos_rw.estimate_pos_rw`),
+    with the record of the search; else ``settings`` as they are and None."""
+    from odofuse.fusion.joint import JointParams
+
+    if not (isinstance(settings, JointParams) and settings.motion.estimate_pos_rw
+            and model.uses("gps")):
+        return settings, None
+    from odofuse.fusion.pos_rw import estimate_pos_rw, with_pos_rw
+
+    est = estimate_pos_rw(inputs, settings, frozenset(model.sensors))
+    log.info("%s: position random walk from the GPS innovations: %.4f m/sqrt(s)%s", model,
+             est.pos_rw_m_per_sqrt_s, " (at the search's bound)" if est.at_bound else "")
+    return with_pos_rw(settings, est.pos_rw_m_per_sqrt_s), est.record()
 
 
 def _estimated_gps_sigma(inputs: Any, settings: Any, models: list[ModelName]

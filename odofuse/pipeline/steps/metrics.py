@@ -155,7 +155,8 @@ def _records(names: list[ModelName], vo: VoTrack | None, imu: ImuTrack | None,
             "vo_inliers_mean": float(np.mean(vo.result.n_inliers)),
             "vo_reproj_rms_px": float(np.nanmean(vo.result.reproj_rms_px))}
     fused = [fusion_figures(ModelName.parse(model), res.n_gps_rejected,
-                            bool(res.info.get("smoothed", False)), res.info.get("gps_loglik"))
+                            bool(res.info.get("smoothed", False)), res.info.get("gps_loglik"),
+                            (res.info.get("pos_rw_estimate") or {}).get("pos_rw_m_per_sqrt_s"))
              for model, res in fusion.items()]
     return merge_records(init_gps_figures(names, span, init), vision, *fused)
 
