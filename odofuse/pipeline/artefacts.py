@@ -46,13 +46,24 @@ class GpsTrack:
 class ImuTrack:
     """The ``imu`` step: the IMU samples used (faults applied) and the dead reckoning.
 
-    ``filled``: (N,) bool, samples of records the logger filled in (held at the nearest
-    real reading in ``samples``; estimators treat them as no measurement), or None.
+    ``dead_reckoning`` is IMU alone's, from an initial state that saw the first
+    ``imu.align_window_s`` of the fixes; ``dead_reckoning_gps`` the one the models that fuse
+    GPS start from (every fix; None: the same). ``filled``: (N,) bool, samples of records
+    the logger filled in (held at the nearest real reading in ``samples``; estimators treat
+    them as no measurement), or None.
     """
 
     samples: ImuSamples
     dead_reckoning: DeadReckoning
     filled: np.ndarray | None = None
+    dead_reckoning_gps: DeadReckoning | None = None
+
+    def for_model(self, fuses_gps: bool) -> DeadReckoning:
+        """The dead reckoning a model starts from: ``dead_reckoning_gps`` where it fuses GPS
+        (and there is one), else ``dead_reckoning``."""
+        if fuses_gps and self.dead_reckoning_gps is not None:
+            return self.dead_reckoning_gps
+        return self.dead_reckoning
 
 
 @dataclass(frozen=True)

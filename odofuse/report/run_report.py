@@ -53,6 +53,7 @@ STANDARD_COLUMNS: tuple[str, ...] = (
     "kitti_r_err_deg_per_100m",
     "drift_pct",
     "position_rms_2d_m",
+    "init_gps_s",
 )
 
 _PLOT_CAPTIONS = {
@@ -142,6 +143,7 @@ def rms_table(metrics: Mapping[str, Mapping[str, float]]) -> Table:
                 _thesis(pos[key]),
                 fmt_num(m.get("orientation_rms_rad")),
                 _thesis(ori[key]),
+                fmt_num(m.get("init_gps_s")),
             ]
         )
     common = ("" if n_common is None else
@@ -150,9 +152,11 @@ def rms_table(metrics: Mapping[str, Mapping[str, float]]) -> Table:
     return Table(
         "Tables 6-7: RMS error per sensor model",
         ["model", "position RMS (m)", "position RMS, common frames (m)", "thesis T6",
-         "orientation RMS (rad)", "thesis T7"],
+         "orientation RMS (rad)", "thesis T7", "GPS used (s)"],
         rows,
-        note="'-': model not run here, or not reported by the thesis." + common,
+        note="'-': model not run here, or not reported by the thesis." + common
+        + " 'GPS used': seconds of fixes the model used (init_gps_s): every fix with GPS, the"
+        " initial state's (at most imu.align_window_s) without.",
     )
 
 

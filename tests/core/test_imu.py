@@ -25,6 +25,7 @@ from odofuse.core.imu import (
     detect_rest_interval,
     estimate_bias,
     hold_filled_samples,
+    initial_fixes,
     initial_state,
     integrate_imu,
     level_attitude,
@@ -35,6 +36,8 @@ from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.errors import ConfigError, FusionError, MissingDataError
 
 G = 9.81
+#: the in-motion fit over 15 s, as for the models that fuse GPS (imu.fused_align_window_s)
+ALIGN_15S = ImuParams(align_window_s=15.0)
 E_UP = np.array([0.0, 0.0, 1.0])
 
 
@@ -291,7 +294,8 @@ def test_initial_state_from_gps_in_motion() -> None:
     np.testing.assert_allclose(init.p_level_m, 0.0, atol=1e-6)
     assert np.abs(init.R_level_imu - R).max() < 1e-6
     noisy = simulate_gps(gps, GpsParams(), np.random.default_rng(0))
-    init_n = initial_state(imu, ImuParams(), gps=noisy)
+    # a 15 s fit, as for the models that fuse GPS (imu.fused_align_window_s)
+    init_n = initial_state(imu, ImuParams(align_window_s=15.0), gps=noisy)
     assert np.linalg.norm(init_n.v_level_mps - v) < 0.19  # 0.145 m/s
     assert abs(wrap_angle(rpy_from_rot(init_n.R_level_imu)[0, 2] - 0.7)) < np.radians(0.038)
 
@@ -355,12 +359,36 @@ def test_run_dead_reckoning_ignores_ground_truth_unless_asked() -> None:
     np.testing.assert_allclose(a.trajectory.p_world_m, gt.p_world_m, atol=1e-6)
 
 
+def test_a_model_without_gps_sees_only_the_first_align_window_of_fixes() -> None:
+    """30 s of fixes: IMU alone's initial state (and so vision+IMU's) is made from the first
+    ``imu.align_window_s`` (5 s) of them, and says so; the one of the models that fuse GPS
+    may use more (its course heading reaches over ``heading_horizon_s``). A fix moved far
+    away after the window changes nothing without GPS."""
+    imu, gps, _, _, _ = _straight_drive()
+    params = ImuParams()
+    alone = run_dead_reckoning(imu, params, gps=gps)
+    fused = run_dead_reckoning(imu, params, gps=gps, fuses_gps=True)
+    assert params.align_window_s <= 5.0
+    assert 0 < alone.init.gps_used_s <= params.align_window_s + 1e-9
+    assert fused.init.gps_used_s > params.align_window_s + 1.0
+    assert len(initial_fixes(imu, gps, 5.0)) == 51  # 0.0 to 5.0 s at 10 Hz
+    p = gps.p_enu_m.copy()
+    p[100:] += [500.0, -300.0, 20.0]  # from 10 s on
+    moved = GpsFixes(gps.t_s, gps.lla_deg_deg_m, p)
+    again = run_dead_reckoning(imu, params, gps=moved)
+    np.testing.assert_array_equal(again.trajectory.T_world_body, alone.trajectory.T_world_body)
+    moved_fused = run_dead_reckoning(imu, params, gps=moved, fuses_gps=True)
+    assert not np.array_equal(moved_fused.trajectory.T_world_body, fused.trajectory.T_world_body)
+
+
 # --- real KITTI drives --------------------------------------------------------------------
 
 
 @pytest.mark.kitti
 def test_rest_bias_correction_on_drive_0101(kitti_root) -> None:
-    """0101 stands still ~8 s; the error 10 s after it starts moving, with and without."""
+    """0101 stands still ~8 s; the error 10 s after it starts moving, with and without. The
+    initial state is the one of the models that fuse GPS: IMU alone's sees only the first
+    5 s of fixes, all standing, so has no GPS course for its heading."""
     d = load_raw(kitti_root, "2011_09_26", "0101")
     i0, i1 = detect_rest_interval(d.imu)
     assert i0 == 0 and 6.5 < d.imu.t_s[i1 - 1] < 8.3
@@ -369,7 +397,7 @@ def test_rest_bias_correction_on_drive_0101(kitti_root) -> None:
     gps = simulate_gps(d.gps, GpsParams(), np.random.default_rng(0))
 
     def err(**kw) -> float:
-        r = run_dead_reckoning(d.imu, ImuParams(**kw), gps=gps)
+        r = run_dead_reckoning(d.imu, ImuParams(**kw), gps=gps, fuses_gps=True)
         return error_at_m(r.trajectory, d.ground_truth, t_move + 10.0)
 
     ours = err()  # levelled, rest biases
@@ -420,7 +448,7 @@ def _accelerating_drive(rng: np.random.Generator, roll=0.02, pitch=-0.03, yaw=0.
 
 def test_in_motion_alignment_recovers_roll_pitch() -> None:
     imu, gps, R, v0 = _accelerating_drive(np.random.default_rng(7))
-    init = initial_state(imu, ImuParams(), gps=gps)
+    init = initial_state(imu, ALIGN_15S, gps=gps)
     assert "in-motion alignment" in init.detail
     rp_true = rpy_from_rot(R)[0, :2]
     err = np.abs(rpy_from_rot(init.R_level_imu)[0, :2] - rp_true)
@@ -441,12 +469,12 @@ def test_in_motion_alignment_recovers_roll_pitch() -> None:
 def test_in_motion_alignment_is_seeded_and_keeps_a_standing_start() -> None:
     imu_a, gps_a = _accelerating_drive(np.random.default_rng(3))[:2]
     imu_b, gps_b = _accelerating_drive(np.random.default_rng(3))[:2]
-    a = initial_state(imu_a, ImuParams(), gps=gps_a)
-    b = initial_state(imu_b, ImuParams(), gps=gps_b)
+    a = initial_state(imu_a, ALIGN_15S, gps=gps_a)
+    b = initial_state(imu_b, ALIGN_15S, gps=gps_b)
     np.testing.assert_array_equal(a.R_level_imu, b.R_level_imu)
     # a short drive that barely moves: the prior keeps the levelling (no noise fitted in)
     imu, gps, R, _ = _accelerating_drive(np.random.default_rng(4), v0_mps=0.1,
                                          accel_mps2=0.0, n=35)
-    init = initial_state(imu, ImuParams(), gps=gps)
+    init = initial_state(imu, ALIGN_15S, gps=gps)
     err = np.abs(rpy_from_rot(init.R_level_imu)[0, :2] - rpy_from_rot(R)[0, :2])
     assert err.max() < np.radians(0.11), np.degrees(err)  # 0.086 deg

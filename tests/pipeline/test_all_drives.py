@@ -19,11 +19,14 @@ from tests.pipeline.conftest import compose_plain
 
 pytestmark = pytest.mark.kitti
 
-# measured with benchmarks/bench_drives.py: median 0.299 m, worst ratio 0.261
+# measured with benchmarks/bench_drives.py: median 0.302 m, worst ratio 0.245
 MEDIAN_BOUND_M = 0.37  # ~1.25 x measured
 RATIO_BOUND = 0.5  # at most half of GPS alone's error, per drive
-WORST_RATIO_BOUND = 0.33  # ~1.25 x measured
-IMU_0039_BOUND_M = 0.95  # ~1.25 x measured 0.753 m (was 39.0 m)
+WORST_RATIO_BOUND = 0.31  # ~1.25 x measured
+# IMU alone on 0039 (measured): 15.85 m from the first 5 s of fixes (imu.align_window_s),
+# 0.753 m from a 15 s alignment
+IMU_0039_BOUND_M = 19.8
+IMU_0039_15S_BOUND_M = 0.95
 
 
 def _drives(raw: Path) -> list[tuple[str, str]]:
@@ -35,10 +38,10 @@ def _drives(raw: Path) -> list[tuple[str, str]]:
     return out
 
 
-def _run(out_dir: str, raw: str, date: str, drive: str, sensors: str) -> dict:
+def _run(out_dir: str, raw: str, date: str, drive: str, sensors: str, *extra: str) -> dict:
     plain = compose_plain(Path(out_dir), [
         "dataset=kitti_raw", f"dataset.root={raw}", f"dataset.date={date}",
-        f"dataset.drive={drive}", f"sensors={sensors}", "gps.sigma_m=1.5", "seed=0"])
+        f"dataset.drive={drive}", f"sensors={sensors}", "gps.sigma_m=1.5", "seed=0", *extra])
     arts, _ = execute(plain, ("metrics",))
     return arts["metrics"]
 
@@ -68,9 +71,16 @@ def test_imu_gps_at_most_half_of_gps_on_every_drive(kitti_root: Path,
 
 
 def test_imu_alone_on_drive_0039_starts_in_motion(kitti_root: Path, tmp_path: Path) -> None:
+    """0039 starts in motion: the in-motion alignment gives IMU alone its start. From the
+    default 5 s of fixes its roll and pitch are up to 1.9 deg from the 15 s fit's, and the
+    dead reckoning drifts to 15.9 m; from 15 s it holds to 0.75 m."""
     metrics = _run(str(tmp_path), str(kitti_root / "raw"), "2011_09_26", "0039", "imu")
+    assert metrics["models"]["imu"]["ate_rmse_m"] <= IMU_0039_BOUND_M
+    assert metrics["models"]["imu"]["init_gps_s"] <= 5.0
+    metrics = _run(str(tmp_path), str(kitti_root / "raw"), "2011_09_26", "0039", "imu",
+                   "imu.align_window_s=15")
     imu = metrics["models"]["imu"]
-    assert imu["ate_rmse_m"] <= IMU_0039_BOUND_M
+    assert imu["ate_rmse_m"] <= IMU_0039_15S_BOUND_M
     est = metrics["trajectories"]["imu"].p_world_m
     ref = metrics["ground_truth"].p_world_m
     assert len(est) == len(ref) == 160

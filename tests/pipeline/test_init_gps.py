@@ -13,19 +13,26 @@ from odofuse.report.run_report import init_gps_note
 from tests.pipeline.conftest import compose_plain
 
 
-def test_a_drive_inside_the_init_window_says_so(shared_cache: Path, tmp_path: Path) -> None:
-    """The tiny drive (6 s) is shorter than the IMU's initial-state window: the IMU alone
-    and vision+IMU used every fix, vision none, and the report says so."""
-    run_and_write(compose_plain(shared_cache, ["sensors=vision_imu_gps"]), tmp_path)
-    doc = json.loads((tmp_path / "metrics.json").read_text())
-    init = doc["info"]["imu_init"]
-    assert init["gps_used_s"] == pytest.approx(init["drive_s"], abs=0.2)
-    models = doc["models"]
+def test_models_without_gps_use_at_most_the_window_and_a_short_drive_says_so(
+        shared_cache: Path, tmp_path: Path) -> None:
+    """The tiny drive (6 s): IMU alone and vision+IMU used the first ``imu.align_window_s``
+    (5 s) of the fixes, vision none, the models with GPS all of them. With a window longer
+    than the drive they had every fix, and the report says so."""
+    run_and_write(compose_plain(shared_cache, ["sensors=vision_imu_gps"]), tmp_path / "a")
+    doc = json.loads((tmp_path / "a" / "metrics.json").read_text())
+    init, models = doc["info"]["imu_init"], doc["models"]
+    assert 0 < init["gps_used_s"] <= 5.0 < init["drive_s"]
     assert models["vision"]["init_gps_s"] == 0.0
     assert models["imu"]["init_gps_s"] == models["vision_imu.causal"]["init_gps_s"] \
         == init["gps_used_s"]
-    assert models["gps"]["init_gps_s"] == models["vision_imu_gps"]["init_gps_s"] > 0
-    report = (tmp_path / "report.md").read_text()
+    assert models["gps"]["init_gps_s"] == models["vision_imu_gps"]["init_gps_s"] \
+        > init["gps_used_s"]
+    assert "had the fixes of the whole drive" not in (tmp_path / "a" / "report.md").read_text()
+    run_and_write(compose_plain(shared_cache, ["sensors=vision_imu_gps", "imu.align_window_s=10"]),
+                  tmp_path / "b")
+    init = json.loads((tmp_path / "b" / "metrics.json").read_text())["info"]["imu_init"]
+    assert init["gps_used_s"] == pytest.approx(init["drive_s"], abs=0.2)
+    report = (tmp_path / "b" / "report.md").read_text()
     assert "imu, vision_imu, vision_imu.causal had the fixes of the whole drive" in report
 
 

@@ -26,7 +26,7 @@ Modules
   mounting (:func:`imu_mounting`).
 """
 
-from odofuse.core.imu.alignment import align_in_motion, initial_state
+from odofuse.core.imu.alignment import align_in_motion, initial_fixes, initial_state
 from odofuse.core.imu.dead_reckoning import (
     DeadReckoning,
     hold_filled_samples,
@@ -46,6 +46,7 @@ from odofuse.core.strapdown import integrate_imu
 
 __all__ = [
     "ImuParams",
+    "initial_fixes",
     "InitialState",
     "DeadReckoning",
     "hold_filled_samples",

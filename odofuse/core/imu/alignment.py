@@ -31,7 +31,7 @@ from odofuse.core.strapdown import integrate_imu
 from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.errors import FusionError, MissingDataError
 
-__all__ = ["align_in_motion", "initial_state"]
+__all__ = ["align_in_motion", "initial_fixes", "initial_state"]
 
 
 def _motion_compensated(
@@ -247,6 +247,14 @@ def initial_state(
     t_used = min(max(t_heading, t_pv), float(gps.t_s[-1]))
     return InitialState(p0, v0, R0, "gps", f"{detail}; {how_yaw}; {how_pv}", yaw_sigma,
                         gps_used_s=max(0.0, t_used - float(imu.t_s[0])))
+
+
+def initial_fixes(imu: ImuSamples, gps: GpsFixes, window_s: float) -> GpsFixes:
+    """The fixes of the first ``window_s`` seconds, from the first fix at or after the first
+    IMU sample, and none after (the fixes the initial state of a model without GPS may use,
+    ``imu.align_window_s``; its :attr:`InitialState.gps_used_s` is then at most that)."""
+    keep = gps.t_s <= _first_fix_s(imu, gps) + window_s + 1e-9
+    return gps if bool(keep.all()) else gps.slice(keep)
 
 
 def _first_fix_s(imu: ImuSamples, gps: GpsFixes) -> float:

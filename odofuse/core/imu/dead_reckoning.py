@@ -5,12 +5,13 @@ Pure numpy: no files, no OpenCV, no Hydra.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from odofuse.core.geometry import make_T, rot_z
-from odofuse.core.imu.alignment import initial_state
+from odofuse.core.imu.alignment import initial_fixes, initial_state
 from odofuse.core.imu.gps_motion import gps_heading, gps_noise_m, gps_speed_over
 from odofuse.core.imu.params import ImuParams
 from odofuse.core.imu.rest import (
@@ -117,13 +118,24 @@ def run_dead_reckoning(
     gps: GpsFixes | None = None,
     ground_truth: Trajectory | None = None,
     v_enu_mps: np.ndarray | None = None,
+    fuses_gps: bool = False,
 ) -> DeadReckoning:
     """The IMU step: rest detection, biases, initial state, dead reckoning.
 
     ``bias="rest"`` with no rest interval (a drive that starts in motion) falls back to zero
     biases; :attr:`DeadReckoning.bias_detail` says so. Ground truth is used only when
     ``params.init_source == "ground_truth"``.
+
+    ``fuses_gps``: False (IMU alone, and the models without GPS) sees only the fixes of the
+    first ``params.align_window_s`` seconds (:func:`~odofuse.core.imu.initial_fixes`); True,
+    for the models that fuse GPS, every fix, with the alignment fitting
+    ``params.fused_align_window_s`` of them.
     """
+    if gps is not None and len(gps):
+        if fuses_gps:
+            params = dataclasses.replace(params, align_window_s=params.fused_align_window_s)
+        else:
+            gps = initial_fixes(imu, gps, params.align_window_s)
     rest, b_a, b_g, bias_detail = _rest_and_bias(imu, params, gps)
     use_gt = params.init_source == "ground_truth"
     init = initial_state(

@@ -16,7 +16,8 @@ _POSITIVE_FIELDS = ("gravity_mps2", "rest_window_s", "rest_accel_std_mps2",
                     "rest_gyro_std_radps", "rest_gyro_max_radps", "rest_min_s",
                     "rest_max_gps_speed_mps", "level_window_s", "gps_window_s",
                     "course_window_s", "heading_horizon_s", "align_window_s",
-                    "align_tilt_prior_rad", "mount_window_s", "mount_min_speed_mps")
+                    "fused_align_window_s", "align_tilt_prior_rad", "mount_window_s",
+                    "mount_min_speed_mps")
 
 
 def _is_rpy_deg(value: object) -> bool:
@@ -59,7 +60,13 @@ class ImuParams:
         (:func:`odofuse.core.imu.align_in_motion`): roll/pitch from the accelerometer minus
         the acceleration the GPS track shows, with heading, position and velocity, in one
         least-squares fit.
-    align_window_s : seconds of fixes that fit uses.
+    align_window_s : seconds of fixes, from the first one, that the initial state of the
+        models without GPS (IMU alone, vision+IMU) may use at all: every fit of it (the
+        in-motion alignment, the course heading, the position and velocity) sees only
+        those (:func:`odofuse.core.imu.initial_fixes`). It is all the GPS such a model sees.
+    fused_align_window_s : seconds of fixes the in-motion alignment fits for the initial
+        state of the models that fuse GPS (IMU+GPS, all three), which see every fix anyway;
+        their course heading is not cut short either.
     align_tilt_prior_rad : prior std of the roll/pitch correction of that fit (about the
         levelling of the first ``level_window_s``); it keeps short drives on the levelling.
     mounting : the IMU's rotation in the car (:mod:`odofuse.core.mounting`): ``"given"``
@@ -90,7 +97,8 @@ class ImuParams:
     min_speed_mps: float = 1.0
     heading_horizon_s: float = 30.0
     motion_align: bool = True
-    align_window_s: float = 15.0
+    align_window_s: float = 5.0
+    fused_align_window_s: float = 15.0
     align_tilt_prior_rad: float = 0.02
     mounting: str = "given"
     mount_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)

@@ -32,11 +32,13 @@ __all__ = ["calibration_step"]
 
 def _tracks_vs_truth(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                      gps: GpsTrack | None) -> dict[str, tuple[Trajectory, Trajectory, str]]:
-    """Per sensor: (track, ground truth in the same frames, kind) (:func:`tracks_vs_truth`)."""
+    """Per sensor: (track, ground truth in the same frames, kind) (:func:`tracks_vs_truth`).
+    The IMU's is the dead reckoning the fused models with GPS start from (the cascades'
+    IMU sigma weighs that track; :meth:`ImuTrack.for_model`)."""
     return tracks_vs_truth(
         vo.trajectory if vo is not None else None,
         dataset.require_ground_truth() if vo is not None else None,
-        imu.dead_reckoning.trajectory if imu is not None else None,
+        imu.for_model(True).trajectory if imu is not None else None,
         gps.trajectory if gps is not None else None,
         np.asarray(gps.jumped, dtype=bool) if gps is not None else None,
         level_truth_of(dataset), ~filled_records(dataset),

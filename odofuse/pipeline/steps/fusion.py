@@ -26,19 +26,24 @@ __all__ = ["fusion_inputs", "fusion_step"]
 
 def fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                    gps: GpsTrack | None, calibration: Calibration,
-                   use_speed: bool = False) -> Any:
+                   use_speed: bool = False, fuses_gps: bool = True) -> Any:
+    """The estimators' inputs; ``fuses_gps``: for a model that fuses GPS (its initial state
+    and IMU track may use every fix, :meth:`ImuTrack.for_model`) or for one without."""
     from odofuse.core.imu import initial_state
     from odofuse.fusion.inputs import FusionInputs
 
-    if imu is not None:
-        init = imu.dead_reckoning.init
+    dr = imu.for_model(fuses_gps) if imu is not None else None
+    if dr is not None:
+        init = dr.init
     else:
-        init = initial_state(dataset.require_imu(), ImuParams(), gps=gps.fixes)
+        params = ImuParams()
+        init = initial_state(dataset.require_imu(), dataclasses.replace(
+            params, align_window_s=params.fused_align_window_s), gps=gps.fixes)
     T_cam0_imu = dataset.calib.T_cam0_imu if dataset.calib is not None else None
     return FusionInputs(
         t_s=dataset.t_s, init=init, sigmas=dict(calibration.sigmas),
         imu=imu.samples if imu is not None else None,
-        imu_track=imu.dead_reckoning.trajectory if imu is not None else None,
+        imu_track=dr.trajectory if dr is not None else None,
         vo_T_prev_curr=vo.result.T_prev_curr if vo is not None else None,
         vo_failed=vo.result.failed if vo is not None else None,
         vo_cov_prev_curr=vo.result.cov_prev_curr if vo is not None else None,
@@ -66,16 +71,19 @@ def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
     if "speed" in sensors and dataset.speed is None:
         raise MissingDataError(f"{dataset.name}: sensors.use has speed, but the dataset has "
                                "no vehicle-speed records")
-    inputs = fusion_inputs(dataset, vo, imu, gps, calibration, "speed" in sensors)
+    inputs = {fuses: fusion_inputs(dataset, vo, imu, gps, calibration, "speed" in sensors,
+                                   fuses) for fuses in (False, True)}
     with_gps = [m for m in models if m.uses("gps")]
     estimate = None
-    if with_gps and gps is not None and "gps" not in inputs.sigmas:
-        inputs, estimate = _estimated_gps_sigma(inputs, params.settings, with_gps)
+    if with_gps and gps is not None and "gps" not in inputs[True].sigmas:
+        inputs[True], estimate = _estimated_gps_sigma(inputs[True], params.settings, with_gps)
     out = {}
     for k, model in enumerate(models):
         rng = np.random.default_rng([int(cfg["seed"]), STREAM["fusion"], k])
-        settings, pos_rw = _model_settings(inputs, params.settings, model)
-        res = run_fusion(inputs, params.estimator, settings, frozenset(model.sensors), rng)
+        model_inputs = inputs[model.uses("gps")]
+        settings, pos_rw = _model_settings(model_inputs, params.settings, model)
+        res = run_fusion(model_inputs, params.estimator, settings, frozenset(model.sensors),
+                         rng)
         if estimate is not None and model.uses("gps"):
             res.info["gps_sigma_estimate"] = estimate
         if pos_rw is not None:

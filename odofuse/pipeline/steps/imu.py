@@ -52,4 +52,8 @@ def imu_step(dataset: Sequence, gps: GpsTrack | None, cfg: Mapping[str, Any],
     samples = to_car_frame(samples, mounting)
     dr = run_dead_reckoning(samples, params, gps=fixes, ground_truth=gt, v_enu_mps=v_enu)
     dr = dataclasses.replace(dr, mounting=mounting)
-    return ImuTrack(samples, dr, filled if filled.any() else None)
+    dr_gps = None
+    if fixes is not None and len(fixes) and params.init_source == "gps":
+        dr_gps = dataclasses.replace(run_dead_reckoning(samples, params, gps=fixes,
+                                                        fuses_gps=True), mounting=mounting)
+    return ImuTrack(samples, dr, filled if filled.any() else None, dr_gps)
