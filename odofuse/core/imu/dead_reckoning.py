@@ -5,7 +5,6 @@ Pure numpy: no files, no OpenCV, no Hydra.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -133,7 +132,7 @@ def run_dead_reckoning(
     """
     if gps is not None and len(gps):
         if fuses_gps:
-            params = dataclasses.replace(params, align_window_s=params.fused_align_window_s)
+            params = params.for_gps_models()
         else:
             gps = initial_fixes(imu, gps, params.align_window_s)
     rest, b_a, b_g, bias_detail = _rest_and_bias(imu, params, gps)

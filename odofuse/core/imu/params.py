@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,6 +105,11 @@ class ImuParams:
     mount_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     mount_window_s: float = 30.0
     mount_min_speed_mps: float = 2.0
+
+    def for_gps_models(self) -> ImuParams:
+        """These settings as the initial state of the models that fuse GPS reads them: the
+        in-motion alignment fits ``fused_align_window_s`` of the fixes."""
+        return dataclasses.replace(self, align_window_s=self.fused_align_window_s)
 
     def __post_init__(self) -> None:
         check(self, "imu", bias=one_of("rest", "none"),

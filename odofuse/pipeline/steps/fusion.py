@@ -36,9 +36,8 @@ def fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
     if dr is not None:
         init = dr.init
     else:
-        params = ImuParams()
-        init = initial_state(dataset.require_imu(), dataclasses.replace(
-            params, align_window_s=params.fused_align_window_s), gps=gps.fixes)
+        init = initial_state(dataset.require_imu(), ImuParams().for_gps_models(),
+                             gps=gps.fixes)
     T_cam0_imu = dataset.calib.T_cam0_imu if dataset.calib is not None else None
     return FusionInputs(
         t_s=dataset.t_s, init=init, sigmas=dict(calibration.sigmas),
@@ -72,7 +71,7 @@ def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
         raise MissingDataError(f"{dataset.name}: sensors.use has speed, but the dataset has "
                                "no vehicle-speed records")
     inputs = {fuses: fusion_inputs(dataset, vo, imu, gps, calibration, "speed" in sensors,
-                                   fuses) for fuses in (False, True)}
+                                   fuses) for fuses in {m.uses("gps") for m in models}}
     with_gps = [m for m in models if m.uses("gps")]
     estimate = None
     if with_gps and gps is not None and "gps" not in inputs[True].sigmas:
