@@ -14,6 +14,9 @@ defaults:
 gps:
   error_model: white  # the thesis's GPS errors: independent per fix
 
+sigma:
+  about: mean  # the thesis's sigma: the std of each error, about its mean
+
 experiment:
   name: thesis
   description: thesis cascade (IMU predict, VO update; fused predict, GPS update; VO/IMU orientation)

@@ -14,9 +14,18 @@ drives by :func:`calibrate`, so that the drive evaluated is never the one calibr
   previous pose), the orientation error the rotation vector ``log(R(dT_gt)^T R(dT_est))``.
 * ``kind="absolute"`` (GPS): the error ``p_est - p_gt`` of each position in the world frame.
 
-In both cases the figure is *pooled per axis*: the per-axis standard deviations (about each
-axis's mean, ``ddof=1``) are combined as ``sqrt(mean(var_x, var_y, var_z))``, i.e. the sigma of
-one axis of an isotropic Gaussian, which is what a filter's diagonal noise needs. The per-axis
+In both cases the figure is *pooled per axis*: the per-axis spreads are combined as
+``sqrt(mean(var_x, var_y, var_z))``, i.e. the sigma of one axis of an isotropic Gaussian,
+which is what a filter's diagonal noise needs. Each axis's spread is taken about zero by
+default (``about="zero"``: the RMS of the error, ``ddof=0``), so a sensor's systematic error
+(VO's heading drift a frame, an IMU's bias) counts as error: a filter that models the sensor
+as white noise is told how far it is off, not how steady its offset is. ``about="mean"`` is
+the thesis's standard deviation (about each axis's mean, ``ddof=1``), which leaves the mean
+out (:data:`ABOUT`). A GPS's
+figure pools east and north only (:data:`DEFAULT_AXES`): like ``gps.sigma_m`` and the
+estimated sigma it is the per-axis *horizontal* sigma, the filters scale the vertical one by
+their ``vertical_factor``, and a fix's vertical error (about 1.5x its horizontal one) pooled
+in would make every axis's sigma 19 % too large. The per-axis
 values and means (the part a std leaves out) are in ``detail``. For small angles the
 rotation-vector components are the roll/pitch/yaw increment errors, so the orientation sigma
 compares with the thesis's Euler-angle figures (thesis: vision 0.0427, IMU 0.012435).
@@ -48,6 +57,10 @@ __all__ = [
 
 _SOURCES = ("ground_truth", "manufacturer", "estimated")
 _KINDS = ("relative", "absolute")
+ABOUT = ("zero", "mean")
+"""What a ground-truth sigma's spread is taken about: ``"zero"`` (RMS) or ``"mean"`` (std)."""
+DEFAULT_AXES: dict[str, tuple[int, ...]] = {"relative": (0, 1, 2), "absolute": (0, 1)}
+"""The position axes pooled by default, per kind: a GPS's sigma is the horizontal one."""
 
 
 @dataclass(frozen=True)
@@ -63,9 +76,10 @@ class SensorSigma:
         config, a receiver's covariance) or ``"estimated"`` (from the filter's innovations,
         :mod:`odofuse.fusion.gps_sigma`).
     detail : how it was obtained (kind, drives, per-axis values, datasheet figure).
-    position_axes_m : (3,) the position std of each axis (m), in the sensor's own body
-        frame for a relative sensor (vision: cam0 x right, y down, z forward), where it was
-        measured (ground truth, three axes); None otherwise. ``position_m`` is their RMS.
+    position_axes_m : (3,) the position spread of each axis (m, as ``position_m``), in the
+        sensor's own body frame for a relative sensor (vision: cam0 x right, y down, z
+        forward), where it was measured (ground truth, three axes); None otherwise.
+        ``position_m`` is their RMS.
         Stereo VO is far from isotropic (drive 2011_09_26_drive_0039: [0.008, 0.016, 0.040]
         m per frame, the depth axis worst), so a filter that weighs VO against the IMU uses
         them where given.
@@ -152,25 +166,33 @@ def step_errors(
     return e_p, e_r
 
 
-def _pooled(err: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """(pooled sigma, per-axis std, per-axis mean) of (M, D) errors, ddof=1."""
+def _pooled(err: np.ndarray, about: str) -> tuple[float, np.ndarray, np.ndarray]:
+    """(pooled sigma, per-axis spread, per-axis mean) of (M, D) errors: the spread about zero
+    (RMS) or about the mean (std, ddof=1)."""
     if len(err) < 2:
         raise FusionError("sigma: fewer than two errors to take a standard deviation of")
-    std = err.std(axis=0, ddof=1)
+    std = np.sqrt(np.mean(err**2, axis=0)) if about == "zero" else err.std(axis=0, ddof=1)
     return float(np.sqrt(np.mean(std**2))), std, err.mean(axis=0)
 
 
+def _check_about(about: str) -> str:
+    if about not in ABOUT:
+        raise ConfigError(f"sigma.about: unknown value {about!r}; allowed: {', '.join(ABOUT)}")
+    return about
+
+
 def _sigma_from_errors(
-    e_p: np.ndarray, e_r: np.ndarray | None, kind: str, what: str
+    e_p: np.ndarray, e_r: np.ndarray | None, kind: str, what: str, about: str
 ) -> SensorSigma:
-    pos, pos_std, pos_mean = _pooled(e_p)
+    spread = "RMS" if _check_about(about) == "zero" else "std"
+    pos, pos_std, pos_mean = _pooled(e_p, about)
     detail = (f"{kind} errors vs ground truth over {what}, {len(e_p)} samples; per-axis "
-              f"position std {np.round(pos_std, 5).tolist()} m, mean "
+              f"position {spread} {np.round(pos_std, 5).tolist()} m, mean "
               f"{np.round(pos_mean, 5).tolist()} m")
     rot = None
     if e_r is not None:
-        rot, rot_std, rot_mean = _pooled(e_r)
-        detail += (f"; orientation std {np.round(rot_std, 6).tolist()} rad, mean "
+        rot, rot_std, rot_mean = _pooled(e_r, about)
+        detail += (f"; orientation {spread} {np.round(rot_std, 6).tolist()} rad, mean "
                    f"{np.round(rot_mean, 6).tolist()} rad")
     three = e_p.shape[1] == 3
     return SensorSigma(pos, rot, "ground_truth", detail,
@@ -182,8 +204,9 @@ def sigma_from_ground_truth(
     gt: Trajectory,
     kind: str,
     orientation: bool | None = None,
-    axes: tuple[int, ...] = (0, 1, 2),
+    axes: tuple[int, ...] | None = None,
     tol_s: float = 1e-6,
+    about: str = "zero",
 ) -> SensorSigma:
     """Thesis sigma: std of the error of a sensor run alone against ground truth.
 
@@ -193,7 +216,9 @@ def sigma_from_ground_truth(
     kind : ``"relative"`` (per-step increments: VO, IMU) or ``"absolute"`` (GPS).
     orientation : whether to compute an orientation sigma; default True for relative, False
         for absolute (a GPS does not measure attitude).
-    axes : position axes pooled, e.g. ``(0, 1)`` for horizontal only.
+    axes : position axes pooled; None: :data:`DEFAULT_AXES` of ``kind`` (all three for a
+        relative sensor, east and north for an absolute one).
+    about : ``"zero"`` (RMS, default) or ``"mean"`` (the thesis's std; :data:`ABOUT`).
 
     Returns
     -------
@@ -201,8 +226,13 @@ def sigma_from_ground_truth(
     """
     e_p, e_r = step_errors(est, gt, kind, tol_s)
     with_rot = kind == "relative" if orientation is None else orientation
-    return _sigma_from_errors(
-        e_p[:, list(axes)], e_r if with_rot else None, kind, f"{est.world}->{est.body}")
+    return _sigma_from_errors(e_p[:, list(_axes(kind, axes))], e_r if with_rot else None,
+                              kind, f"{est.world}->{est.body}", about)
+
+
+def _axes(kind: str, axes: tuple[int, ...] | None) -> tuple[int, ...]:
+    """``axes``, or the default of ``kind`` (checked by :func:`step_errors`)."""
+    return DEFAULT_AXES.get(kind, (0, 1, 2)) if axes is None else axes
 
 
 def calibrate(
@@ -211,7 +241,8 @@ def calibrate(
     names: Iterable[str] | None = None,
     evaluated: str | None = None,
     orientation: bool | None = None,
-    axes: tuple[int, ...] = (0, 1, 2),
+    axes: tuple[int, ...] | None = None,
+    about: str = "zero",
 ) -> SensorSigma:
     """Sigma pooled over several ``(estimate, ground truth)`` pairs (calibration drives).
 
@@ -224,6 +255,7 @@ def calibrate(
     names : the drives' names, recorded in ``detail``.
     evaluated : name of the drive the sigma will be used on; :class:`ConfigError` if it is
         among ``names`` (ground-truth leakage).
+    about : as :func:`sigma_from_ground_truth`.
 
     Returns
     -------
@@ -238,10 +270,10 @@ def calibrate(
             f"sigma.calibration: {evaluated!r} is both calibrated on and evaluated "
             "(ground-truth leakage); calibrate on other drives")
     errs = [step_errors(est, gt, kind) for est, gt in pairs]
-    e_p = np.concatenate([e[0] for e in errs])[:, list(axes)]
+    e_p = np.concatenate([e[0] for e in errs])[:, list(_axes(kind, axes))]
     with_rot = kind == "relative" if orientation is None else orientation
     e_r = np.concatenate([e[1] for e in errs]) if with_rot else None
-    return _sigma_from_errors(e_p, e_r, kind, ", ".join(labels))
+    return _sigma_from_errors(e_p, e_r, kind, ", ".join(labels), about)
 
 
 def tracks_vs_truth(
@@ -301,12 +333,13 @@ def _gps_vs_truth(track: Trajectory, truth: Trajectory) -> tuple[Trajectory, Tra
 
 def calibrate_on_drives(
     tracks: Mapping[str, Mapping[str, tuple[Trajectory, Trajectory, str]]], evaluated: str,
-    keep: Iterable[str] | None = None,
+    keep: Iterable[str] | None = None, about: str = "zero",
 ) -> dict[str, SensorSigma]:
     """Sigmas calibrated on other drives: ``{drive: {sensor: (track, truth, kind)}}``.
 
     Pools each sensor's errors over the drives (:func:`calibrate`, which refuses the
-    evaluated drive itself as leakage); ``keep`` limits the sensors returned.
+    evaluated drive itself as leakage); ``keep`` limits the sensors returned; ``about`` as
+    :func:`sigma_from_ground_truth`.
     """
     pairs: dict[str, list[tuple[Trajectory, Trajectory]]] = {}
     kinds: dict[str, str] = {}
@@ -315,7 +348,7 @@ def calibrate_on_drives(
             pairs.setdefault(sensor, []).append((est, ref))
             kinds[sensor] = kind
     keep = None if keep is None else set(keep)
-    return {s: calibrate(p, kinds[s], names=list(tracks), evaluated=evaluated)
+    return {s: calibrate(p, kinds[s], names=list(tracks), evaluated=evaluated, about=about)
             for s, p in pairs.items() if keep is None or s in keep}
 
 

@@ -33,9 +33,13 @@ class SigmaConf:
 
     Each ``*_m`` figure is quoted in ``*_unit`` (a Table 3 measure) and converted to a
     per-axis RMS sigma; orientation figures are per-step standard deviations (rad).
+    ``about`` (``source=ground_truth``): a measured error's spread is taken about ``zero``
+    (its RMS, the default) or about its ``mean`` (the thesis's std;
+    :data:`odofuse.core.sigma.ABOUT`).
     """
 
     source: str = "ground_truth"
+    about: str = "zero"
     vision_position_m: float = 0.05
     vision_position_unit: str = "RMS"
     vision_orientation_rad: float = 0.002

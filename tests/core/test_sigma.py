@@ -65,18 +65,39 @@ def test_relative_errors_are_exactly_the_constructed_ones() -> None:
     np.testing.assert_allclose(e_r, dr, atol=1e-9)
 
 
-def test_absolute_sigma_and_axes() -> None:
+def test_absolute_sigma_is_horizontal_and_axes() -> None:
     rng = np.random.default_rng(2)
     gt = _gt(5000, rng)
     noise = rng.normal(scale=[1.5, 1.5, 3.0], size=(len(gt), 3)) + [0.3, 0, 0]  # plus a bias
     est = Trajectory(gt.t_s, make_T(gt.R_world_body, gt.p_world_m + noise), "level", "imu")
-    s = sigma_from_ground_truth(est, gt, "absolute")
+    s = sigma_from_ground_truth(est, gt, "absolute")  # east and north, about zero
     assert s.orientation_rad is None
-    assert s.position_m == pytest.approx(np.sqrt((1.5**2 * 2 + 9.0) / 3), rel=0.03)
-    horiz = sigma_from_ground_truth(est, gt, "absolute", axes=(0, 1))
-    assert horiz.position_m == pytest.approx(1.5, rel=0.03)  # std ignores the mean
+    assert s.position_m == pytest.approx(np.sqrt((1.5**2 * 2 + 0.3**2) / 2), rel=0.03)
+    std = sigma_from_ground_truth(est, gt, "absolute", about="mean")
+    assert std.position_m == pytest.approx(1.5, rel=0.03)  # a std leaves the mean out
+    all3 = sigma_from_ground_truth(est, gt, "absolute", axes=(0, 1, 2), about="mean")
+    assert all3.position_m == pytest.approx(np.sqrt((1.5**2 * 2 + 9.0) / 3), rel=0.03)
     with_rot = sigma_from_ground_truth(est, gt, "absolute", orientation=True)
     assert with_rot.orientation_rad == pytest.approx(0.0, abs=1e-9)
+    with pytest.raises(ConfigError, match=r"sigma\.about"):
+        sigma_from_ground_truth(est, gt, "absolute", about="median")
+
+
+def test_relative_sigma_about_zero_counts_a_steady_error() -> None:
+    """VO under-measuring every turn by the same angle: its std is the scatter only, its
+    RMS (the default) the whole error a white-noise filter must be told of."""
+    rng = np.random.default_rng(6)
+    gt = _gt(3001, rng)
+    d = relative_T(gt.T_world_body)
+    bias = np.array([0.0, 0.0, -7e-4])  # rad a step, about z
+    dr = rng.normal(scale=2.5e-4, size=(len(d), 3)) + bias
+    est = Trajectory(gt.t_s, chain_relative(make_T(d[:, :3, :3] @ so3_exp(dr), d[:, :3, 3]),
+                                            gt.T_world_body[0]), gt.world, gt.body)
+    rms = sigma_from_ground_truth(est, gt, "relative")
+    std = sigma_from_ground_truth(est, gt, "relative", about="mean")
+    assert std.orientation_rad == pytest.approx(2.5e-4, rel=0.05)
+    assert rms.orientation_rad == pytest.approx(np.sqrt(2.5e-4**2 + 7e-4**2 / 3), rel=0.05)
+    assert "RMS" in rms.detail and "std" in std.detail
 
 
 def test_inconsistent_inputs_raise() -> None:

@@ -52,8 +52,10 @@ def test_every_fused_track_has_its_covariance_file_and_figures(shared_cache: Pat
 def test_synthetic_drive_imu_gps_consistency(tmp_path: Path) -> None:
     """The default synthetic drive's IMU (a consumer MEMS: biases 0.05 m/s^2, 5e-4 rad/s)
     under the IMU+GPS filter, which keeps the biases fixed by default (right for KITTI's
-    bias-compensated OXTS): its causal track is overconfident, measured NEES 4.23 and
-    3-sigma coverage 0.877; the smoothed track 2.33 and 1.000. Bounds near those."""
+    bias-compensated OXTS): its causal track is overconfident, measured NEES 3.97 and
+    3-sigma coverage 0.883. The position random walk its GPS innovations choose (0.3
+    m/sqrt(s), the top of the search) covers the biases it does not model, so the smoothed
+    track is wide: NEES 1.01, coverage 1.000. Bounds near those."""
     plain = compose_plain(tmp_path, ["dataset.synthetic.route.n_frames=300",
                                      "dataset.synthetic.route.rest_start_s=3.0",
                                      "dataset.synthetic.camera.render_images=false",
@@ -64,4 +66,4 @@ def test_synthetic_drive_imu_gps_consistency(tmp_path: Path) -> None:
     assert 0.84 <= causal["pos_3sigma_coverage"] <= 0.92
     assert 3.1 <= causal["nees_pos_mean"] <= 4.9
     assert smoothed["pos_3sigma_coverage"] >= 0.99
-    assert 1.9 <= smoothed["nees_pos_mean"] <= 2.9
+    assert 0.8 <= smoothed["nees_pos_mean"] <= 1.26

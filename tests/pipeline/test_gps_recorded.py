@@ -91,14 +91,15 @@ def test_nmea_log_stands_in_for_the_fixes(shared_cache: Path, drive: Any,
 
 def test_nmea_fixes_calibrated_against_ground_truth(shared_cache: Path, drive: Any,
                                                     tmp_path: Path) -> None:
-    """Recorded fixes with no stated sigma take the std of their error against the truth
-    (``sigma=ground_truth``): white noise of 1.5 m east and north, none up, pools to
-    1.5 sqrt(2/3) = 1.2247 m (measured 1.2245 m on these 60 fixes)."""
+    """Recorded fixes with no stated sigma take the horizontal RMS of their error against the
+    truth (``sigma=ground_truth``): white noise of 1.5 m east and north, none up, gives the
+    per-axis horizontal 1.5 m (measured 1.493 m on these 60 fixes; the up axis is not
+    pooled in)."""
     log = _nmea(tmp_path / "noisy.nmea", drive, noise_m=1.5, seed=4)
     res = _run(shared_cache, [f"gps.nmea_path={log}"])
     info = res["metrics"]["info"]["gps"]
     assert info["sigma_source"] == "ground_truth"
-    assert info["sigma_m"] == pytest.approx(1.5 * np.sqrt(2.0 / 3.0), rel=0.005)
+    assert info["sigma_m"] == pytest.approx(1.5, rel=0.01)
 
 
 def test_nmea_on_the_wrong_clock_or_missing(shared_cache: Path, drive: Any,

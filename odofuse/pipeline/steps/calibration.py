@@ -74,13 +74,14 @@ def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
         return Calibration(sigmas, "manufacturer", (), leakage=False)
     if source != "ground_truth":
         raise ConfigError(f"sigma.source: {source!r} is not ground_truth or manufacturer")
+    about = cfg["sigma"].get("about", "zero")
     if others:
         tracks = {name: _tracks_vs_truth(a["dataset"], a.get("vo"), a.get("imu"), a.get("gps"))
                   for name, a in others.items()}
         sigmas = _stated_gps_sigma(calibrate_on_drives(tracks, dataset.name,
-                                                       keep=sensors | {"gps"}), gps)
+                                                       keep=sensors | {"gps"}, about=about), gps)
         return Calibration(sigmas, "ground_truth", tuple(others), leakage=False)
-    sigmas = {s: sigma_from_ground_truth(est, ref, kind)
+    sigmas = {s: sigma_from_ground_truth(est, ref, kind, about=about)
               for s, (est, ref, kind) in _tracks_vs_truth(dataset, vo, imu, gps).items()}
     sigmas = _stated_gps_sigma(sigmas, gps)
     note = "calibrated on the evaluated drive (thesis practice)"
