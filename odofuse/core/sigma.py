@@ -21,11 +21,10 @@ default (``about="zero"``: the RMS of the error, ``ddof=0``), so a sensor's syst
 (VO's heading drift a frame, an IMU's bias) counts as error: a filter that models the sensor
 as white noise is told how far it is off, not how steady its offset is. ``about="mean"`` is
 the thesis's standard deviation (about each axis's mean, ``ddof=1``), which leaves the mean
-out (:data:`ABOUT`). A GPS's
-figure pools east and north only (:data:`DEFAULT_AXES`): like ``gps.sigma_m`` and the
-estimated sigma it is the per-axis *horizontal* sigma, the filters scale the vertical one by
-their ``vertical_factor``, and a fix's vertical error (about 1.5x its horizontal one) pooled
-in would make every axis's sigma 19 % too large. The per-axis
+out (:data:`ABOUT`). A GPS's figure pools east and north only (:data:`DEFAULT_AXES`): like
+``gps.sigma_m`` and the estimated sigma it is the per-axis *horizontal* sigma, the filters
+scale the vertical one by their ``vertical_factor``, and a fix's vertical error (about 1.5x
+its horizontal one) pooled in would make every axis's sigma 19 % too large. The per-axis
 values and means (the part a std leaves out) are in ``detail``. For small angles the
 rotation-vector components are the roll/pitch/yaw increment errors, so the orientation sigma
 compares with the thesis's Euler-angle figures (thesis: vision 0.0427, IMU 0.012435).
@@ -47,6 +46,8 @@ from odofuse.errors import ConfigError, FusionError
 
 __all__ = [
     "SensorSigma",
+    "ABOUT",
+    "check_about",
     "match_times",
     "tracks_vs_truth",
     "calibrate_on_drives",
@@ -175,7 +176,9 @@ def _pooled(err: np.ndarray, about: str) -> tuple[float, np.ndarray, np.ndarray]
     return float(np.sqrt(np.mean(std**2))), std, err.mean(axis=0)
 
 
-def _check_about(about: str) -> str:
+def check_about(about: str) -> str:
+    """``about`` if it is one of :data:`ABOUT`, else a :class:`ConfigError` naming
+    ``sigma.about``."""
     if about not in ABOUT:
         raise ConfigError(f"sigma.about: unknown value {about!r}; allowed: {', '.join(ABOUT)}")
     return about
@@ -184,7 +187,7 @@ def _check_about(about: str) -> str:
 def _sigma_from_errors(
     e_p: np.ndarray, e_r: np.ndarray | None, kind: str, what: str, about: str
 ) -> SensorSigma:
-    spread = "RMS" if _check_about(about) == "zero" else "std"
+    spread = "RMS" if check_about(about) == "zero" else "std"
     pos, pos_std, pos_mean = _pooled(e_p, about)
     detail = (f"{kind} errors vs ground truth over {what}, {len(e_p)} samples; per-axis "
               f"position {spread} {np.round(pos_std, 5).tolist()} m, mean "
@@ -208,7 +211,7 @@ def sigma_from_ground_truth(
     tol_s: float = 1e-6,
     about: str = "zero",
 ) -> SensorSigma:
-    """Thesis sigma: std of the error of a sensor run alone against ground truth.
+    """Thesis sigma: the spread of the error of a sensor run alone against ground truth.
 
     Parameters
     ----------

@@ -131,18 +131,10 @@ def _where(ds: Mapping[str, Any]) -> str:
     return f"dataset {ds['name']}"
 
 
-def _check_sigma(sigma: Mapping[str, Any]) -> None:
-    """``sigma.about`` is one of :data:`odofuse.core.sigma.ABOUT`."""
-    from odofuse.core.sigma import ABOUT
-
-    about = sigma.get("about", "zero")
-    if about not in ABOUT:
-        raise ConfigError(f"sigma.about: unknown value {about!r}; allowed: {', '.join(ABOUT)}")
-
-
 def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
               wanted: Iterable[str]) -> list[str]:
     """All checks of a run that will compute; returns the active steps in run order."""
+    from odofuse.core.sigma import check_about
     from odofuse.data.loaders import check_selection
     from odofuse.fusion.models import SENSORS, fused_models
 
@@ -160,7 +152,7 @@ def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
             raise ConfigError(f"fusion.estimator={estimator}: the speed sensor is fused by the "
                               "joint estimator only; use fusion=joint or a sensor set "
                               "without speed")
-    _check_sigma(cfg.get("sigma") or {})
+    check_about((cfg.get("sigma") or {}).get("about", "zero"))
     ds = cfg["dataset"]
     check_selection(ds["first"], ds["last"], ds["step"])
     active = dag.active(sensors, wanted)
