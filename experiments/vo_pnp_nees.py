@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,9 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
+sys.path.insert(0, str(REPO / "experiments"))
+
+from _vo_runs import add_drive_options, vo_runs  # noqa: E402
 
 
 def _nees(e: np.ndarray, C: np.ndarray) -> np.ndarray:
@@ -50,23 +52,10 @@ def pair_errors(arts: dict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import bench_fusion_drives as bench
-
-    from odofuse.pipeline.app import execute
-
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--drives", default="synthetic,kitti06,raw0039,raw0001")
-    ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data" / "kitti")
-    ap.add_argument("--cache", type=Path, default=REPO / "outputs" / "cache")
+    add_drive_options(ap)
     args = ap.parse_args(argv)
-    wanted = args.drives.split(",")
-    for drive in bench.DRIVES:
-        if drive.name not in wanted:
-            continue
-        with tempfile.TemporaryDirectory() as tmp:
-            cfg = bench.compose(drive.words(args.data.resolve()), args.cache.resolve(),
-                                Path(tmp))
-            arts, _ = execute(cfg, ("vo", "dataset"))
+    for drive, arts in vo_runs(args):
         e, C = pair_errors(arts)
         full = _nees(e, C)
         trans, rot = _nees(e[:, :3], C[:, :3, :3]), _nees(e[:, 3:], C[:, 3:, 3:])

@@ -4,3 +4,4 @@ bias: rest
 init_source: gps
 integration: thesis
 level: false
+bias_test_prob: null

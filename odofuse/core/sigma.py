@@ -84,6 +84,11 @@ class SensorSigma:
         Stereo VO is far from isotropic (drive 2011_09_26_drive_0039: [0.008, 0.016, 0.040]
         m per frame, the depth axis worst), so a filter that weighs VO against the IMU uses
         them where given.
+    moment : (6, 6) second moment ``E[e e^T]`` of a relative sensor's step error ``e = [dp
+        (m, the previous body frame), phi (rad)]`` (``about="zero"``; its covariance about
+        the mean with ``about="mean"``), where it was measured with orientation and three
+        axes; None otherwise. Its cross terms say how the errors go together: VO trades a
+        yaw error for a lateral one (``docs/joint_filter.md``).
     """
 
     position_m: float
@@ -91,6 +96,7 @@ class SensorSigma:
     source: str
     detail: str = ""
     position_axes_m: tuple[float, float, float] | None = None
+    moment: tuple[tuple[float, ...], ...] | None = None
 
     def __post_init__(self) -> None:
         if self.source not in _SOURCES:
@@ -110,6 +116,13 @@ class SensorSigma:
                 raise FusionError("SensorSigma.position_axes_m: expected 3 finite values >= 0, "
                                   f"got {self.position_axes_m}")
             object.__setattr__(self, "position_axes_m", tuple(float(a) for a in arr))
+        if self.moment is not None:
+            M = np.asarray(self.moment, dtype=float)
+            if (M.shape != (6, 6) or not np.all(np.isfinite(M))
+                    or not np.allclose(M, M.T, atol=1e-12 + 1e-9 * np.abs(M).max())):
+                raise FusionError("SensorSigma.moment: expected a finite symmetric (6, 6) "
+                                  f"matrix, got shape {M.shape}")
+            object.__setattr__(self, "moment", tuple(tuple(float(x) for x in r) for r in M))
 
 
 def _check_pair(est: Trajectory, gt: Trajectory, tol_s: float) -> None:
@@ -198,8 +211,15 @@ def _sigma_from_errors(
         detail += (f"; orientation {spread} {np.round(rot_std, 6).tolist()} rad, mean "
                    f"{np.round(rot_mean, 6).tolist()} rad")
     three = e_p.shape[1] == 3
+    moment = None
+    if three and e_r is not None:
+        e = np.hstack([e_p, e_r])
+        if about == "mean":
+            e = e - e.mean(axis=0)
+        moment = e.T @ e / (len(e) - (about == "mean"))
+        moment = tuple(map(tuple, 0.5 * (moment + moment.T)))
     return SensorSigma(pos, rot, "ground_truth", detail,
-                       position_axes_m=tuple(pos_std) if three else None)
+                       position_axes_m=tuple(pos_std) if three else None, moment=moment)
 
 
 def sigma_from_ground_truth(

@@ -4,9 +4,11 @@ Nominal state: ``p_level_m`` (3), ``v_level_mps`` (3), ``R_level_imu`` (3x3),
 ``accel_bias_mps2`` (3), ``gyro_bias_radps`` (3), ``mount_rad`` (2: pitch and yaw of the
 vehicle's direction of travel in the IMU frame), with VO a clone of the previous pose
 (``clone_p``, ``clone_R``), and with a speed sensor its scale-factor error ``speed_scale``
-(1: the sensor reads ``(1 + s)`` times the forward speed). Error state (17; 23 with the
-clone; one more with the speed scale, last): ``[dp, dv, dtheta, dba, dbg, dmount,
-dclone_p, dclone_theta, ds]``, attitude errors in the level frame (``R_true =
+(1: the sensor reads ``(1 + s)`` times the forward speed); with VO also ``vo_bore`` (2:
+pitch and yaw of VO's direction of travel against the IMU's, :mod:`odofuse.fusion.vo_update`).
+Error state (17; 25 with VO; one more with the speed scale, last): ``[dp, dv, dtheta, dba,
+dbg, dmount, dclone_p, dclone_theta, dvo_bore, ds]`` (:mod:`odofuse.fusion.eskf_layout`),
+attitude errors in the level frame (``R_true =
 exp(dtheta) R``). :class:`Nominal` names the nominal state, :func:`boxplus` /
 :func:`boxminus` map between the two. The state is handed its noise figures and constraint
 sigmas (:class:`EskfParams`; the caller picks them for its sensor set). Propagation
@@ -17,70 +19,36 @@ filter").
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from odofuse.core.geometry import so3_exp, so3_log
+from odofuse.fusion.eskf_layout import (
+    ACC_BIAS,
+    ATT,
+    CLONE_ATT,
+    CLONE_POS,
+    GYRO_BIAS,
+    MOUNT,
+    N_BASE,
+    N_CLONE,
+    POS,
+    VEL,
+    VO_BORE,
+    has_clone,
+    has_speed_scale,
+    skew,
+)
+from odofuse.fusion.eskf_params import EskfParams
+from odofuse.fusion.vo_update import vo_model
 
 __all__ = ["EskfParams", "EskfState", "Nominal", "boxplus", "boxminus", "N_BASE", "N_CLONE",
-           "POS", "VEL", "ATT", "ACC_BIAS", "GYRO_BIAS", "has_speed_scale"]
+           "POS", "VEL", "ATT", "ACC_BIAS", "GYRO_BIAS", "CLONE_POS", "CLONE_ATT", "VO_BORE",
+           "has_speed_scale", "skew"]
 
-_P, _V, _TH, _BA, _BG = (slice(3 * i, 3 * i + 3) for i in range(5))
-_MT = slice(15, 17)  # mounting pitch, yaw of the vehicle frame in the IMU frame (rad)
-_CP, _CT = slice(17, 20), slice(20, 23)  # clone of the previous position, attitude
-N_BASE, N_CLONE = 17, 23
-POS, VEL, ATT = _P, _V, _TH
-"""Slices of the position, velocity and attitude errors in the error state."""
-ACC_BIAS, GYRO_BIAS = _BA, _BG
-"""Slices of the accelerometer and gyro bias errors in the error state."""
-
-
-@dataclass(frozen=True)
-class EskfParams:
-    """Noise figures and constraint sigmas of :class:`EskfState`; the caller picks them for
-    its sensor set (the joint filter's settings, ``fusion.joint.*``, document them). A
-    density or random walk enters the process noise as ``sigma^2 dt``.
-
-    Attributes
-    ----------
-    gravity_mps2 : magnitude of gravity (level frame, -z).
-    accel_noise_density_mps2_per_sqrt_hz : accelerometer white-noise density
-        (m/s^2/sqrt(Hz)), into the velocity.
-    gyro_noise_density_radps_per_sqrt_hz : gyro white-noise density (rad/s/sqrt(Hz)), into
-        the attitude.
-    accel_bias_rw_mps2_per_sqrt_s, gyro_bias_rw_radps_per_sqrt_s : bias random walks.
-    pos_rw_m_per_sqrt_s : random walk of the position beside the IMU's motion (m/sqrt(s)).
-    mount_rw_rad_per_sqrt_s : random walk of each mounting angle (an angle whose prior std
-        is 0 stays fixed).
-    gyro_end_weight, accel_end_weight : weight of the sample at the end of a propagation
-        step (0.5 = trapezoid, 1.0 = end sample).
-    cv_accel_noise_density_mps2_per_sqrt_hz, cv_gyro_noise_density_radps_per_sqrt_hz :
-        noise densities of the IMU-free model (the position takes ``(sigma dt^2 / 2)^2``).
-    nhc_lateral_sigma_mps, nhc_vertical_sigma_mps : std of the non-holonomic constraint on
-        the vehicle-frame lateral and vertical velocity (None: no vertical constraint).
-    zupt_sigma_mps : std of a zero-velocity update, per axis.
-    speed_scale_sigma, speed_scale_rw_per_sqrt_s : prior std and random walk of the speed
-        sensor's scale-factor error (dimensionless), used with ``use_speed``.
-    """
-
-    gravity_mps2: float
-    accel_noise_density_mps2_per_sqrt_hz: float
-    gyro_noise_density_radps_per_sqrt_hz: float
-    accel_bias_rw_mps2_per_sqrt_s: float
-    gyro_bias_rw_radps_per_sqrt_s: float
-    pos_rw_m_per_sqrt_s: float
-    mount_rw_rad_per_sqrt_s: float
-    gyro_end_weight: float
-    accel_end_weight: float
-    cv_accel_noise_density_mps2_per_sqrt_hz: float
-    cv_gyro_noise_density_radps_per_sqrt_hz: float
-    nhc_lateral_sigma_mps: float
-    nhc_vertical_sigma_mps: float | None
-    zupt_sigma_mps: float
-    speed_scale_sigma: float
-    speed_scale_rw_per_sqrt_s: float
+_P, _V, _TH, _BA, _BG, _MT = POS, VEL, ATT, ACC_BIAS, GYRO_BIAS, MOUNT
+_CP, _CT = CLONE_POS, CLONE_ATT
 
 
 class Nominal(NamedTuple):
@@ -93,6 +61,7 @@ class Nominal(NamedTuple):
     mount : (2,) mounting pitch and yaw (rad).
     clone_p, clone_R : the clone of the previous pose (position m, attitude), meaningful
         with VO.
+    vo_bore : (2,) VO boresight pitch and yaw (rad), meaningful with VO.
     speed_scale : (1,) the speed sensor's scale-factor error; None without a speed sensor.
     """
 
@@ -104,20 +73,8 @@ class Nominal(NamedTuple):
     mount: np.ndarray
     clone_p: np.ndarray
     clone_R: np.ndarray
+    vo_bore: np.ndarray
     speed_scale: np.ndarray | None = None
-
-
-def has_speed_scale(n: int) -> bool:
-    """Whether an error state of size ``n`` ends with the speed scale factor (18 or 24)."""
-    return n in (N_BASE + 1, N_CLONE + 1)
-
-
-def _has_clone(n: int) -> bool:
-    return n >= N_CLONE
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class EskfState:
@@ -147,6 +104,7 @@ class EskfState:
         self.bg = np.zeros(3)
         self.g = np.array([0.0, 0.0, -params.gravity_mps2])
         self.mount = np.zeros(2)
+        self.vo_bore = np.zeros(2)
         self.n = (N_CLONE if use_vo else N_BASE) + int(use_speed)
         self.use_speed = use_speed
         self.speed_scale = np.zeros(1)
@@ -159,8 +117,12 @@ class EskfState:
             self.P[-1, -1] = params.speed_scale_sigma**2
             self.q_scale = params.speed_scale_rw_per_sqrt_s**2
         self.clone_p, self.clone_R = self.p.copy(), self.R.copy()
+        self.q_bore = 0.0
         if use_vo:
             self.clone_pose()
+            self.P[VO_BORE, VO_BORE] = np.eye(2) * params.vo_bore_sigma_rad**2
+            if params.vo_bore_sigma_rad > 0:
+                self.q_bore = params.vo_bore_rw_rad_per_sqrt_s**2
 
     # -- propagation -------------------------------------------------------------------
     def propagate_imu(self, f0: np.ndarray, f1: np.ndarray, w0: np.ndarray, w1: np.ndarray,
@@ -181,7 +143,7 @@ class EskfState:
         Rm = 0.5 * (R0 + R1)
         F = np.eye(self.n)
         F[_P, _V] = np.eye(3) * dt
-        F_vth = -_skew(a - self.g) * dt
+        F_vth = -skew(a - self.g) * dt
         F[_V, _TH] = F_vth
         F[_P, _TH] = 0.5 * F_vth * dt
         F[_V, _BA] = -Rm * dt
@@ -194,6 +156,8 @@ class EskfState:
         q[_BA] = prm.accel_bias_rw_mps2_per_sqrt_s**2 * dt
         q[_BG] = prm.gyro_bias_rw_radps_per_sqrt_s**2 * dt
         q[_MT] = self.q_mount * dt
+        if has_clone(self.n):
+            q[VO_BORE] = self.q_bore * dt
         if self.use_speed:
             q[-1] = self.q_scale * dt
         self.R = R1
@@ -213,6 +177,8 @@ class EskfState:
         q[_BA] = prm.accel_bias_rw_mps2_per_sqrt_s**2 * dt
         q[_BG] = prm.gyro_bias_rw_radps_per_sqrt_s**2 * dt
         q[_MT] = self.q_mount * dt
+        if has_clone(self.n):
+            q[VO_BORE] = self.q_bore * dt
         if self.use_speed:
             q[-1] = self.q_scale * dt
         self.P = F @ self.P @ F.T + np.diag(q)
@@ -241,13 +207,14 @@ class EskfState:
         """Copy of the nominal state (``speed_scale`` None without the speed sensor)."""
         return Nominal(self.p.copy(), self.v.copy(), self.R.copy(), self.ba.copy(),
                        self.bg.copy(), self.mount.copy(), self.clone_p.copy(),
-                       self.clone_R.copy(),
+                       self.clone_R.copy(), self.vo_bore.copy(),
                        self.speed_scale.copy() if self.use_speed else None)
 
     def set_nominal(self, x: Nominal) -> None:
         """Make ``x`` the nominal state (its arrays, not copies; the covariance stays)."""
         self.p, self.v, self.R, self.ba, self.bg = x.p, x.v, x.R, x.ba, x.bg
         self.mount, self.clone_p, self.clone_R = x.mount, x.clone_p, x.clone_R
+        self.vo_bore = x.vo_bore
         if self.use_speed:
             assert x.speed_scale is not None  # a state with the speed scale has one
             self.speed_scale = x.speed_scale
@@ -307,7 +274,7 @@ class EskfState:
         J = np.array([[-self.mount[1], 1.0, 0.0], [self.mount[0], 0.0, 1.0]])
         H = np.zeros((2, self.n))
         H[:, _V] = J @ Rt
-        H[:, _TH] = J @ Rt @ _skew(self.v)
+        H[:, _TH] = J @ Rt @ skew(self.v)
         H[0, 16] = -vb[0]
         H[1, 15] = vb[0]
         self.update(-h[rows], H[rows], np.diag(sig**2))
@@ -333,7 +300,7 @@ class EskfState:
         k = 1.0 + float(self.speed_scale[0])
         H = np.zeros((1, self.n))
         H[0, _V] = k * Rt[0]
-        H[0, _TH] = k * (Rt @ _skew(self.v))[0]
+        H[0, _TH] = k * (Rt @ skew(self.v))[0]
         H[0, -1] = vb[0]
         return k * float(vb[0]), H
 
@@ -344,26 +311,16 @@ class EskfState:
 
     def update_vo(self, T_rel: np.ndarray, sigma_pos_m: float, sigma_rot_rad: float,
                   noise: np.ndarray | None = None) -> None:
-        """Relative pose ``T_imuprev_imucurr`` between the clone and the current pose.
+        """Relative pose ``T_imuprev_imucurr`` between the clone and the current pose
+        (:func:`odofuse.fusion.vo_update.vo_model`).
 
         ``noise`` : (6, 6) covariance of ``[translation (m, previous IMU frame), rotation
         error (rad, current IMU frame)]`` (:meth:`odofuse.fusion.inputs.FusionInputs.
         vo_noise_imu`); None: isotropic, ``sigma_pos_m`` and ``sigma_rot_rad`` per axis."""
-        Rc_t = self.clone_R.T
-        dp = self.p - self.clone_p
-        r_t = T_rel[:3, 3] - Rc_t @ dp
-        R_rel = Rc_t @ self.R
-        r_R = so3_log(R_rel.T @ T_rel[:3, :3])
-        H = np.zeros((6, self.n))
-        H[:3, _P] = Rc_t
-        H[:3, _CP] = -Rc_t
-        H[:3, _CT] = Rc_t @ _skew(dp)
-        R1t = self.R.T
-        H[3:, _TH] = R1t
-        H[3:, _CT] = -R1t
+        r, H = vo_model(self, T_rel)
         if noise is None:
             noise = np.diag(np.r_[np.full(3, sigma_pos_m**2), np.full(3, sigma_rot_rad**2)])
-        self.update(np.r_[r_t, r_R], H, noise)
+        self.update(r, H, noise)
 
 
 def _scale(x: Nominal) -> np.ndarray:
@@ -379,8 +336,9 @@ def boxminus(a: Nominal, b: Nominal, n: int) -> np.ndarray:
     dx[_P], dx[_V] = a.p - b.p, a.v - b.v
     dx[_TH] = so3_log(a.R @ b.R.T)
     dx[_BA], dx[_BG], dx[_MT] = a.ba - b.ba, a.bg - b.bg, a.mount - b.mount
-    if _has_clone(n):
+    if has_clone(n):
         dx[_CP], dx[_CT] = a.clone_p - b.clone_p, so3_log(a.clone_R @ b.clone_R.T)
+        dx[VO_BORE] = a.vo_bore - b.vo_bore
     if has_speed_scale(n):
         dx[-1] = _scale(a)[0] - _scale(b)[0]
     return dx
@@ -389,10 +347,11 @@ def boxminus(a: Nominal, b: Nominal, n: int) -> np.ndarray:
 def boxplus(x: Nominal, dx: np.ndarray) -> Nominal:
     """Nominal state ``x (+) dx`` (the injection of an update)."""
     n = len(dx)
-    clone_p, clone_R, scale = x.clone_p, x.clone_R, x.speed_scale
-    if _has_clone(n):
+    clone_p, clone_R, scale, bore = x.clone_p, x.clone_R, x.speed_scale, x.vo_bore
+    if has_clone(n):
         clone_p, clone_R = x.clone_p + dx[_CP], so3_exp(dx[_CT]) @ x.clone_R
+        bore = x.vo_bore + dx[VO_BORE]
     if has_speed_scale(n):
         scale = _scale(x) + dx[-1:]
     return Nominal(x.p + dx[_P], x.v + dx[_V], so3_exp(dx[_TH]) @ x.R, x.ba + dx[_BA],
-                   x.bg + dx[_BG], x.mount + dx[_MT], clone_p, clone_R, scale)
+                   x.bg + dx[_BG], x.mount + dx[_MT], clone_p, clone_R, bore, scale)

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 import numpy as np
 
 from odofuse.core.gnss_fixes import known_covariance
+from odofuse.core.imu.state import ImuBias
 from odofuse.core.timing import associate
 from odofuse.core.types import GpsFixes, ImuSamples, SpeedSamples, Trajectory
 from odofuse.errors import FusionError
@@ -78,6 +79,8 @@ class FusionInputs:
         ``t_s``), or None.
     vo_cov_prev_curr : (N-1, 6, 6) covariance of each VO step's ``[dt (m), phi (rad)]`` in
         cam0 axes (``odofuse.vision.vo.VoResult.cov_prev_curr``; NaN where unknown), or None.
+    imu_bias : the IMU biases the dead reckoning subtracted (``imu.bias=rest``: measured over
+        the drive's initial rest), the estimators' initial biases; None: zero.
     """
 
     t_s: np.ndarray
@@ -92,6 +95,7 @@ class FusionInputs:
     imu_filled: np.ndarray | None = None
     speed: SpeedSamples | None = None
     vo_cov_prev_curr: np.ndarray | None = None
+    imu_bias: ImuBias | None = None
 
     def __post_init__(self) -> None:
         t = _arr(self.t_s, (None,), "t_s")

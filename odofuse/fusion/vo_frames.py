@@ -24,15 +24,21 @@ def vo_in_imu(T_prev_curr_cam0: np.ndarray, T_cam0_imu: np.ndarray) -> np.ndarra
     return inv_T(T_cam0_imu) @ T_prev_curr_cam0 @ T_cam0_imu
 
 
-def vo_noise_imu(sigma: Any, T_cam0_imu: np.ndarray) -> np.ndarray:
+def vo_noise_imu(sigma: Any, T_cam0_imu: np.ndarray, moment: bool = False) -> np.ndarray:
     """(6, 6) covariance of one VO step in the IMU frame
     (:meth:`odofuse.fusion.inputs.FusionInputs.vo_noise_imu`).
 
     Parameters
     ----------
     sigma : the vision ``SensorSigma`` (``position_m``, optional per-cam0-axis
-        ``position_axes_m``, ``orientation_rad``). T_cam0_imu : (4, 4) IMU to cam0.
+        ``position_axes_m``, ``orientation_rad``, optional ``moment``). T_cam0_imu : (4, 4)
+        IMU to cam0.
+    moment : use the sigma's (6, 6) second moment where it has one (cross terms included,
+        :func:`vo_cov_in_imu` of a step without rotation); else the per-axis stds.
     """
+    M = getattr(sigma, "moment", None) if moment else None
+    if M is not None:
+        return vo_cov_in_imu(np.asarray(M, float), np.eye(4), T_cam0_imu)
     axes = getattr(sigma, "position_axes_m", None)
     s_p = np.full(3, float(sigma.position_m)) if axes is None else np.asarray(axes, float)
     R_cam0_imu = np.asarray(T_cam0_imu, float)[:3, :3]

@@ -19,6 +19,7 @@ from odofuse.core.geometry import (
 )
 from odofuse.core.gnss import GpsParams, simulate_gps
 from odofuse.core.imu import (
+    ImuBias,
     ImuParams,
     InitialState,
     dead_reckon,
@@ -400,12 +401,13 @@ def test_rest_bias_correction_on_drive_0101(kitti_root) -> None:
         r = run_dead_reckoning(d.imu, ImuParams(**kw), gps=gps, fuses_gps=True)
         return error_at_m(r.trajectory, d.ground_truth, t_move + 10.0)
 
-    ours = err()  # levelled, rest biases
-    thesis = err(level=False)  # level assumed, mean at rest minus g e_z
+    ours = err()  # levelled; the rest biases lie within their noise (gyro d2 5.6): zero
+    always = err(bias_test_prob=None)  # levelled, the rest biases subtracted all the same
+    thesis = err(level=False, bias_test_prob=None)  # level assumed, mean at rest minus g e_z
     none = err(level=False, bias="none")  # no correction at all
-    # measured: ours 0.843 m, thesis 2.23 m, none 72.7 m
-    assert ours < 0.015 * none and thesis < 0.039 * none
-    assert ours < 1.1
+    # measured: ours 1.10 m, always 0.843 m, thesis 2.23 m, none 72.7 m
+    assert ours < 0.019 * none and always < 0.015 * none and thesis < 0.039 * none
+    assert ours < 1.38 and always < 1.1
 
 
 @pytest.mark.kitti
@@ -478,3 +480,60 @@ def test_in_motion_alignment_is_seeded_and_keeps_a_standing_start() -> None:
     init = initial_state(imu, ALIGN_15S, gps=gps)
     err = np.abs(rpy_from_rot(init.R_level_imu)[0, :2] - rpy_from_rot(R)[0, :2])
     assert err.max() < np.radians(0.11), np.degrees(err)  # 0.086 deg
+
+
+def test_dead_reckoning_states_the_rest_biases_it_subtracted() -> None:
+    """``DeadReckoning.bias()`` hands the estimators the biases IMU alone subtracted and the
+    seconds of rest they were averaged over; 0 s where no rest gave them."""
+    rng = np.random.default_rng(11)
+    imu = _rest_then_drive(7.0, rng)
+    w = imu.gyro_radps + [2e-4, -1e-4, 3e-4]  # a gyro bias the rest interval measures
+    imu = ImuSamples(imu.t_s, imu.accel_mps2, w)
+    dr = run_dead_reckoning(imu, ImuParams(init_source="rest"))
+    b = dr.bias()
+    i0, i1 = dr.rest
+    assert b.rest_s == pytest.approx(imu.t_s[i1 - 1] - imu.t_s[i0]) and 6.0 <= b.rest_s < 7.0
+    np.testing.assert_allclose(b.gyro_radps, [2e-4, -1e-4, 3e-4], atol=1e-4)
+    np.testing.assert_array_equal(b.gyro_radps, dr.gyro_bias_radps)
+    none = run_dead_reckoning(imu, ImuParams(init_source="rest", bias="none")).bias()
+    assert none.rest_s == 0.0 and not none.gyro_radps.any()
+    moving = run_dead_reckoning(_rest_then_drive(0.0, rng), ImuParams(init_source="rest"))
+    assert moving.rest is None and moving.bias().rest_s == 0.0
+
+
+def test_rest_bias_is_kept_only_beyond_its_noise() -> None:
+    """A rest bias within its own noise (the mean of white noise) is zero, one beyond it is
+    kept with its std; ``bias_test_prob=None`` keeps every one (the thesis)."""
+    kept_g, d2_g = 0, []
+    for seed in range(100):
+        imu = _rest_then_drive(7.0, np.random.default_rng(seed))  # unbiased
+        dr = run_dead_reckoning(imu, ImuParams(init_source="rest"))
+        assert not dr.accel_bias_mps2.any(), dr.bias_detail
+        kept_g += bool(dr.gyro_bias_radps.any())
+        d2_g.append(float(dr.bias_detail.split("gyro bias ")[1].split("d2 ")[1][:-1]))
+        always = run_dead_reckoning(imu, ImuParams(init_source="rest", bias_test_prob=None))
+        assert always.gyro_bias_radps.any() and always.accel_bias_mps2.any()
+    # the gyro's d2 of an unbiased IMU is chi-square with 3 dof (mean 3, std of a mean of 100:
+    # 0.24; measured 3.51, and 1 of 100 drives over the 0.999 quantile)
+    assert 2.3 < np.mean(d2_g) < 3.8 and kept_g <= 2
+    imu = _rest_then_drive(7.0, np.random.default_rng(3))
+    imu = ImuSamples(imu.t_s, imu.accel_mps2 + [0.0, 0.0, 0.02], imu.gyro_radps + 2e-4)
+    dr = run_dead_reckoning(imu, ImuParams(init_source="rest"))
+    np.testing.assert_allclose(dr.gyro_bias_radps, 2e-4, atol=1.5e-4)
+    assert dr.accel_bias_mps2[2] == pytest.approx(0.02, abs=0.005)
+    i0, i1 = dr.rest
+    # the std of a mean of (i1 - i0) samples of 3e-4 and 0.01 white noise
+    assert dr.bias_sigma[1] == pytest.approx(3e-4 / np.sqrt(i1 - i0), rel=0.3)
+    assert dr.bias_sigma[0] == pytest.approx(0.01 / np.sqrt(i1 - i0), rel=0.3)
+    assert dr.bias().gyro_sigma_radps == dr.bias_sigma[1]
+    with pytest.raises(ConfigError, match=r"imu\.bias_test_prob"):
+        ImuParams(bias_test_prob=1.5)
+
+
+def test_imu_bias_validates() -> None:
+    with pytest.raises(FusionError, match=r"ImuBias\.gyro_radps"):
+        ImuBias(np.zeros(3), np.zeros(2))
+    with pytest.raises(FusionError, match=r"ImuBias\.accel_mps2"):
+        ImuBias(np.array([0.0, np.nan, 0.0]), np.zeros(3))
+    with pytest.raises(FusionError, match=r"ImuBias\.rest_s"):
+        ImuBias(np.zeros(3), np.zeros(3), rest_s=-1.0)

@@ -188,3 +188,32 @@ def test_relative_sigma_keeps_the_per_axis_stds() -> None:
     assert sigma_from_ground_truth(est, gt, "relative", axes=(0, 1)).position_axes_m is None
     with pytest.raises(FusionError, match="position_axes_m"):
         SensorSigma(1.0, None, "manufacturer", position_axes_m=(1.0, -1.0, 0.0))
+
+
+def test_relative_sigma_keeps_the_error_second_moment() -> None:
+    """A VO that trades yaw for a lateral error: the (6, 6) second moment of ``[dp, phi]``
+    is the constructed one (about zero: the mean in it), its cross term included; about the
+    mean it is the covariance. No moment without orientation or three axes."""
+    rng = np.random.default_rng(7)
+    gt = _gt(6001, rng)
+    d = relative_T(gt.T_world_body)
+    yaw = rng.normal(scale=8e-4, size=len(d)) - 5e-4
+    dp = np.zeros((len(d), 3))
+    dp[:, 1] = -12.0 * yaw + rng.normal(scale=2e-3, size=len(d))  # lateral, 12 m depth
+    dr = np.zeros((len(d), 3))
+    dr[:, 2] = yaw
+    est = Trajectory(gt.t_s, chain_relative(make_T(d[:, :3, :3] @ so3_exp(dr),
+                                                   d[:, :3, 3] + dp), gt.T_world_body[0]),
+                     gt.world, gt.body)
+    M = np.asarray(sigma_from_ground_truth(est, gt, "relative").moment)
+    e = np.hstack([dp, dr])
+    np.testing.assert_allclose(M, e.T @ e / len(e), atol=1e-10)
+    assert M[1, 5] / np.sqrt(M[1, 1] * M[5, 5]) < -0.95  # -0.985 as constructed
+    C = np.asarray(sigma_from_ground_truth(est, gt, "relative", about="mean").moment)
+    np.testing.assert_allclose(C, np.cov(e.T), atol=1e-10)
+    assert sigma_from_ground_truth(est, gt, "relative", orientation=False).moment is None
+    assert sigma_from_ground_truth(est, gt, "relative", axes=(0, 1)).moment is None
+    with pytest.raises(FusionError, match=r"SensorSigma\.moment"):
+        SensorSigma(0.1, 0.01, "manufacturer", moment=np.ones((3, 3)).tolist())
+    with pytest.raises(FusionError, match=r"SensorSigma\.moment"):
+        SensorSigma(0.1, 0.01, "manufacturer", moment=np.arange(36.0).reshape(6, 6).tolist())

@@ -51,11 +51,10 @@ def test_every_fused_track_has_its_covariance_file_and_figures(shared_cache: Pat
 
 def test_synthetic_drive_imu_gps_consistency(tmp_path: Path) -> None:
     """The default synthetic drive's IMU (a consumer MEMS: biases 0.05 m/s^2, 5e-4 rad/s)
-    under the IMU+GPS filter, which keeps the biases fixed by default (right for KITTI's
-    bias-compensated OXTS): its causal track is overconfident, measured NEES 3.97 and
-    3-sigma coverage 0.883. The position random walk its GPS innovations choose (0.3
-    m/sqrt(s), the top of the search) covers the biases it does not model, so the smoothed
-    track is wide: NEES 1.01, coverage 1.000. Bounds near those."""
+    under the IMU+GPS filter, which starts from the biases the 3 s of rest measure (beyond
+    their noise here) and their measured stds. The GPS innovations then choose the smallest
+    position random walk of the search (0.003 m/sqrt(s)); measured NEES 1.59 causal, 2.40
+    smoothed (3 is consistent), 3-sigma coverage 1.000 for both. Bounds near those."""
     plain = compose_plain(tmp_path, ["dataset.synthetic.route.n_frames=300",
                                      "dataset.synthetic.route.rest_start_s=3.0",
                                      "dataset.synthetic.camera.render_images=false",
@@ -63,7 +62,8 @@ def test_synthetic_drive_imu_gps_consistency(tmp_path: Path) -> None:
     run_and_write(plain, tmp_path / "run")
     models = json.loads((tmp_path / "run" / "metrics.json").read_text())["models"]
     causal, smoothed = models["imu_gps.causal"], models["imu_gps"]
-    assert 0.84 <= causal["pos_3sigma_coverage"] <= 0.92
-    assert 3.1 <= causal["nees_pos_mean"] <= 4.9
+    assert causal["pos_3sigma_coverage"] >= 0.99
+    assert 1.27 <= causal["nees_pos_mean"] <= 1.99
     assert smoothed["pos_3sigma_coverage"] >= 0.99
-    assert 0.8 <= smoothed["nees_pos_mean"] <= 1.26
+    assert 1.92 <= smoothed["nees_pos_mean"] <= 2.99
+    assert smoothed["pos_rw_m_per_sqrt_s"] <= 0.01

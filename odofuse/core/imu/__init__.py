@@ -41,13 +41,14 @@ from odofuse.core.imu.rest import (
     level_attitude,
     rest_interval_from_seconds,
 )
-from odofuse.core.imu.state import InitialState, dead_reckon
+from odofuse.core.imu.state import ImuBias, InitialState, dead_reckon
 from odofuse.core.strapdown import integrate_imu
 
 __all__ = [
     "ImuParams",
     "initial_fixes",
     "InitialState",
+    "ImuBias",
     "DeadReckoning",
     "hold_filled_samples",
     "detect_rest_interval",

@@ -14,12 +14,13 @@ from odofuse.core.imu.alignment import initial_fixes, initial_state
 from odofuse.core.imu.gps_motion import gps_heading, gps_noise_m, gps_speed_over
 from odofuse.core.imu.params import ImuParams
 from odofuse.core.imu.rest import (
+    bias_noise,
     detect_rest_interval,
     estimate_bias,
     level_attitude,
     rest_interval_from_seconds,
 )
-from odofuse.core.imu.state import InitialState, integrate_from
+from odofuse.core.imu.state import ImuBias, InitialState, integrate_from
 from odofuse.core.mounting import Mounting, estimate_mounting, given_mounting
 from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.errors import FusionError, MissingDataError
@@ -41,6 +42,9 @@ class DeadReckoning:
     bias_detail : how the biases were obtained.
     mounting : the IMU's rotation in the car frame the samples were turned into
         (:func:`imu_mounting`), or None when not stated.
+    bias_rest_s : seconds of rest the biases were averaged over; 0: not measured (zero).
+    bias_sigma : std of the accelerometer (m/s^2) and gyro (rad/s) bias as measured, the
+        largest per axis (:func:`~odofuse.core.imu.rest.bias_noise`); 0 where it is zero.
     """
 
     trajectory: Trajectory
@@ -51,6 +55,15 @@ class DeadReckoning:
     rest: tuple[int, int] | None = field(default=None)
     bias_detail: str = ""
     mounting: Mounting | None = None
+
+    bias_rest_s: float = 0.0
+    bias_sigma: tuple[float, float] = (0.0, 0.0)
+
+    def bias(self) -> ImuBias:
+        """The biases subtracted, with the seconds of rest they were measured over
+        (:attr:`bias_rest_s`, 0 where no rest interval gave them) and their stds."""
+        return ImuBias(self.accel_bias_mps2, self.gyro_bias_radps, self.bias_rest_s,
+                       *self.bias_sigma)
 
 
 def hold_filled_samples(imu: ImuSamples, filled: np.ndarray) -> ImuSamples:
@@ -89,7 +102,9 @@ def hold_filled_samples(imu: ImuSamples, filled: np.ndarray) -> ImuSamples:
 
 def _rest_and_bias(
     imu: ImuSamples, params: ImuParams, gps: GpsFixes | None
-) -> tuple[tuple[int, int] | None, np.ndarray, np.ndarray, str]:
+) -> tuple[tuple[int, int] | None, np.ndarray, np.ndarray, str, tuple[float, float]]:
+    """Rest interval, biases, how they were obtained, and the std of each kept bias (0 where
+    a bias is zero)."""
     rest: tuple[int, int] | None
     if params.rest_s is not None:
         rest = rest_interval_from_seconds(imu, params.rest_s)
@@ -106,9 +121,20 @@ def _rest_and_bias(
                 rest, how = None, f"rest: rejected, GPS speed {speed:.1f} m/s"
     if params.bias == "none" or rest is None:
         why = "bias=none" if params.bias == "none" else "no rest interval"
-        return rest, np.zeros(3), np.zeros(3), f"{how}; biases zero ({why})"
+        return rest, np.zeros(3), np.zeros(3), f"{how}; biases zero ({why})", (0.0, 0.0)
     b_a, b_g, _ = estimate_bias(imu, rest[0], rest[1], params.gravity_mps2, params.level)
-    return rest, b_a, b_g, f"{how}; biases from the rest interval"
+    d2_a, d2_g, sig_a, sig_g = bias_noise(imu, rest[0], rest[1], b_a, b_g, params.level)
+    if params.bias_test_prob is None:
+        return rest, b_a, b_g, f"{how}; biases from the rest interval", (sig_a, sig_g)
+    from scipy.stats import chi2
+
+    keep_a = d2_a > chi2.ppf(params.bias_test_prob, 1 if params.level else 3)
+    keep_g = d2_g > chi2.ppf(params.bias_test_prob, 3)
+    said = [f"{name} bias {'kept' if keep else 'zero'} (d2 {d2:.1f})"
+            for name, keep, d2 in (("accel", keep_a, d2_a), ("gyro", keep_g, d2_g))]
+    return (rest, b_a if keep_a else np.zeros(3), b_g if keep_g else np.zeros(3),
+            f"{how}; rest biases tested against their noise: " + ", ".join(said),
+            (sig_a if keep_a else 0.0, sig_g if keep_g else 0.0))
 
 
 def run_dead_reckoning(
@@ -135,7 +161,7 @@ def run_dead_reckoning(
             params = params.for_gps_models()
         else:
             gps = initial_fixes(imu, gps, params.align_window_s)
-    rest, b_a, b_g, bias_detail = _rest_and_bias(imu, params, gps)
+    rest, b_a, b_g, bias_detail, (sig_a, sig_g) = _rest_and_bias(imu, params, gps)
     use_gt = params.init_source == "ground_truth"
     init = initial_state(
         imu, params, gps=gps, ground_truth=ground_truth if use_gt else None,
@@ -144,7 +170,11 @@ def run_dead_reckoning(
     R, v, p = integrate_from(imu, init, b_a, b_g, params)
     traj = Trajectory(imu.t_s, make_T(R, p), world="level", body="imu")
     v.setflags(write=False)
-    return DeadReckoning(traj, v, init, b_a, b_g, rest, bias_detail)
+    # _rest_and_bias measures the biases exactly when it keeps a rest interval
+    rest_s = 0.0 if params.bias == "none" or rest is None else float(
+        imu.t_s[rest[1] - 1] - imu.t_s[rest[0]])
+    return DeadReckoning(traj, v, init, b_a, b_g, rest, bias_detail, bias_rest_s=rest_s,
+                         bias_sigma=(sig_a, sig_g))
 
 
 def imu_mounting(imu: ImuSamples, params: ImuParams, gps: GpsFixes | None = None) -> Mounting:
@@ -165,7 +195,7 @@ def imu_mounting(imu: ImuSamples, params: ImuParams, gps: GpsFixes | None = None
     if gps is None or len(gps) < 8:
         raise MissingDataError("imu.mounting=estimate needs GPS fixes (the sensor set needs "
                                "gps, or set imu.mounting=given)")
-    rest, b_a, b_g, _ = _rest_and_bias(imu, params, gps)
+    rest, b_a, b_g, _, _ = _rest_and_bias(imu, params, gps)
     at_rest = rest is not None and rest[0] == 0
     if at_rest:
         assert rest is not None  # at_rest says so

@@ -7,7 +7,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odofuse.core.checks import Rule, above, all_of, at_least, check, finite, one_of, optional
+from odofuse.core.checks import (
+    Rule,
+    above,
+    all_of,
+    at_least,
+    at_most,
+    check,
+    finite,
+    one_of,
+    optional,
+)
 from odofuse.core.strapdown import INTEGRATIONS
 
 __all__ = ["ImuParams"]
@@ -36,6 +46,9 @@ class ImuParams:
     Attributes
     ----------
     bias : ``"rest"`` (estimate from the initial rest interval) or ``"none"``.
+    bias_test_prob : a rest bias is kept only where it lies beyond its own noise at this
+        probability (chi-square, :func:`odofuse.core.imu.rest.bias_noise`), else zero;
+        ``None`` keeps it always (the thesis).
     rest_s : seconds at the start used as the rest interval; ``None`` = auto-detect
         (:func:`odofuse.core.imu.detect_rest_interval`).
     init_source : ``"gps"`` (default), ``"ground_truth"`` (only when asked) or ``"rest"``.
@@ -81,6 +94,7 @@ class ImuParams:
     """
 
     bias: str = "rest"
+    bias_test_prob: float | None = 0.999
     rest_s: float | None = None
     init_source: str = "gps"
     gravity_mps2: float = 9.81
@@ -116,5 +130,6 @@ class ImuParams:
               init_source=one_of("gps", "ground_truth", "rest"),
               integration=one_of(*INTEGRATIONS), mounting=one_of("given", "estimate"),
               mount_rpy_deg=_RPY_DEG, rest_s=optional(_POSITIVE),
+              bias_test_prob=optional(all_of(above(0), at_most(1))),
               **dict.fromkeys(_POSITIVE_FIELDS, _POSITIVE),
               min_speed_mps=all_of(at_least(0), finite()))

@@ -12,6 +12,9 @@ the thesis's "mean of readings at rest subtracted" with a level frame assumed
 (``ImuParams.level=False``) instead calls the tilt a bias. ``"none"``: zero biases. An
 auto-detected rest interval is rejected when the GPS moves during it (constant velocity looks
 like rest to an IMU); with no rest interval the biases are zero and ``bias_detail`` says so.
+With ``ImuParams.bias_test_prob`` a rest bias is kept only where it lies beyond its own noise
+(:func:`bias_noise`, a chi-square test at that probability): over a few seconds a
+navigation-grade gyro's mean rate is that noise, and subtracting it would add an error.
 On KITTI the OXTS rates and accelerations are already bias-compensated by the RT3003, so the
 rest biases are tiny (drive 0101: |b_g| ~ 1.5e-4 rad/s); what matters is the levelling.
 """
@@ -26,7 +29,7 @@ from odofuse.core.types import ImuSamples
 from odofuse.errors import ConfigError, FusionError
 
 __all__ = ["detect_rest_interval", "rest_interval_from_seconds", "level_attitude",
-           "estimate_bias"]
+           "estimate_bias", "bias_noise"]
 
 _E_UP = np.array([0.0, 0.0, 1.0])
 
@@ -128,3 +131,44 @@ def estimate_bias(
     accel_bias = f_mean - gravity_mps2 * (R0.T @ _E_UP)
     gyro_bias = imu.gyro_radps[i0:i1].mean(axis=0)
     return accel_bias, gyro_bias, R0
+
+
+def bias_noise(
+    imu: ImuSamples, i0: int, i1: int, accel_bias_mps2: np.ndarray, gyro_bias_radps: np.ndarray,
+    level: bool = True,
+) -> tuple[float, float, float, float]:
+    """How far rest biases lie from zero in units of their own noise.
+
+    A bias averaged over ``N`` samples of white noise is known to ``std / sqrt(N)`` per axis
+    (the std of the samples at rest). A navigation-grade IMU measured over a few seconds has
+    a mean rate of that noise alone: subtracting it adds an error instead of removing one.
+
+    Parameters
+    ----------
+    imu, i0, i1 : the samples and the rest interval ``i0 .. i1-1`` of :func:`estimate_bias`.
+    accel_bias_mps2, gyro_bias_radps : (3,) its biases (IMU frame). level : as there: True,
+        the accelerometer bias lies along gravity (1 degree of freedom); False, all 3 axes.
+
+    Returns
+    -------
+    d2_accel, d2_gyro : squared Mahalanobis distance of each bias from zero (chi-square with
+        1 (``level``) or 3 and 3 degrees of freedom when the bias is zero).
+    sigma_accel_mps2, sigma_gyro_radps : the largest per-axis std of each mean.
+    """
+    n = i1 - i0
+    if n < 2:
+        raise FusionError(f"bias_noise: a rest interval of {n} samples has no spread")
+    f, w = imu.accel_mps2[i0:i1], imu.gyro_radps[i0:i1]
+    sig_g = np.maximum(w.std(axis=0, ddof=1), 1e-12) / np.sqrt(n)
+    d2_g = float(np.sum((np.asarray(gyro_bias_radps) / sig_g) ** 2))
+    if level:
+        u = f.mean(axis=0)
+        u = u / np.linalg.norm(u)
+        sig_a_axis = max(float((f @ u).std(ddof=1)), 1e-12) / np.sqrt(n)
+        d2_a = float((np.asarray(accel_bias_mps2) @ u / sig_a_axis) ** 2)
+        sig_a = sig_a_axis
+    else:
+        sig_a_vec = np.maximum(f.std(axis=0, ddof=1), 1e-12) / np.sqrt(n)
+        d2_a = float(np.sum((np.asarray(accel_bias_mps2) / sig_a_vec) ** 2))
+        sig_a = float(sig_a_vec.max())
+    return d2_a, d2_g, sig_a, float(sig_g.max())

@@ -12,7 +12,41 @@ from odofuse.core.strapdown import integrate_imu
 from odofuse.core.types import ImuSamples, Trajectory
 from odofuse.errors import FusionError
 
-__all__ = ["InitialState", "integrate_from", "dead_reckon"]
+__all__ = ["InitialState", "ImuBias", "integrate_from", "dead_reckon"]
+
+
+@dataclass(frozen=True)
+class ImuBias:
+    """IMU biases known at the start of a drive, and what they were measured over.
+
+    Attributes
+    ----------
+    accel_mps2 : (3,) accelerometer bias (IMU frame, m/s^2).
+    gyro_radps : (3,) gyro bias (IMU frame, rad/s).
+    rest_s : seconds of rest the biases were averaged over (``imu.bias=rest``); 0: not
+        measured (zero biases, or biases given by the caller).
+    accel_sigma_mps2, gyro_sigma_radps : std of each bias as measured (the largest per
+        axis); 0: not measured.
+    """
+
+    accel_mps2: np.ndarray
+    gyro_radps: np.ndarray
+    rest_s: float = 0.0
+    accel_sigma_mps2: float = 0.0
+    gyro_sigma_radps: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("accel_mps2", "gyro_radps"):
+            arr = np.array(getattr(self, name), dtype=float)
+            if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+                raise FusionError(f"ImuBias.{name}: expected finite (3,), got {arr.shape}")
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        for name in ("rest_s", "accel_sigma_mps2", "gyro_sigma_radps"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise FusionError(f"ImuBias.{name}: must be finite >= 0, got {value}")
+            object.__setattr__(self, name, float(value))
 
 
 @dataclass(frozen=True)

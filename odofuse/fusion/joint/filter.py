@@ -97,6 +97,9 @@ class JointFilter:
     use_speed : fuse forward-speed samples (``step(..., speed_mps=)``) with a scale-factor
         state (needs ``use_imu``: the speed is along the IMU's x axis).
     record : keep the posteriors/predictions/transitions for :meth:`smoothed`.
+    imu_bias : the initial IMU biases (``ImuBias``-like: ``accel_mps2``, ``gyro_radps``,
+        ``rest_s``), the ones IMU alone subtracts; None: zero
+        (:func:`~odofuse.fusion.joint.prior.initial_sigmas` gives their stds).
     """
 
     _t_streak: float | None  # when the current run of rejected GPS fixes began
@@ -105,7 +108,7 @@ class JointFilter:
                  use_gps: bool, gps_sigma_m: float | None = None,
                  vo_sigma_pos_m: float | None = None, vo_sigma_rot_rad: float | None = None,
                  vo_noise: np.ndarray | None = None, record: bool = False,
-                 use_speed: bool = False) -> None:
+                 use_speed: bool = False, imu_bias: Any = None) -> None:
         if use_speed and not use_imu:
             raise FusionError("JointFilter: use_speed needs use_imu (the forward speed is "
                               "along the IMU's x axis)")
@@ -125,8 +128,11 @@ class JointFilter:
         self.gps_sig = None if gps_sigma_m is None else gps_sigma_m * np.array(
             [1.0, 1.0, params.gps.vertical_factor])
         self.kf = EskfState(init.p_level_m, init.v_level_mps, init.R_level_imu,
-                            initial_sigmas(init, params, gps_sigma_m, use_vo),
+                            initial_sigmas(init, params, gps_sigma_m, use_vo, imu_bias),
                             eskf_params(params, use_vo), use_vo, use_speed)
+        if imu_bias is not None and use_imu:
+            self.kf.ba = np.asarray(imu_bias.accel_mps2, float).copy()
+            self.kf.bg = np.asarray(imu_bias.gyro_radps, float).copy()
         self.record = record
         self.x_f: list[Any] = []
         self.P_f: list[Any] = []
@@ -323,7 +329,8 @@ class JointFilter:
 def make_filter(init: Any, params: JointParams, *, use_imu: bool, use_vo: bool, use_gps: bool,
                 gps_sigma: Any = None, vo_sigma: Any = None,
                 T_cam0_imu: np.ndarray | None = None, record: bool = False,
-                who: str = "run_joint", use_speed: bool = False) -> JointFilter:
+                who: str = "run_joint", use_speed: bool = False,
+                imu_bias: Any = None) -> JointFilter:
     """A :class:`JointFilter` from the sensors' ``SensorSigma`` (batch and online share it).
 
     Parameters
@@ -332,7 +339,7 @@ def make_filter(init: Any, params: JointParams, *, use_imu: bool, use_vo: bool, 
         (``position_m``, ``orientation_rad``, optional ``position_axes_m``), needed with
         ``use_gps`` / ``use_vo``. T_cam0_imu : (4, 4) IMU to cam0, needed with ``use_vo``.
     who : the caller, named in errors. use_speed : fuse forward speed
-        (:class:`JointFilter`).
+        (:class:`JointFilter`). imu_bias : the initial IMU biases (:class:`JointFilter`).
     """
     gps_m = (_positive_sigma(gps_sigma, "gps", "position_m", "GPS updates", who)
              if use_gps else None)
@@ -342,8 +349,9 @@ def make_filter(init: Any, params: JointParams, *, use_imu: bool, use_vo: bool, 
         vo_rot = _positive_sigma(vo_sigma, "vision", "orientation_rad", "VO updates", who)
         if T_cam0_imu is None:
             raise FusionError(f"{who}: VO updates need T_cam0_imu")
-        vo_noise = vo_noise_imu(vo_sigma, T_cam0_imu)
+        vo_noise = vo_noise_imu(vo_sigma, T_cam0_imu, moment=params.vo.noise == "moment")
     return JointFilter(init, params, use_imu=use_imu, use_vo=use_vo, use_gps=use_gps,
                        gps_sigma_m=gps_m, vo_sigma_pos_m=vo_pos, vo_sigma_rot_rad=vo_rot,
-                       vo_noise=vo_noise, record=record, use_speed=use_speed)
+                       vo_noise=vo_noise, record=record, use_speed=use_speed,
+                       imu_bias=imu_bias)
 

@@ -48,12 +48,18 @@ def eskf_params(params: JointParams, use_vo: bool) -> EskfParams:
         nhc_lateral_sigma_mps=nhc.lateral_sigma_mps,
         nhc_vertical_sigma_mps=nhc.vertical_sigma_mps,
         zupt_sigma_mps=params.zupt.sigma_mps, speed_scale_sigma=params.speed.scale_sigma,
-        speed_scale_rw_per_sqrt_s=params.speed.scale_rw_per_sqrt_s)
+        speed_scale_rw_per_sqrt_s=params.speed.scale_rw_per_sqrt_s,
+        vo_bore_sigma_rad=params.vo.bore_sigma_rad,
+        vo_bore_rw_rad_per_sqrt_s=params.vo.bore_rw_rad_per_sqrt_s)
 
 
 def initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,
-                   use_vo: bool) -> np.ndarray:
-    """(17,) initial error stds ``[dp, dv, dtheta, dba, dbg, dmount]`` of the filter."""
+                   use_vo: bool, imu_bias: Any = None) -> np.ndarray:
+    """(17,) initial error stds ``[dp, dv, dtheta, dba, dbg, dmount]`` of the filter.
+
+    ``imu_bias`` (``ImuBias``-like, or None): a bias measured at rest is known to the std
+    of its mean (``accel_sigma_mps2``, ``gyro_sigma_radps``), which floors the bias stds (a
+    rest bias is no more exact than the samples it averaged)."""
     prior = params.prior
     pos0 = prior.pos_sigma_m
     if pos0 is None:
@@ -78,6 +84,9 @@ def initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,
         # VO's relative poses make both biases observable within seconds (VIO).
         ba0 = max(ba0, params.vo.init_accel_bias_sigma_mps2)
         bg0 = max(bg0, params.vo.init_gyro_bias_sigma_radps)
+    if imu_bias is not None:
+        ba0 = max(ba0, float(imu_bias.accel_sigma_mps2))
+        bg0 = max(bg0, float(imu_bias.gyro_sigma_radps))
     return np.concatenate([np.full(3, pos0), np.full(3, prior.vel_sigma_mps),
                            [rp, rp, yaw], np.full(3, ba0), np.full(3, bg0),
                            [params.nhc.init_mount_pitch_sigma_rad,

@@ -59,7 +59,7 @@ def filter_for(inputs: FusionInputs, params: JointParams, sensors: frozenset[str
                        use_gps=use_gps, gps_sigma=inputs.sigma("gps") if use_gps else None,
                        vo_sigma=inputs.sigma("vision") if use_vo else None,
                        T_cam0_imu=inputs.T_cam0_imu, record=record,
-                       use_speed="speed" in sensors)
+                       use_speed="speed" in sensors, imu_bias=inputs.imu_bias)
 
 
 def _per_frame_vo_noise(inputs: FusionInputs,
@@ -122,6 +122,7 @@ def run_joint(
     T = np.empty((n, 4, 4))
     v_out, ba_out, bg_out = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     mount_out = np.empty((n, 2))
+    bore_out = np.zeros((n, 2))  # VO's boresight pitch and yaw (rad), with VO
     scale_out = np.zeros(n)  # the speed sensor's scale-factor error, with speed
     spread = np.empty(n)
     cov = np.empty((n, 6, 6))  # [position, attitude] covariance per frame
@@ -153,6 +154,7 @@ def run_joint(
         T[k] = ep.T_level_imu
         v_out[k], ba_out[k], bg_out[k] = kf.v, kf.ba, kf.bg
         mount_out[k] = kf.mount
+        bore_out[k] = kf.vo_bore
         scale_out[k] = kf.speed_scale[0]
         spread[k] = ep.spread_m
         cov[k] = kf.P[_POS_ATT]
@@ -162,6 +164,7 @@ def run_joint(
         for k, (x, P) in enumerate(zip(x_s, P_s)):
             T[k] = make_T(x.R, x.p)
             v_out[k], ba_out[k], bg_out[k], mount_out[k] = x.v, x.ba, x.bg, x.mount
+            bore_out[k] = x.vo_bore
             if filt.use_speed:
                 scale_out[k] = x.speed_scale[0]
             spread[k] = np.sqrt(max(float(np.trace(P[POS, POS])), 0.0))
@@ -186,6 +189,7 @@ def run_joint(
         "accel_bias_mps2": ba_out,
         "gyro_bias_radps": bg_out,
         "mount_pitch_yaw_rad": mount_out,
+        "vo_bore_pitch_yaw_rad": bore_out,
         "gps_mahalanobis2": np.asarray(filt.d2),
         "n_zupt": filt.n_zupt,
         "n_gate_recoveries": filt.n_recover,

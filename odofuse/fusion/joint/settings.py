@@ -127,8 +127,14 @@ class VoUpdate:
     noise : the covariance of a VO step: ``"calibrated"`` from the vision sigma
         (:func:`odofuse.fusion.vo_frames.vo_noise_imu`, the same for every frame);
         ``"per_frame"``: each pair's PnP covariance (``FusionInputs.vo_cov_prev_curr``)
-        times ``noise_scale`` (the calibrated one where a pair has none).
+        times ``noise_scale`` (the calibrated one where a pair has none); ``"moment"``: the
+        vision sigma's (6, 6) second moment, cross terms included, where it has one
+        (``SensorSigma.moment``, measured against ground truth), else ``"calibrated"``.
     noise_scale : factor (> 0) on the per-frame VO covariance (a variance factor).
+    bore_sigma_rad : prior std of each VO boresight angle, the pitch and yaw of VO's
+        direction of travel against the IMU's (rad; :mod:`odofuse.fusion.vo_update`); 0
+        keeps them at zero.
+    bore_rw_rad_per_sqrt_s : their random walk (rad/sqrt(s); ``sigma^2 dt``).
     """
 
     init_accel_bias_sigma_mps2: float = 0.05
@@ -136,14 +142,17 @@ class VoUpdate:
     gyro_end_weight: float = 1.0
     gyro_noise_density_radps_per_sqrt_hz: float = 0.001
     gyro_priors: Literal["vo", "imu"] = "vo"
-    noise: Literal["calibrated", "per_frame"] = "calibrated"
+    noise: Literal["calibrated", "per_frame", "moment"] = "calibrated"
     noise_scale: float = 1.0
+    bore_sigma_rad: float = 0.0
+    bore_rw_rad_per_sqrt_s: float = 0.0
 
     def __post_init__(self) -> None:
         _nonneg(self, "vo", "init_accel_bias_sigma_mps2", "init_gyro_bias_sigma_radps",
-                "gyro_end_weight", "gyro_noise_density_radps_per_sqrt_hz")
+                "gyro_end_weight", "gyro_noise_density_radps_per_sqrt_hz", "bore_sigma_rad",
+                "bore_rw_rad_per_sqrt_s")
         check(self, f"{_PREFIX}.vo", gyro_priors=one_of("vo", "imu"),
-              noise=one_of("calibrated", "per_frame"), noise_scale=above(0))
+              noise=one_of("calibrated", "per_frame", "moment"), noise_scale=above(0))
 
 
 @dataclass(frozen=True)

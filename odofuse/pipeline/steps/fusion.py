@@ -48,7 +48,8 @@ def fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
         vo_cov_prev_curr=vo.result.cov_prev_curr if vo is not None else None,
         T_cam0_imu=T_cam0_imu, gps=gps.fixes if gps is not None else None,
         imu_filled=imu.filled if imu is not None else None,
-        speed=dataset.speed if use_speed else None)
+        speed=dataset.speed if use_speed else None,
+        imu_bias=dr.bias() if dr is not None else None)
 
 
 def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,

@@ -121,6 +121,7 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                          "detail": imu.dead_reckoning.init.detail,
                          "gps_used_s": float(imu.dead_reckoning.init.gps_used_s),
                          "drive_s": float(dataset.t_s[-1] - dataset.t_s[0])},
+                     "imu_bias": None if imu is None else _bias_record(imu.dead_reckoning),
                      "platform": dataset.platform,
                      "car_constraints": next((r.info.get("car_constraints")
                                               for r in fusion.values()), None),
@@ -276,3 +277,11 @@ def _evaluation_note(dataset: Sequence, gt: Trajectory | None,
             note += (f", and the relative models are anchored at frame {int(np.argmin(filled))}, "
                      "the first with real truth")
     return note
+
+
+def _bias_record(dr: Any) -> dict[str, Any]:
+    """The biases IMU alone subtracted (and the fused models start from), and how."""
+    return {"accel_mps2": [float(x) for x in dr.accel_bias_mps2],
+            "gyro_radps": [float(x) for x in dr.gyro_bias_radps],
+            "rest_s": float(dr.bias_rest_s), "sigma_accel_mps2": float(dr.bias_sigma[0]),
+            "sigma_gyro_radps": float(dr.bias_sigma[1]), "detail": dr.bias_detail}

@@ -1,0 +1,69 @@
+"""The VO relative-pose measurement of the joint filter, with VO's boresight.
+
+A VO step says how the IMU moved between the clone (the previous frame's pose) and the
+current pose: a translation in the previous IMU frame and a rotation. VO's translation
+comes out of the camera; turned into the IMU frame with ``T_cam0_imu``, its direction is
+off by what the written camera-IMU rotation and VO's own systematic error (a depth bias on
+a one-sided scene) make it: on KITTI drives 2011_09_26_drive_0039 and _0001 VO's
+per-frame direction of travel is 0.3-0.5 deg off the truth's, steady over the drive, and of
+a sign that differs between the two (``docs/joint_filter.md``). A gyro that holds the
+heading then meets a translation that keeps pointing aside, and the track drifts sideways.
+The boresight states ``vo_bore = (pitch, yaw)`` (rad) turn VO's measured translation:
+
+    t_vo = exp([0, pitch, yaw]) R_clone^T (p - p_clone)
+
+so the filter learns that offset where the non-holonomic constraint (the car moves along
+its forward axis) and the gyro say where the car goes. Pure numpy.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from odofuse.core.geometry import so3_exp, so3_log
+from odofuse.fusion.eskf_layout import ATT, CLONE_ATT, CLONE_POS, POS, VO_BORE, skew
+
+__all__ = ["vo_model"]
+
+
+class _VoState(Protocol):
+    """What :func:`vo_model` reads of the filter state (``odofuse.fusion.eskf.EskfState``)."""
+
+    n: int
+    p: np.ndarray
+    R: np.ndarray
+    clone_p: np.ndarray
+    clone_R: np.ndarray
+    vo_bore: np.ndarray
+
+
+def vo_model(kf: _VoState, T_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Residual and Jacobian of a VO step ``T_rel`` (``T_imuprev_imucurr``) at ``kf``.
+
+    Returns
+    -------
+    ``(r (6,), H (6, n))``: ``r = [t_vo - h_t, log(R_pred^T R_vo)]``, translation in the
+    previous IMU frame (m), rotation error in the current IMU frame (rad); ``H`` its
+    Jacobian in ``kf``'s error state.
+    """
+    Rc_t = kf.clone_R.T
+    dp = kf.p - kf.clone_p
+    u = Rc_t @ dp  # the predicted translation in the previous IMU frame
+    beta = np.array([0.0, kf.vo_bore[0], kf.vo_bore[1]])
+    R_b = so3_exp(beta)
+    r_t = T_rel[:3, 3] - R_b @ u
+    r_R = so3_log((Rc_t @ kf.R).T @ T_rel[:3, :3])
+    H = np.zeros((6, kf.n))
+    H[:3, POS] = R_b @ Rc_t
+    H[:3, CLONE_POS] = -R_b @ Rc_t
+    H[:3, CLONE_ATT] = R_b @ Rc_t @ skew(dp)
+    # d(exp([b + db]) u)/db = -R_b [u]_x J_r(b), the right Jacobian of SO(3) to first order
+    # in b (J_r = I - [b]_x / 2); the pitch and yaw columns
+    J_r = np.eye(3) - 0.5 * skew(beta)
+    H[:3, VO_BORE] = -(R_b @ skew(u) @ J_r)[:, 1:3]
+    R1t = kf.R.T
+    H[3:, ATT] = R1t
+    H[3:, CLONE_ATT] = -R1t
+    return np.r_[r_t, r_R], H
