@@ -17,14 +17,17 @@ ATE, t_err and end heading; ``vision_imu_gps`` no worse than the better of ``imu
 ``gps`` in ATE, and no worse than ``vision_imu`` in t_err and end heading.
 
     python benchmarks/bench_fusion_drives.py                      # every drive
-    python benchmarks/bench_fusion_drives.py --quick              # synthetic_long: 600 frames
+    python benchmarks/bench_fusion_drives.py --quick              # the long drives: 600 frames
     python benchmarks/bench_fusion_drives.py --drives raw0039,raw0001 \\
         --set fusion.joint.vo.gyro_priors=imu --json out.json
 
 ``--set`` overrides are applied to every run. All runs share one cache (``--cache``,
 default ``outputs/cache`` as ``benchmarks/headline.py``), so a rerun reads every step that
-an edit did not change. ``synthetic_long`` renders 2400 frames once (cached); ``--quick``
-scores its frames 0-599 only (``dataset.last=599``), and the output says so.
+an edit did not change. ``synthetic_long`` renders 2400 frames once (cached);
+``synthetic_calib`` is the same drive with VO handed a written calibration with the errors a
+real rig's has (``dataset.synthetic.calib_error.*``: the images, IMU and truth use the true
+one), where VO's errors are systematic and the truth exact. ``--quick`` scores their frames
+0-599 only (``dataset.last=599``), and the output says so.
 """
 
 from __future__ import annotations
@@ -64,6 +67,11 @@ DRIVES: tuple[Drive, ...] = (
     Drive("synthetic", "default synthetic drive (300 frames)", "sensors=vision_imu_gps"),
     Drive("synthetic_long", "long synthetic drive (2400 frames, 620x188)",
           "dataset=synthetic_long sensors=vision_imu_gps"),
+    Drive("synthetic_calib", "long synthetic drive, VO handed a real rig's calibration errors "
+          "(baseline +0.3 %, principal point +1 px, camera-IMU yaw 0.1 deg)",
+          "dataset=synthetic_long dataset.synthetic.calib_error.baseline_pct=0.3 "
+          "dataset.synthetic.calib_error.principal_px=1.0 "
+          "dataset.synthetic.calib_error.cam_imu_deg=0.1 sensors=vision_imu_gps"),
     Drive("kitti06", "KITTI odometry 06, frames 0-50",
           "dataset=kitti_odometry dataset.root={R}/odometry dataset.sequence=06 "
           "dataset.raw_root={R}/raw dataset.last=50 sensors=vision_imu_gps"),
@@ -74,6 +82,7 @@ DRIVES: tuple[Drive, ...] = (
     Drive("raw0020", "raw 2011_09_30 drive 0020 (OXTS), IMU+GPS, GPS 1.5 m/axis",
           RAW + " dataset.date=2011_09_30 dataset.drive=0020 sensors=imu_gps gps.sigma_m=1.5"),
 )
+LONG_DRIVES = frozenset({"synthetic_long", "synthetic_calib"})  # what --quick shortens
 MODELS = ("vision", "imu", "gps", "vision_imu", "vision_imu.causal", "imu_gps",
           "imu_gps.causal", "vision_imu_gps", "vision_imu_gps.causal")
 """Row order of a drive's table (models a drive lacks are left out, others go last)."""
@@ -180,7 +189,7 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
     """One drive: its models' figures (the ``imu_gps`` ones from a companion run where the
     drive's own run makes none), the checks, the overrides and the seconds it took."""
     t0 = time.perf_counter()
-    short = quick and drive.name == "synthetic_long"
+    short = quick and drive.name in LONG_DRIVES
     words = drive.words(data) + ([QUICK_LONG] if short else []) + extra
     models = run_models(words, cache, out_dir)
     note = ""
@@ -200,8 +209,9 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
 def report(results: Mapping[str, Mapping[str, Any]], extra: list[str], quick: bool) -> str:
     """The whole printout: one table per drive, then the checks."""
     parts = [f"overrides on every run: {' '.join(extra) or 'none'}"]
-    if quick and "synthetic_long" in results:
-        parts.append(f"--quick: synthetic_long scored on frames 0-599 only ({QUICK_LONG})")
+    if quick and LONG_DRIVES & set(results):
+        parts.append(f"--quick: {', '.join(sorted(LONG_DRIVES & set(results)))} scored on "
+                     f"frames 0-599 only ({QUICK_LONG})")
     for name, res in results.items():
         parts.append(f"## {name}: {res['what']} ({res['seconds']:.0f} s)\n\n"
                      f"`{' '.join(res['overrides'])}`\n\n{drive_table(res['models'])}"

@@ -62,3 +62,18 @@ def test_a_tiny_synthetic_drive_gets_every_model_and_its_table(
     rows = bench.drive_table(res["models"]).splitlines()[2:]
     assert [r.split(" | ")[0].strip("| ") for r in rows] == list(bench.MODELS)
     assert set(res["checks"]) == {c for c, *_ in bench.CHECKS}
+
+
+def test_the_calibration_error_drive_hands_vo_a_rig_s_errors(bench: ModuleType,
+                                                              tmp_path: Path) -> None:
+    """``synthetic_calib`` is ``synthetic_long`` with the written calibration off as a real
+    rig's is, and ``--quick`` shortens it as it does ``synthetic_long``."""
+    drive = next(d for d in bench.DRIVES if d.name == "synthetic_calib")
+    cfg = bench.compose(drive.words(tmp_path), tmp_path / "cache", tmp_path / "out")
+    long = bench.compose(next(d for d in bench.DRIVES if d.name == "synthetic_long")
+                         .words(tmp_path), tmp_path / "cache", tmp_path / "out")
+    err = cfg["dataset"]["synthetic"]["calib_error"]
+    assert (err["baseline_pct"], err["principal_px"], err["cam_imu_deg"]) == (0.3, 1.0, 0.1)
+    assert long["dataset"]["synthetic"]["calib_error"]["baseline_pct"] == 0.0
+    assert cfg["dataset"]["synthetic"]["route"] == long["dataset"]["synthetic"]["route"]
+    assert {"synthetic_long", "synthetic_calib"} == set(bench.LONG_DRIVES)

@@ -5,9 +5,10 @@ Nominal state: ``p_level_m`` (3), ``v_level_mps`` (3), ``R_level_imu`` (3x3),
 vehicle's direction of travel in the IMU frame), with VO a clone of the previous pose
 (``clone_p``, ``clone_R``), and with a speed sensor its scale-factor error ``speed_scale``
 (1: the sensor reads ``(1 + s)`` times the forward speed); with VO also ``vo_bore`` (2:
-pitch and yaw of VO's direction of travel against the IMU's, :mod:`odofuse.fusion.vo_update`).
-Error state (17; 25 with VO; one more with the speed scale, last): ``[dp, dv, dtheta, dba,
-dbg, dmount, dclone_p, dclone_theta, dvo_bore, ds]`` (:mod:`odofuse.fusion.eskf_layout`),
+pitch and yaw of VO's direction of travel against the IMU's, :mod:`odofuse.fusion.vo_update`)
+and ``vo_scale`` (1: VO reads ``(1 + s)`` times the motion).
+Error state (17; 26 with VO; one more with the speed scale, last): ``[dp, dv, dtheta, dba,
+dbg, dmount, dclone_p, dclone_theta, dvo_bore, dvo_scale, ds]`` (:mod:`odofuse.fusion.eskf_layout`),
 attitude errors in the level frame (``R_true =
 exp(dtheta) R``). :class:`Nominal` names the nominal state, :func:`boxplus` /
 :func:`boxminus` map between the two. The state is handed its noise figures and constraint
@@ -36,6 +37,7 @@ from odofuse.fusion.eskf_layout import (
     POS,
     VEL,
     VO_BORE,
+    VO_SCALE,
     has_clone,
     has_speed_scale,
     skew,
@@ -45,7 +47,7 @@ from odofuse.fusion.vo_update import vo_model
 
 __all__ = ["EskfParams", "EskfState", "Nominal", "boxplus", "boxminus", "N_BASE", "N_CLONE",
            "POS", "VEL", "ATT", "ACC_BIAS", "GYRO_BIAS", "CLONE_POS", "CLONE_ATT", "VO_BORE",
-           "has_speed_scale", "skew"]
+           "VO_SCALE", "has_speed_scale", "skew"]
 
 _P, _V, _TH, _BA, _BG, _MT = POS, VEL, ATT, ACC_BIAS, GYRO_BIAS, MOUNT
 _CP, _CT = CLONE_POS, CLONE_ATT
@@ -62,6 +64,7 @@ class Nominal(NamedTuple):
     clone_p, clone_R : the clone of the previous pose (position m, attitude), meaningful
         with VO.
     vo_bore : (2,) VO boresight pitch and yaw (rad), meaningful with VO.
+    vo_scale : (1,) VO's distance scale-factor error, meaningful with VO.
     speed_scale : (1,) the speed sensor's scale-factor error; None without a speed sensor.
     """
 
@@ -74,6 +77,7 @@ class Nominal(NamedTuple):
     clone_p: np.ndarray
     clone_R: np.ndarray
     vo_bore: np.ndarray
+    vo_scale: np.ndarray
     speed_scale: np.ndarray | None = None
 
 
@@ -105,6 +109,7 @@ class EskfState:
         self.g = np.array([0.0, 0.0, -params.gravity_mps2])
         self.mount = np.zeros(2)
         self.vo_bore = np.zeros(2)
+        self.vo_scale = np.zeros(1)
         self.n = (N_CLONE if use_vo else N_BASE) + int(use_speed)
         self.use_speed = use_speed
         self.speed_scale = np.zeros(1)
@@ -117,12 +122,17 @@ class EskfState:
             self.P[-1, -1] = params.speed_scale_sigma**2
             self.q_scale = params.speed_scale_rw_per_sqrt_s**2
         self.clone_p, self.clone_R = self.p.copy(), self.R.copy()
-        self.q_bore = 0.0
+        self.q_bore: np.ndarray | float = 0.0
+        self.q_vo_scale = 0.0
         if use_vo:
             self.clone_pose()
-            self.P[VO_BORE, VO_BORE] = np.eye(2) * params.vo_bore_sigma_rad**2
-            if params.vo_bore_sigma_rad > 0:
-                self.q_bore = params.vo_bore_rw_rad_per_sqrt_s**2
+            bore_var = params.vo_bore_sigma_rad**2 * np.array(
+                [1.0 if params.vo_bore_pitch else 0.0, 1.0])  # (pitch, yaw)
+            self.P[VO_BORE, VO_BORE] = np.diag(bore_var)
+            self.q_bore = np.where(bore_var > 0, params.vo_bore_rw_rad_per_sqrt_s**2, 0.0)
+            self.P[VO_SCALE, VO_SCALE] = params.vo_scale_sigma**2
+            if params.vo_scale_sigma > 0:
+                self.q_vo_scale = params.vo_scale_rw_per_sqrt_s**2
 
     # -- propagation -------------------------------------------------------------------
     def propagate_imu(self, f0: np.ndarray, f1: np.ndarray, w0: np.ndarray, w1: np.ndarray,
@@ -158,6 +168,7 @@ class EskfState:
         q[_MT] = self.q_mount * dt
         if has_clone(self.n):
             q[VO_BORE] = self.q_bore * dt
+            q[VO_SCALE] = self.q_vo_scale * dt
         if self.use_speed:
             q[-1] = self.q_scale * dt
         self.R = R1
@@ -179,6 +190,7 @@ class EskfState:
         q[_MT] = self.q_mount * dt
         if has_clone(self.n):
             q[VO_BORE] = self.q_bore * dt
+            q[VO_SCALE] = self.q_vo_scale * dt
         if self.use_speed:
             q[-1] = self.q_scale * dt
         self.P = F @ self.P @ F.T + np.diag(q)
@@ -207,14 +219,14 @@ class EskfState:
         """Copy of the nominal state (``speed_scale`` None without the speed sensor)."""
         return Nominal(self.p.copy(), self.v.copy(), self.R.copy(), self.ba.copy(),
                        self.bg.copy(), self.mount.copy(), self.clone_p.copy(),
-                       self.clone_R.copy(), self.vo_bore.copy(),
+                       self.clone_R.copy(), self.vo_bore.copy(), self.vo_scale.copy(),
                        self.speed_scale.copy() if self.use_speed else None)
 
     def set_nominal(self, x: Nominal) -> None:
         """Make ``x`` the nominal state (its arrays, not copies; the covariance stays)."""
         self.p, self.v, self.R, self.ba, self.bg = x.p, x.v, x.R, x.ba, x.bg
         self.mount, self.clone_p, self.clone_R = x.mount, x.clone_p, x.clone_R
-        self.vo_bore = x.vo_bore
+        self.vo_bore, self.vo_scale = x.vo_bore, x.vo_scale
         if self.use_speed:
             assert x.speed_scale is not None  # a state with the speed scale has one
             self.speed_scale = x.speed_scale
@@ -338,7 +350,7 @@ def boxminus(a: Nominal, b: Nominal, n: int) -> np.ndarray:
     dx[_BA], dx[_BG], dx[_MT] = a.ba - b.ba, a.bg - b.bg, a.mount - b.mount
     if has_clone(n):
         dx[_CP], dx[_CT] = a.clone_p - b.clone_p, so3_log(a.clone_R @ b.clone_R.T)
-        dx[VO_BORE] = a.vo_bore - b.vo_bore
+        dx[VO_BORE], dx[VO_SCALE] = a.vo_bore - b.vo_bore, a.vo_scale - b.vo_scale
     if has_speed_scale(n):
         dx[-1] = _scale(a)[0] - _scale(b)[0]
     return dx
@@ -348,10 +360,12 @@ def boxplus(x: Nominal, dx: np.ndarray) -> Nominal:
     """Nominal state ``x (+) dx`` (the injection of an update)."""
     n = len(dx)
     clone_p, clone_R, scale, bore = x.clone_p, x.clone_R, x.speed_scale, x.vo_bore
+    vo_scale = x.vo_scale
     if has_clone(n):
         clone_p, clone_R = x.clone_p + dx[_CP], so3_exp(dx[_CT]) @ x.clone_R
-        bore = x.vo_bore + dx[VO_BORE]
+        bore, vo_scale = x.vo_bore + dx[VO_BORE], x.vo_scale + dx[VO_SCALE]
     if has_speed_scale(n):
         scale = _scale(x) + dx[-1:]
     return Nominal(x.p + dx[_P], x.v + dx[_V], so3_exp(dx[_TH]) @ x.R, x.ba + dx[_BA],
-                   x.bg + dx[_BG], x.mount + dx[_MT], clone_p, clone_R, bore, scale)
+                   x.bg + dx[_BG], x.mount + dx[_MT], clone_p, clone_R, bore, vo_scale,
+                   scale)

@@ -35,6 +35,10 @@ class EskfParams:
         sensor's scale-factor error (dimensionless), used with ``use_speed``.
     vo_bore_sigma_rad, vo_bore_rw_rad_per_sqrt_s : prior std and random walk of each VO
         boresight angle (rad; with VO; 0 and 0 keep them at zero).
+    vo_bore_pitch : estimate the boresight's pitch as well as its yaw (False: the pitch
+        stays zero).
+    vo_scale_sigma, vo_scale_rw_per_sqrt_s : prior std and random walk of VO's distance
+        scale-factor error (dimensionless; with VO; 0 keeps it at zero).
     """
 
     gravity_mps2: float
@@ -55,3 +59,6 @@ class EskfParams:
     speed_scale_rw_per_sqrt_s: float
     vo_bore_sigma_rad: float = 0.0
     vo_bore_rw_rad_per_sqrt_s: float = 0.0
+    vo_bore_pitch: bool = True
+    vo_scale_sigma: float = 0.0
+    vo_scale_rw_per_sqrt_s: float = 0.0

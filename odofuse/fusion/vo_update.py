@@ -13,7 +13,12 @@ The boresight states ``vo_bore = (pitch, yaw)`` (rad) turn VO's measured transla
     t_vo = exp([0, pitch, yaw]) R_clone^T (p - p_clone)
 
 so the filter learns that offset where the non-holonomic constraint (the car moves along
-its forward axis) and the gyro say where the car goes. Pure numpy.
+its forward axis) and the gyro say where the car goes. VO's distance scale (a baseline or
+depth bias: ``vo_scale`` = s, VO reads ``(1 + s)`` times the motion) scales it:
+
+    t_vo = (1 + s) exp([0, pitch, yaw]) R_clone^T (p - p_clone)
+
+learnt against GPS, or against the accelerometer where the speed changes. Pure numpy.
 """
 
 from __future__ import annotations
@@ -23,7 +28,7 @@ from typing import Protocol
 import numpy as np
 
 from odofuse.core.geometry import so3_exp, so3_log
-from odofuse.fusion.eskf_layout import ATT, CLONE_ATT, CLONE_POS, POS, VO_BORE, skew
+from odofuse.fusion.eskf_layout import ATT, CLONE_ATT, CLONE_POS, POS, VO_BORE, VO_SCALE, skew
 
 __all__ = ["vo_model"]
 
@@ -37,6 +42,7 @@ class _VoState(Protocol):
     clone_p: np.ndarray
     clone_R: np.ndarray
     vo_bore: np.ndarray
+    vo_scale: np.ndarray
 
 
 def vo_model(kf: _VoState, T_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -53,16 +59,18 @@ def vo_model(kf: _VoState, T_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     u = Rc_t @ dp  # the predicted translation in the previous IMU frame
     beta = np.array([0.0, kf.vo_bore[0], kf.vo_bore[1]])
     R_b = so3_exp(beta)
-    r_t = T_rel[:3, 3] - R_b @ u
-    r_R = so3_log((Rc_t @ kf.R).T @ T_rel[:3, :3])
+    k = 1.0 + float(kf.vo_scale[0])
+    r_t = T_rel[:3, 3] - k * R_b @ u
     H = np.zeros((6, kf.n))
-    H[:3, POS] = R_b @ Rc_t
-    H[:3, CLONE_POS] = -R_b @ Rc_t
-    H[:3, CLONE_ATT] = R_b @ Rc_t @ skew(dp)
+    H[:3, POS] = k * R_b @ Rc_t
+    H[:3, CLONE_POS] = -k * R_b @ Rc_t
+    H[:3, CLONE_ATT] = k * R_b @ Rc_t @ skew(dp)
     # d(exp([b + db]) u)/db = -R_b [u]_x J_r(b), the right Jacobian of SO(3) to first order
     # in b (J_r = I - [b]_x / 2); the pitch and yaw columns
     J_r = np.eye(3) - 0.5 * skew(beta)
-    H[:3, VO_BORE] = -(R_b @ skew(u) @ J_r)[:, 1:3]
+    H[:3, VO_BORE] = -k * (R_b @ skew(u) @ J_r)[:, 1:3]
+    H[:3, VO_SCALE] = (R_b @ u)[:, None]
+    r_R = so3_log((Rc_t @ kf.R).T @ T_rel[:3, :3])
     R1t = kf.R.T
     H[3:, ATT] = R1t
     H[3:, CLONE_ATT] = -R1t

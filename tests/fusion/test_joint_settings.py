@@ -57,6 +57,17 @@ def test_platform_other_than_car_turns_the_car_constraints_off() -> None:
     assert rec_mav == {"platform": "mav", "nhc": False, "zupt": False, "mounting_angles": False}
 
 
+def test_vo_scale_state_only_where_a_sensor_measures_distance() -> None:
+    """``vo.scale_sigma`` reaches the state of a model that fuses GPS or speed; vision+IMU
+    keeps VO's scale (its state at zero)."""
+    p = JointParams(vo=VoUpdate(scale_sigma=0.01, scale_rw_per_sqrt_s=1e-4))
+    vi, vig = eskf_params(p, use_vo=True), eskf_params(p, use_vo=True, measures_distance=True)
+    assert (vi.vo_scale_sigma, vi.vo_scale_rw_per_sqrt_s) == (0.0, 0.0)
+    assert (vig.vo_scale_sigma, vig.vo_scale_rw_per_sqrt_s) == (0.01, 1e-4)
+    with pytest.raises(ConfigError, match=r"vo\.scale_sigma"):
+        VoUpdate(scale_sigma=-0.1)
+
+
 def test_state_is_handed_the_gyro_figures_of_its_sensor_set() -> None:
     """With VO the state gets the VO part's gyro density and end weight; ``gyro_priors=imu``
     gives it the IMU part's."""

@@ -1,5 +1,5 @@
-"""The VO measurement with VO's boresight (odofuse.fusion.vo_update), and the filter's start
-from the IMU's rest biases."""
+"""The VO measurement with VO's boresight and scale (odofuse.fusion.vo_update), and the
+filter's start from the IMU's rest biases."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 from odofuse.core.geometry import inv_T, make_T, relative_T, rot_z, so3_exp
 from odofuse.core.imu import ImuBias
 from odofuse.fusion import JointParams, run_joint
-from odofuse.fusion.eskf import VO_BORE, EskfParams, EskfState, boxplus
+from odofuse.fusion.eskf import VO_BORE, VO_SCALE, EskfParams, EskfState, boxplus
 from odofuse.fusion.joint import VoUpdate
 from odofuse.fusion.joint.filter import make_filter
 from odofuse.fusion.joint.prior import initial_sigmas
@@ -21,12 +21,12 @@ from tests.fusion import synth
 
 def _params(bore_sigma_rad: float) -> EskfParams:
     return EskfParams(9.81, 0.05, 3e-4, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 1.0, 1.0, 0.2, 0.05,
-                      0.1, 0.01, 0.0, vo_bore_sigma_rad=bore_sigma_rad)
+                      0.1, 0.01, 0.0, vo_bore_sigma_rad=bore_sigma_rad, vo_scale_sigma=0.01)
 
 
 @pytest.mark.parametrize("seed", range(5))
 def test_vo_jacobian_matches_finite_differences(seed: int) -> None:
-    """The translation rows (boresight columns included) to first order; the rotation rows
+    """The translation rows (boresight and scale columns included) to first order; the rotation rows
     at a small rotation residual (their Jacobian drops the log's second-order terms)."""
     rng = np.random.default_rng(seed)
     kf = EskfState(np.zeros(3), np.array([10.0, 0.0, 0.0]), so3_exp(rng.normal(size=3) * 0.3),
@@ -34,6 +34,7 @@ def test_vo_jacobian_matches_finite_differences(seed: int) -> None:
     kf.p = rng.normal(size=3)
     kf.R = so3_exp(rng.normal(size=3) * 0.3)
     kf.vo_bore = rng.normal(size=2) * 0.01
+    kf.vo_scale = rng.normal(size=1) * 0.01
     T = make_T((kf.clone_R.T @ kf.R) @ so3_exp(rng.normal(size=3) * 1e-4),
                kf.clone_R.T @ (kf.p - kf.clone_p) + rng.normal(size=3) * 0.01)
     r0, H = vo_model(kf, T)
@@ -48,6 +49,7 @@ def test_vo_jacobian_matches_finite_differences(seed: int) -> None:
     np.testing.assert_allclose(H[:3], H_num[:3], atol=2e-4)
     np.testing.assert_allclose(H[3:], H_num[3:], atol=1e-3)
     assert np.abs(H[:3, VO_BORE]).max() > 0.1  # the boresight moves the translation
+    assert np.abs(H[:3, VO_SCALE]).max() > 0.1  # and so does the scale
 
 
 def _yawed_vo(truth, yaw_rad: float) -> np.ndarray:
@@ -58,10 +60,12 @@ def _yawed_vo(truth, yaw_rad: float) -> np.ndarray:
     return synth.T_CAM0_IMU @ T_ii @ inv_T(synth.T_CAM0_IMU)
 
 
-def _vision_imu(drive, vo_T: np.ndarray, bore_sigma_rad: float):
+def _vision_imu(drive, vo_T: np.ndarray, bore_sigma_rad: float, scale_sigma: float = 0.0,
+                gps: bool = False, bore_pitch: bool = True):
     inp = dataclasses.replace(synth.inputs(drive, np.random.default_rng(0)), vo_T_prev_curr=vo_T)
-    params = JointParams(vo=VoUpdate(gyro_priors="imu", bore_sigma_rad=bore_sigma_rad))
-    return run_joint(inp, params, frozenset({"imu", "vision"}))
+    params = JointParams(vo=VoUpdate(gyro_priors="imu", bore_sigma_rad=bore_sigma_rad,
+                                     scale_sigma=scale_sigma, bore_pitch=bore_pitch))
+    return run_joint(inp, params, frozenset({"imu", "vision"} | ({"gps"} if gps else set())))
 
 
 def test_boresight_learns_a_yawed_vo() -> None:
@@ -85,6 +89,33 @@ def test_boresight_learns_a_yawed_vo() -> None:
     # measured: 0.023 m with the boresight, 1.31 m without (300 m of circle)
     assert end_error_m(on) < 0.029 and end_error_m(off) > 1.0
     assert not off.info["vo_bore_pitch_yaw_rad"].any()
+    yaw_only = _vision_imu(drive, _yawed_vo(drive.truth, yaw), 0.0175, bore_pitch=False)
+    assert not yaw_only.info["vo_bore_pitch_yaw_rad"][:, 0].any()
+    assert np.degrees(yaw_only.info["vo_bore_pitch_yaw_rad"][-1, 1]) == pytest.approx(
+        0.5, abs=0.012)
+
+
+def test_vo_scale_learns_a_long_vo() -> None:
+    """VO that reads 1 % more motion than there is (a baseline 1 % long), fused with the IMU
+    and GPS: the scale state converges to it, and the track follows the truth where without
+    the state VO pulls it ahead of the fixes."""
+    drive = synth.circle_drive(n=300)
+    vo_T = _yawed_vo(drive.truth, 0.0)
+    vo_T[:, :3, 3] *= 1.01
+    on = _vision_imu(drive, vo_T, 0.0, scale_sigma=0.02, gps=True)
+    off = _vision_imu(drive, vo_T, 0.0, gps=True)
+    exact = _vision_imu(drive, _yawed_vo(drive.truth, 0.0), 0.0, scale_sigma=0.02, gps=True)
+    assert not off.info["vo_scale"].any()
+    assert np.abs(exact.info["vo_scale"]).max() < 2e-4
+
+    def rms_m(res) -> float:
+        e = res.trajectory.p_world_m - drive.truth.p_world_m
+        return float(np.sqrt(np.mean(np.sum(e**2, axis=1))))
+
+    # measured: scale 0.00991; RMS 0.132 m with the state, 0.363 m without, 0.131 m with
+    # exact VO
+    assert on.info["vo_scale"][-1] == pytest.approx(0.01, abs=0.001)
+    assert rms_m(on) < 1.25 * rms_m(exact) and rms_m(off) > 2.0 * rms_m(on)
 
 
 def test_filter_starts_from_the_rest_biases() -> None:

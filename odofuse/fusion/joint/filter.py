@@ -129,7 +129,8 @@ class JointFilter:
             [1.0, 1.0, params.gps.vertical_factor])
         self.kf = EskfState(init.p_level_m, init.v_level_mps, init.R_level_imu,
                             initial_sigmas(init, params, gps_sigma_m, use_vo, imu_bias),
-                            eskf_params(params, use_vo), use_vo, use_speed)
+                            eskf_params(params, use_vo, use_gps or use_speed), use_vo,
+                            use_speed)
         if imu_bias is not None and use_imu:
             self.kf.ba = np.asarray(imu_bias.accel_mps2, float).copy()
             self.kf.bg = np.asarray(imu_bias.gyro_radps, float).copy()

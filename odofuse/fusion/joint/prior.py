@@ -26,10 +26,13 @@ def with_gyro_priors(params: JointParams) -> JointParams:
     return dataclasses.replace(params, vo=vo)
 
 
-def eskf_params(params: JointParams, use_vo: bool) -> EskfParams:
+def eskf_params(params: JointParams, use_vo: bool, measures_distance: bool = False
+                ) -> EskfParams:
     """The state's noise figures and constraint sigmas from ``params``: with VO the gyro's
     end-sample weight and noise density are ``params.vo``'s (its per-frame error is weighed
-    against VO's rotation)."""
+    against VO's rotation). VO's scale state (``vo.scale_sigma``) only where the model fuses
+    a sensor that ``measures_distance`` (GPS, a speed sensor); without one only the
+    accelerometer sees VO's scale, and the state there mostly takes up other errors."""
     imu, motion, nhc = params.imu, params.motion, params.nhc
     return EskfParams(
         gravity_mps2=imu.gravity_mps2,
@@ -50,7 +53,10 @@ def eskf_params(params: JointParams, use_vo: bool) -> EskfParams:
         zupt_sigma_mps=params.zupt.sigma_mps, speed_scale_sigma=params.speed.scale_sigma,
         speed_scale_rw_per_sqrt_s=params.speed.scale_rw_per_sqrt_s,
         vo_bore_sigma_rad=params.vo.bore_sigma_rad,
-        vo_bore_rw_rad_per_sqrt_s=params.vo.bore_rw_rad_per_sqrt_s)
+        vo_bore_rw_rad_per_sqrt_s=params.vo.bore_rw_rad_per_sqrt_s,
+        vo_bore_pitch=params.vo.bore_pitch,
+        vo_scale_sigma=params.vo.scale_sigma if measures_distance else 0.0,
+        vo_scale_rw_per_sqrt_s=params.vo.scale_rw_per_sqrt_s if measures_distance else 0.0)
 
 
 def initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,

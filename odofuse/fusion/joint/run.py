@@ -123,6 +123,7 @@ def run_joint(
     v_out, ba_out, bg_out = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     mount_out = np.empty((n, 2))
     bore_out = np.zeros((n, 2))  # VO's boresight pitch and yaw (rad), with VO
+    vo_scale_out = np.zeros(n)  # VO's distance scale-factor error, with VO
     scale_out = np.zeros(n)  # the speed sensor's scale-factor error, with speed
     spread = np.empty(n)
     cov = np.empty((n, 6, 6))  # [position, attitude] covariance per frame
@@ -154,7 +155,7 @@ def run_joint(
         T[k] = ep.T_level_imu
         v_out[k], ba_out[k], bg_out[k] = kf.v, kf.ba, kf.bg
         mount_out[k] = kf.mount
-        bore_out[k] = kf.vo_bore
+        bore_out[k], vo_scale_out[k] = kf.vo_bore, kf.vo_scale[0]
         scale_out[k] = kf.speed_scale[0]
         spread[k] = ep.spread_m
         cov[k] = kf.P[_POS_ATT]
@@ -164,7 +165,7 @@ def run_joint(
         for k, (x, P) in enumerate(zip(x_s, P_s)):
             T[k] = make_T(x.R, x.p)
             v_out[k], ba_out[k], bg_out[k], mount_out[k] = x.v, x.ba, x.bg, x.mount
-            bore_out[k] = x.vo_bore
+            bore_out[k], vo_scale_out[k] = x.vo_bore, x.vo_scale[0]
             if filt.use_speed:
                 scale_out[k] = x.speed_scale[0]
             spread[k] = np.sqrt(max(float(np.trace(P[POS, POS])), 0.0))
@@ -190,6 +191,7 @@ def run_joint(
         "gyro_bias_radps": bg_out,
         "mount_pitch_yaw_rad": mount_out,
         "vo_bore_pitch_yaw_rad": bore_out,
+        "vo_scale": vo_scale_out,
         "gps_mahalanobis2": np.asarray(filt.d2),
         "n_zupt": filt.n_zupt,
         "n_gate_recoveries": filt.n_recover,

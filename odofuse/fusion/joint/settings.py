@@ -135,6 +135,13 @@ class VoUpdate:
         direction of travel against the IMU's (rad; :mod:`odofuse.fusion.vo_update`); 0
         keeps them at zero.
     bore_rw_rad_per_sqrt_s : their random walk (rad/sqrt(s); ``sigma^2 dt``).
+    bore_pitch : estimate the boresight's pitch as well as its yaw (False: yaw only; the
+        pitch trades with the mounting pitch ``nhc.*mount_pitch*``).
+    scale_sigma : prior std of VO's distance scale-factor error (VO reads ``(1 + s)`` times
+        the motion: a baseline or depth bias; :mod:`odofuse.fusion.vo_update`), estimated by
+        the models that fuse GPS or a speed sensor (what measures distance; vision+IMU keeps
+        VO's scale); 0 keeps it at zero.
+    scale_rw_per_sqrt_s : its random walk (1/sqrt(s); ``sigma^2 dt``).
     """
 
     init_accel_bias_sigma_mps2: float = 0.05
@@ -146,11 +153,14 @@ class VoUpdate:
     noise_scale: float = 1.0
     bore_sigma_rad: float = 0.0
     bore_rw_rad_per_sqrt_s: float = 0.0
+    bore_pitch: bool = True
+    scale_sigma: float = 0.0
+    scale_rw_per_sqrt_s: float = 0.0
 
     def __post_init__(self) -> None:
         _nonneg(self, "vo", "init_accel_bias_sigma_mps2", "init_gyro_bias_sigma_radps",
                 "gyro_end_weight", "gyro_noise_density_radps_per_sqrt_hz", "bore_sigma_rad",
-                "bore_rw_rad_per_sqrt_s")
+                "bore_rw_rad_per_sqrt_s", "scale_sigma", "scale_rw_per_sqrt_s")
         check(self, f"{_PREFIX}.vo", gyro_priors=one_of("vo", "imu"),
               noise=one_of("calibrated", "per_frame", "moment"), noise_scale=above(0))
 
