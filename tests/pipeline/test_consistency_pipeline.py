@@ -60,7 +60,12 @@ def test_synthetic_drive_imu_gps_consistency(tmp_path: Path) -> None:
                                      "dataset.synthetic.camera.render_images=false",
                                      "sensors=imu_gps"])
     run_and_write(plain, tmp_path / "run")
-    models = json.loads((tmp_path / "run" / "metrics.json").read_text())["models"]
+    doc = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    models = doc["models"]
+    bias = doc["info"]["imu_bias"]  # both rest biases beyond their noise: kept, with stds
+    assert "accel bias kept" in bias["detail"] and "gyro bias kept" in bias["detail"]
+    assert bias["sigma_gyro_radps"] > 0 and 2.5 < bias["rest_s"] < 3.0
+    assert abs(bias["gyro_radps"][2]) > 3 * bias["sigma_gyro_radps"]
     causal, smoothed = models["imu_gps.causal"], models["imu_gps"]
     assert causal["pos_3sigma_coverage"] >= 0.99
     assert 1.27 <= causal["nees_pos_mean"] <= 1.99
