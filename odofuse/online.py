@@ -113,6 +113,9 @@ class OnlineFusion:
         it in :attr:`skipped`).
     max_imu_gap_s : longest interval (s) between epochs integrated as one IMU step
         (:data:`MAX_IMU_GAP_S`); ``float("inf")`` integrates every interval.
+    imu_bias : the IMU's initial biases (``odofuse.core.imu.ImuBias``, e.g.
+        ``DeadReckoning.bias()`` of a rest at the start), the filter's starting biases with
+        at least their stds; None: zero.
 
     Attributes
     ----------
@@ -126,7 +129,8 @@ class OnlineFusion:
     def __init__(self, init: Any, sigmas: Mapping[str, Any], params: JointParams | None = None,
                  sensors: Iterable[str] = ("imu", "gps"), calib: StereoCalib | None = None,
                  vo: Any = None, depth: Any = None, tol_s: float = 0.02,
-                 on_bad_sample: str = "error", max_imu_gap_s: float = MAX_IMU_GAP_S) -> None:
+                 on_bad_sample: str = "error", max_imu_gap_s: float = MAX_IMU_GAP_S,
+                 imu_bias: Any = None) -> None:
         sensors = frozenset(sensors)
         bad = sensors - {"imu", "vision", "gps"}
         if bad:
@@ -148,7 +152,8 @@ class OnlineFusion:
         self.filter = make_filter(
             init, self.params, use_imu="imu" in sensors, use_vo=self.use_vo,
             use_gps="gps" in sensors, gps_sigma=sigmas.get("gps"), vo_sigma=sigmas.get("vision"),
-            T_cam0_imu=None if calib is None else calib.T_cam0_imu, who="OnlineFusion")
+            T_cam0_imu=None if calib is None else calib.T_cam0_imu, who="OnlineFusion",
+            imu_bias=imu_bias)
         self.skipped: Counter[str] = Counter()
         self.n_imu_gaps = 0
         self._imu: tuple[float, np.ndarray, np.ndarray, bool] | None = None

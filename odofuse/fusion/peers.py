@@ -78,8 +78,9 @@ class PeerParams:
 def _controls(inputs: FusionInputs, sensors: frozenset[str], g: float) -> np.ndarray:
     """(N-1, 2) forward acceleration (m/s^2) and yaw rate (rad/s) per frame interval.
 
-    IMU: trapezoid of the levelled samples. Without IMU but with vision: zero acceleration
-    and the VO yaw increment over the interval (0 where the pair failed). Else zeros.
+    IMU: trapezoid of the levelled samples, less the biases IMU alone subtracted
+    (``inputs.imu_bias``). Without IMU but with vision: zero acceleration and the VO yaw
+    increment over the interval (0 where the pair failed). Else zeros.
     """
     if "imu" not in sensors:
         u = np.zeros((inputs.n - 1, 2))
@@ -90,6 +91,8 @@ def _controls(inputs: FusionInputs, sensors: frozenset[str], g: float) -> np.nda
         return u
     assert inputs.imu is not None  # _setup checked it
     f, w = inputs.imu.accel_mps2, inputs.imu.gyro_radps
+    if inputs.imu_bias is not None:
+        f, w = f - inputs.imu_bias.accel_mps2, w - inputs.imu_bias.gyro_radps
     if inputs.imu_track is None:
         u = np.stack([f[:, 0], w[:, 2]], axis=1)
     else:

@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from odofuse.core.imu import ImuBias
 from odofuse.core.types import GpsFixes, StereoCalib
 from odofuse.errors import FusionError
 from odofuse.fusion import JointParams, align_gps, run_joint
@@ -22,7 +23,8 @@ def _online_track(inputs, sensors, params=None) -> np.ndarray:
     if "vision" in sensors:
         calib = StereoCalib(np.eye(3) * 700.0 + np.diag([0, 0, -699.0]), 0.54, (100, 100),
                             inputs.T_cam0_imu)
-    online = OnlineFusion(inputs.init, inputs.sigmas, params, sensors, calib=calib)
+    online = OnlineFusion(inputs.init, inputs.sigmas, params, sensors, calib=calib,
+                          imu_bias=inputs.imu_bias)
     z = align_gps(inputs.t_s, inputs.gps) if "gps" in sensors else None
     out = []
     for k, t in enumerate(inputs.t_s):
@@ -55,6 +57,23 @@ def test_online_equals_batch_causal_synthetic(sensors) -> None:
         assert batch.n_gps_rejected > 0
     online = _online_track(inputs, sensors)
     np.testing.assert_allclose(online, batch.info["T_level_imu_filtered"], atol=1e-9, rtol=0)
+
+
+def test_online_starts_from_the_imu_biases_as_batch() -> None:
+    """A biased IMU with its biases given (``imu_bias``, as a rest at the start measures
+    them): the online track equals the batch one, and both start from those biases."""
+    drive = synth.circle_drive(n=150)
+    inputs = synth.inputs(drive, np.random.default_rng(4))
+    bias = ImuBias(np.array([0.02, -0.01, 0.03]), np.array([2e-4, -1e-4, 3e-4]), rest_s=3.0,
+                   accel_sigma_mps2=0.003, gyro_sigma_radps=5e-5)
+    imu = dataclasses.replace(inputs.imu, accel_mps2=inputs.imu.accel_mps2 + bias.accel_mps2,
+                              gyro_radps=inputs.imu.gyro_radps + bias.gyro_radps)
+    inputs = dataclasses.replace(inputs, imu=imu, imu_bias=bias)
+    sensors = {"imu", "gps"}
+    batch = run_joint(inputs, JointParams(), frozenset(sensors))
+    online = _online_track(inputs, sensors)
+    np.testing.assert_allclose(online, batch.info["T_level_imu_filtered"], atol=1e-9, rtol=0)
+    np.testing.assert_allclose(batch.info["gyro_bias_radps"][0], bias.gyro_radps, atol=1e-5)
 
 
 @pytest.mark.kitti

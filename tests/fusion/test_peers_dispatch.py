@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import builtins
+import dataclasses
 import importlib.util
 
 import numpy as np
 import pytest
 
+from odofuse.core.imu import ImuBias
 from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion import ESTIMATORS, FusionInputs, align_gps, run_fusion
 from odofuse.fusion.peers import run_ekf, run_gtsam, run_ukf
@@ -33,6 +35,22 @@ def test_peers_beat_gps(run, inputs, drive) -> None:
     assert res.spread_m.shape == (len(drive.truth),)
     vis = run(inputs, None, frozenset({"vision"}))
     assert rmse_2d_m(vis.trajectory.p_world_m, drive.truth.p_world_m) < 1.8  # 1.16 / 1.38 m
+
+
+@pytest.mark.parametrize("run", [run_ekf, run_ukf])
+def test_peers_subtract_the_imu_biases(run, inputs) -> None:
+    """A biased IMU with its biases stated (``inputs.imu_bias``) gives the peers the track
+    of the unbiased IMU."""
+    bias = ImuBias(np.array([0.05, -0.02, 0.03]), np.array([1e-4, -2e-4, 5e-4]), rest_s=3.0)
+    imu = dataclasses.replace(inputs.imu, accel_mps2=inputs.imu.accel_mps2 + bias.accel_mps2,
+                              gyro_radps=inputs.imu.gyro_radps + bias.gyro_radps)
+    biased = dataclasses.replace(inputs, imu=imu)
+    sensors = frozenset({"imu", "gps"})
+    clean = run(inputs, None, sensors).trajectory.p_world_m
+    stated = run(dataclasses.replace(biased, imu_bias=bias), None, sensors).trajectory.p_world_m
+    unstated = run(biased, None, sensors).trajectory.p_world_m
+    np.testing.assert_allclose(stated, clean, atol=1e-9)
+    assert np.abs(unstated - clean).max() > 0.01
 
 
 def test_ekf_and_ukf_agree_closely(inputs) -> None:
