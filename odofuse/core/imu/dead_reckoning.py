@@ -22,6 +22,7 @@ from odofuse.core.imu.rest import (
 )
 from odofuse.core.imu.state import ImuBias, InitialState, integrate_from
 from odofuse.core.mounting import Mounting, estimate_mounting, given_mounting
+from odofuse.core.noise import chi2_quantile
 from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.errors import FusionError, MissingDataError
 
@@ -102,9 +103,9 @@ def hold_filled_samples(imu: ImuSamples, filled: np.ndarray) -> ImuSamples:
 
 def _rest_and_bias(
     imu: ImuSamples, params: ImuParams, gps: GpsFixes | None
-) -> tuple[tuple[int, int] | None, np.ndarray, np.ndarray, str, tuple[float, float]]:
-    """Rest interval, biases, how they were obtained, and the std of each kept bias (0 where
-    a bias is zero)."""
+) -> tuple[tuple[int, int] | None, ImuBias, str]:
+    """Rest interval, the biases (with the rest seconds and the std of each kept bias; 0
+    where a bias is zero), and how they were obtained."""
     rest: tuple[int, int] | None
     if params.rest_s is not None:
         rest = rest_interval_from_seconds(imu, params.rest_s)
@@ -121,20 +122,22 @@ def _rest_and_bias(
                 rest, how = None, f"rest: rejected, GPS speed {speed:.1f} m/s"
     if params.bias == "none" or rest is None:
         why = "bias=none" if params.bias == "none" else "no rest interval"
-        return rest, np.zeros(3), np.zeros(3), f"{how}; biases zero ({why})", (0.0, 0.0)
+        return rest, ImuBias(np.zeros(3), np.zeros(3)), f"{how}; biases zero ({why})"
     b_a, b_g, _ = estimate_bias(imu, rest[0], rest[1], params.gravity_mps2, params.level)
     d2_a, d2_g, sig_a, sig_g = bias_noise(imu, rest[0], rest[1], b_a, b_g, params.level)
-    if params.bias_test_prob is None:
-        return rest, b_a, b_g, f"{how}; biases from the rest interval", (sig_a, sig_g)
-    from scipy.stats import chi2
-
-    keep_a = d2_a > chi2.ppf(params.bias_test_prob, 1 if params.level else 3)
-    keep_g = d2_g > chi2.ppf(params.bias_test_prob, 3)
+    rest_s = float(imu.t_s[rest[1] - 1] - imu.t_s[rest[0]])
+    prob = params.bias_test_prob
+    if prob is None:
+        return (rest, ImuBias(b_a, b_g, rest_s, sig_a, sig_g),
+                f"{how}; biases from the rest interval")
+    # prob = 1: no bias is beyond its noise (chi2_quantile takes prob < 1)
+    keep_a = prob < 1.0 and d2_a > chi2_quantile(prob, 1 if params.level else 3)
+    keep_g = prob < 1.0 and d2_g > chi2_quantile(prob, 3)
     said = [f"{name} bias {'kept' if keep else 'zero'} (d2 {d2:.1f})"
             for name, keep, d2 in (("accel", keep_a, d2_a), ("gyro", keep_g, d2_g))]
-    return (rest, b_a if keep_a else np.zeros(3), b_g if keep_g else np.zeros(3),
-            f"{how}; rest biases tested against their noise: " + ", ".join(said),
-            (sig_a if keep_a else 0.0, sig_g if keep_g else 0.0))
+    bias = ImuBias(b_a if keep_a else np.zeros(3), b_g if keep_g else np.zeros(3), rest_s,
+                   sig_a if keep_a else 0.0, sig_g if keep_g else 0.0)
+    return rest, bias, f"{how}; rest biases tested against their noise: " + ", ".join(said)
 
 
 def run_dead_reckoning(
@@ -161,7 +164,8 @@ def run_dead_reckoning(
             params = params.for_gps_models()
         else:
             gps = initial_fixes(imu, gps, params.align_window_s)
-    rest, b_a, b_g, bias_detail, (sig_a, sig_g) = _rest_and_bias(imu, params, gps)
+    rest, bias, bias_detail = _rest_and_bias(imu, params, gps)
+    b_a, b_g = bias.accel_mps2.copy(), bias.gyro_radps.copy()
     use_gt = params.init_source == "ground_truth"
     init = initial_state(
         imu, params, gps=gps, ground_truth=ground_truth if use_gt else None,
@@ -170,11 +174,8 @@ def run_dead_reckoning(
     R, v, p = integrate_from(imu, init, b_a, b_g, params)
     traj = Trajectory(imu.t_s, make_T(R, p), world="level", body="imu")
     v.setflags(write=False)
-    # _rest_and_bias measures the biases exactly when it keeps a rest interval
-    rest_s = 0.0 if params.bias == "none" or rest is None else float(
-        imu.t_s[rest[1] - 1] - imu.t_s[rest[0]])
-    return DeadReckoning(traj, v, init, b_a, b_g, rest, bias_detail, bias_rest_s=rest_s,
-                         bias_sigma=(sig_a, sig_g))
+    return DeadReckoning(traj, v, init, b_a, b_g, rest, bias_detail, bias_rest_s=bias.rest_s,
+                         bias_sigma=(bias.accel_sigma_mps2, bias.gyro_sigma_radps))
 
 
 def imu_mounting(imu: ImuSamples, params: ImuParams, gps: GpsFixes | None = None) -> Mounting:
@@ -195,7 +196,8 @@ def imu_mounting(imu: ImuSamples, params: ImuParams, gps: GpsFixes | None = None
     if gps is None or len(gps) < 8:
         raise MissingDataError("imu.mounting=estimate needs GPS fixes (the sensor set needs "
                                "gps, or set imu.mounting=given)")
-    rest, b_a, b_g, _, _ = _rest_and_bias(imu, params, gps)
+    rest, bias, _ = _rest_and_bias(imu, params, gps)
+    b_a, b_g = bias.accel_mps2.copy(), bias.gyro_radps.copy()
     at_rest = rest is not None and rest[0] == 0
     if at_rest:
         assert rest is not None  # at_rest says so

@@ -164,9 +164,8 @@ def bias_noise(
     if level:
         u = f.mean(axis=0)
         u = u / np.linalg.norm(u)
-        sig_a_axis = max(float((f @ u).std(ddof=1)), 1e-12) / np.sqrt(n)
-        d2_a = float((np.asarray(accel_bias_mps2) @ u / sig_a_axis) ** 2)
-        sig_a = sig_a_axis
+        sig_a = max(float((f @ u).std(ddof=1)), 1e-12) / np.sqrt(n)
+        d2_a = float((np.asarray(accel_bias_mps2) @ u / sig_a) ** 2)
     else:
         sig_a_vec = np.maximum(f.std(axis=0, ddof=1), 1e-12) / np.sqrt(n)
         d2_a = float(np.sum((np.asarray(accel_bias_mps2) / sig_a_vec) ** 2))
