@@ -114,25 +114,27 @@ class EskfState:
         self.use_speed = use_speed
         self.speed_scale = np.zeros(1)
         d = np.asarray(sigma0, float)
-        self.q_mount = np.where(d[15:17] > 0, params.mount_rw_rad_per_sqrt_s**2, 0.0)
         self.P = np.zeros((self.n, self.n))
         self.P[:N_BASE, :N_BASE] = np.diag(d**2)
-        self.q_scale = 0.0
+        # random walks of the slowly varying states, per second (an angle or factor whose
+        # prior std is 0 stays fixed); propagation adds ``q_rw dt``
+        self.q_rw = np.zeros(self.n)
+        self.q_rw[_BA] = params.accel_bias_rw_mps2_per_sqrt_s**2
+        self.q_rw[_BG] = params.gyro_bias_rw_radps_per_sqrt_s**2
+        self.q_rw[_MT] = np.where(d[15:17] > 0, params.mount_rw_rad_per_sqrt_s**2, 0.0)
         if use_speed:
             self.P[-1, -1] = params.speed_scale_sigma**2
-            self.q_scale = params.speed_scale_rw_per_sqrt_s**2
+            self.q_rw[-1] = params.speed_scale_rw_per_sqrt_s**2
         self.clone_p, self.clone_R = self.p.copy(), self.R.copy()
-        self.q_bore: np.ndarray | float = 0.0
-        self.q_vo_scale = 0.0
         if use_vo:
             self.clone_pose()
             bore_var = params.vo_bore_sigma_rad**2 * np.array(
                 [1.0 if params.vo_bore_pitch else 0.0, 1.0])  # (pitch, yaw)
             self.P[VO_BORE, VO_BORE] = np.diag(bore_var)
-            self.q_bore = np.where(bore_var > 0, params.vo_bore_rw_rad_per_sqrt_s**2, 0.0)
+            self.q_rw[VO_BORE] = np.where(bore_var > 0, params.vo_bore_rw_rad_per_sqrt_s**2, 0.0)
             self.P[VO_SCALE, VO_SCALE] = params.vo_scale_sigma**2
             if params.vo_scale_sigma > 0:
-                self.q_vo_scale = params.vo_scale_rw_per_sqrt_s**2
+                self.q_rw[VO_SCALE] = params.vo_scale_rw_per_sqrt_s**2
 
     # -- propagation -------------------------------------------------------------------
     def propagate_imu(self, f0: np.ndarray, f1: np.ndarray, w0: np.ndarray, w1: np.ndarray,
@@ -159,18 +161,10 @@ class EskfState:
         F[_V, _BA] = -Rm * dt
         F[_P, _BA] = -0.5 * Rm * dt * dt
         F[_TH, _BG] = -Rm * dt
-        q = np.zeros(self.n)
+        q = self.q_rw * dt
         q[_P] = prm.pos_rw_m_per_sqrt_s**2 * dt
         q[_V] = prm.accel_noise_density_mps2_per_sqrt_hz**2 * dt
         q[_TH] = prm.gyro_noise_density_radps_per_sqrt_hz**2 * dt
-        q[_BA] = prm.accel_bias_rw_mps2_per_sqrt_s**2 * dt
-        q[_BG] = prm.gyro_bias_rw_radps_per_sqrt_s**2 * dt
-        q[_MT] = self.q_mount * dt
-        if has_clone(self.n):
-            q[VO_BORE] = self.q_bore * dt
-            q[VO_SCALE] = self.q_vo_scale * dt
-        if self.use_speed:
-            q[-1] = self.q_scale * dt
         self.R = R1
         self.P = F @ self.P @ F.T + np.diag(q)
         return F
@@ -181,18 +175,10 @@ class EskfState:
         self.p = self.p + self.v * dt
         F = np.eye(self.n)
         F[_P, _V] = np.eye(3) * dt
-        q = np.zeros(self.n)
+        q = self.q_rw * dt
         q[_P] = (prm.cv_accel_noise_density_mps2_per_sqrt_hz * dt * dt / 2) ** 2
         q[_V] = prm.cv_accel_noise_density_mps2_per_sqrt_hz**2 * dt
         q[_TH] = prm.cv_gyro_noise_density_radps_per_sqrt_hz**2 * dt
-        q[_BA] = prm.accel_bias_rw_mps2_per_sqrt_s**2 * dt
-        q[_BG] = prm.gyro_bias_rw_radps_per_sqrt_s**2 * dt
-        q[_MT] = self.q_mount * dt
-        if has_clone(self.n):
-            q[VO_BORE] = self.q_bore * dt
-            q[VO_SCALE] = self.q_vo_scale * dt
-        if self.use_speed:
-            q[-1] = self.q_scale * dt
         self.P = F @ self.P @ F.T + np.diag(q)
         return F
 
