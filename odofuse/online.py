@@ -47,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from odofuse.core.imu.state import ImuBias
 from odofuse.core.sample_checks import sample_fault
 from odofuse.core.types import StereoCalib
 from odofuse.errors import FusionError
@@ -130,7 +131,7 @@ class OnlineFusion:
                  sensors: Iterable[str] = ("imu", "gps"), calib: StereoCalib | None = None,
                  vo: Any = None, depth: Any = None, tol_s: float = 0.02,
                  on_bad_sample: str = "error", max_imu_gap_s: float = MAX_IMU_GAP_S,
-                 imu_bias: Any = None) -> None:
+                 imu_bias: ImuBias | None = None) -> None:
         sensors = frozenset(sensors)
         bad = sensors - {"imu", "vision", "gps"}
         if bad:

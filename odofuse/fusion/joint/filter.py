@@ -14,6 +14,7 @@ from typing import Any, cast
 import numpy as np
 
 from odofuse.core.geometry import make_T
+from odofuse.core.imu.state import ImuBias
 from odofuse.core.noise import chi2_quantile
 from odofuse.errors import FusionError
 from odofuse.fusion.eskf import (
@@ -97,8 +98,8 @@ class JointFilter:
     use_speed : fuse forward-speed samples (``step(..., speed_mps=)``) with a scale-factor
         state (needs ``use_imu``: the speed is along the IMU's x axis).
     record : keep the posteriors/predictions/transitions for :meth:`smoothed`.
-    imu_bias : the initial IMU biases (``ImuBias``-like: ``accel_mps2``, ``gyro_radps``,
-        ``rest_s``), the ones IMU alone subtracts; None: zero
+    imu_bias : the initial IMU biases (:class:`~odofuse.core.imu.ImuBias`), the ones IMU
+        alone subtracts; None: zero
         (:func:`~odofuse.fusion.joint.prior.initial_sigmas` gives their stds).
     """
 
@@ -108,7 +109,7 @@ class JointFilter:
                  use_gps: bool, gps_sigma_m: float | None = None,
                  vo_sigma_pos_m: float | None = None, vo_sigma_rot_rad: float | None = None,
                  vo_noise: np.ndarray | None = None, record: bool = False,
-                 use_speed: bool = False, imu_bias: Any = None) -> None:
+                 use_speed: bool = False, imu_bias: ImuBias | None = None) -> None:
         if use_speed and not use_imu:
             raise FusionError("JointFilter: use_speed needs use_imu (the forward speed is "
                               "along the IMU's x axis)")
@@ -132,8 +133,7 @@ class JointFilter:
                             eskf_params(params, use_vo, use_gps or use_speed), use_vo,
                             use_speed)
         if imu_bias is not None and use_imu:
-            self.kf.ba = np.asarray(imu_bias.accel_mps2, float).copy()
-            self.kf.bg = np.asarray(imu_bias.gyro_radps, float).copy()
+            self.kf.ba, self.kf.bg = imu_bias.accel_mps2.copy(), imu_bias.gyro_radps.copy()
         self.record = record
         self.x_f: list[Any] = []
         self.P_f: list[Any] = []
@@ -331,7 +331,7 @@ def make_filter(init: Any, params: JointParams, *, use_imu: bool, use_vo: bool, 
                 gps_sigma: Any = None, vo_sigma: Any = None,
                 T_cam0_imu: np.ndarray | None = None, record: bool = False,
                 who: str = "run_joint", use_speed: bool = False,
-                imu_bias: Any = None) -> JointFilter:
+                imu_bias: ImuBias | None = None) -> JointFilter:
     """A :class:`JointFilter` from the sensors' ``SensorSigma`` (batch and online share it).
 
     Parameters

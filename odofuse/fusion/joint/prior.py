@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from odofuse.core.imu.state import ImuBias
 from odofuse.fusion.eskf import EskfParams
 from odofuse.fusion.joint.settings import JointParams
 
@@ -60,10 +61,10 @@ def eskf_params(params: JointParams, use_vo: bool, measures_distance: bool = Fal
 
 
 def initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,
-                   use_vo: bool, imu_bias: Any = None) -> np.ndarray:
+                   use_vo: bool, imu_bias: ImuBias | None = None) -> np.ndarray:
     """(17,) initial error stds ``[dp, dv, dtheta, dba, dbg, dmount]`` of the filter.
 
-    ``imu_bias`` (``ImuBias``-like, or None): a bias measured at rest is known to the std
+    ``imu_bias`` (or None): a bias measured at rest is known to the std
     of its mean (``accel_sigma_mps2``, ``gyro_sigma_radps``), which floors the bias stds (a
     rest bias is no more exact than the samples it averaged)."""
     prior = params.prior
@@ -91,8 +92,8 @@ def initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,
         ba0 = max(ba0, params.vo.init_accel_bias_sigma_mps2)
         bg0 = max(bg0, params.vo.init_gyro_bias_sigma_radps)
     if imu_bias is not None:
-        ba0 = max(ba0, float(imu_bias.accel_sigma_mps2))
-        bg0 = max(bg0, float(imu_bias.gyro_sigma_radps))
+        ba0 = max(ba0, imu_bias.accel_sigma_mps2)
+        bg0 = max(bg0, imu_bias.gyro_sigma_radps)
     return np.concatenate([np.full(3, pos0), np.full(3, prior.vel_sigma_mps),
                            [rp, rp, yaw], np.full(3, ba0), np.full(3, bg0),
                            [params.nhc.init_mount_pitch_sigma_rad,
