@@ -101,7 +101,8 @@ def synthetic_scene(params: SyntheticParams, rng: np.random.Generator) -> Synthe
     world = None
     if params.camera.render_images:
         world = build_world(motion.path_xy_m, -params.imu.height_m, r_world,
-                            params.camera.texture_size_px, terrain=motion.terrain)
+                            params.camera.texture_size_px, terrain=motion.terrain,
+                            road=params.route.road)
     return SyntheticScene(params, motion, accel, gyro, synthetic_T_cam0_imu(), world, r_noise,
                           speed)
 

@@ -25,6 +25,7 @@ from odofuse.core.checks import (
     check,
     finite,
     one_of,
+    require,
 )
 from odofuse.core.noise import IMU_GRADES
 
@@ -112,6 +113,11 @@ class Route:
         accelerate-cruise-brake-stop-start profile with two turns).
     max_grade_pct : steepest road grade on the path (%, 0..15; 0: flat ground).
     max_bank_pct : superelevation in curves (%, 0..15; 0: none).
+    road : ``"street"`` (a city street: buildings, parked cars and poles beside a 12 m
+        road, the stop-and-go profile above) or ``"highway"`` (a 24 m carriageway driven at
+        ``max_speed_mps`` from the first frame, two gentle curves, guard rails and lamp posts
+        at its edges, houses 25-90 m off and large blocks farther; needs ``legs = 1`` and
+        ``rest_start_s = 0``).
     """
 
     n_frames: int = 300
@@ -122,13 +128,19 @@ class Route:
     legs: int = 1
     max_grade_pct: float = 0.0
     max_bank_pct: float = 0.0
+    road: str = "street"
 
     def __post_init__(self) -> None:
         check(self, f"{KEY}.route", n_frames=at_least(2), rate_hz=all_of(finite(), above(0)),
               max_speed_mps=all_of(finite(), at_least(0)),
               max_accel_mps2=all_of(finite(), at_least(0)),
               rest_start_s=all_of(finite(), at_least(0)), legs=at_least(1),
-              max_grade_pct=between(0.0, 15.0), max_bank_pct=between(0.0, 15.0))
+              max_grade_pct=between(0.0, 15.0), max_bank_pct=between(0.0, 15.0),
+              road=one_of("street", "highway"))
+        require(self.road == "street" or (self.legs == 1 and self.rest_start_s == 0),
+                f"{KEY}.route.road=highway: a highway is driven at speed from the first frame "
+                f"in one leg, so it needs legs=1 and rest_start_s=0 (got legs={self.legs}, "
+                f"rest_start_s={self.rest_start_s})")
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,9 @@
 - Long drives (``route.legs > 1``): the speed profile repeats ``legs`` times (accelerate,
   cruise, brake, stand ~0.1 of a leg), with two turns per leg whose angle keeps the
   lateral acceleration below 3 m/s^2.
+- Highways (``route.road = "highway"``): the car drives at ``route.max_speed_mps`` from the
+  first frame to the last (no standstill), through two curves of 6-17 deg, each cut so
+  that the lateral acceleration stays below 1.5 m/s^2 (a design speed's curve radius).
 - Grades (``route.max_grade_pct > 0``): the ground is a :class:`~odofuse.sim.world.Terrain`
   (four cosines of 250-800 m wavelength) scaled so that its steepest slope on the path is
   ``max_grade_pct``; the IMU rides ``imu.height_m`` above it, pitched and rolled with the
@@ -51,6 +54,9 @@ stand still, start again."""
 _LEG_KNOTS = ((0.0, 0.0), (0.2, 1.0), (0.75, 1.0), (0.9, 0.0), (1.0, 0.0))
 """One leg of a long drive (fractions of the leg): accelerate, cruise, brake, stand."""
 _MAX_LAT_ACCEL_MPS2 = 3.0
+_HIGHWAY_LAT_ACCEL_MPS2 = 1.5
+_CRUISE_KNOTS = ((0.0, 1.0), (1.0, 1.0))
+"""A highway: the top speed all along."""
 _TERRAIN_WAVELENGTH_M = (250.0, 800.0)
 
 
@@ -110,15 +116,18 @@ def _leg_knots(legs: int) -> tuple:
     return tuple(out)
 
 
-def _leg_turns(legs: int, v_top: float, total_m: float, rng: np.random.Generator) -> tuple:
+def _leg_turns(legs: int, v_top: float, total_m: float, rng: np.random.Generator,
+               angle_rad: tuple[float, float] = (np.pi / 6, np.pi / 2),
+               max_lat_mps2: float = _MAX_LAT_ACCEL_MPS2) -> tuple:
     """Two turns per leg, ``(f0, f1, angle)`` in fractions of the drive's length; each angle
-    (30-90 deg, random side) is cut so that ``v_top^2 kappa_max <= _MAX_LAT_ACCEL_MPS2``."""
+    (uniform in ``angle_rad``, random side) is cut so that ``v_top^2 kappa_max <=
+    max_lat_mps2``."""
     turns = []
     for i in range(legs):
         for a, b in ((0.12, 0.42), (0.52, 0.82)):
             f0, f1 = (i + a) / legs, (i + b) / legs
-            cap = _MAX_LAT_ACCEL_MPS2 * (f1 - f0) * total_m / (2.0 * max(v_top, 1e-9) ** 2)
-            angle = min(rng.uniform(np.pi / 6, np.pi / 2), cap)
+            cap = max_lat_mps2 * (f1 - f0) * total_m / (2.0 * max(v_top, 1e-9) ** 2)
+            angle = min(rng.uniform(*angle_rad), cap)
             turns.append((f0, f1, rng.choice([-1.0, 1.0]) * angle))
     return tuple(turns)
 
@@ -176,12 +185,18 @@ def simulate_motion(params: SyntheticParams, rng: np.random.Generator) -> TrueMo
     t = np.arange(route.n_frames * _OVERSAMPLE - _OVERSAMPLE + 1) * dt
     rest = min(route.rest_start_s, 0.3 * t_end)
     move = t_end - rest
-    knots = _SPEED_KNOTS if route.legs == 1 else _leg_knots(route.legs)
+    highway = route.road == "highway"
+    knots = (_CRUISE_KNOTS if highway else _SPEED_KNOTS if route.legs == 1
+             else _leg_knots(route.legs))
     steep = max(abs(b[1] - a[1]) / (b[0] - a[0]) for a, b in zip(knots, knots[1:]))
-    v_top = min(route.max_speed_mps, route.max_accel_mps2 * move / (1.875 * steep))
+    v_top = route.max_speed_mps
+    if steep > 0:
+        v_top = min(v_top, route.max_accel_mps2 * move / (1.875 * steep))
     v, dv = _speed(t, rest, move, v_top, knots)
     s = _cumtrapz(v, dt)
-    if route.legs == 1:
+    if highway:
+        turns = _leg_turns(1, v_top, max(s[-1], 1e-9), rng, (0.1, 0.3), _HIGHWAY_LAT_ACCEL_MPS2)
+    elif route.legs == 1:
         sign = rng.choice([-1.0, 1.0], size=2)
         turns = ((0.2, 0.5, sign[0] * rng.uniform(0.45, 0.65)),
                  (0.68, 0.95, sign[1] * rng.uniform(0.7, 0.95)))

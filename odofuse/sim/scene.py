@@ -1,5 +1,5 @@
-"""The synthetic street: boxes placed along the drive's path, and their textures (pure
-numpy, no I/O)."""
+"""The synthetic street or highway: boxes placed along the drive's path, and their textures
+(pure numpy, no I/O)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,17 @@ from odofuse.sim.world import BoxWorld, Terrain, fractal_texture, make_pyramid
 
 __all__ = ["build_world", "street_textures"]
 
-_ROAD_HALF_M = 6.0
+_ROAD_HALF_M = {"street": 6.0, "highway": 12.0}
+"""Half the width kept clear of boxes around the path (m), by road."""
+_SPECS = {  # length, depth, height ranges (m), lateral offset of the near face, gap, margin
+    "building": ((8, 20), (6, 14), (6, 22), (0.5, 3.0), (1, 6), 3.0),
+    "car": ((4, 4.6), (1.7, 1.9), (1.4, 1.6), (-1.9, -1.6), (6, 30), 2.0),
+    "pole": ((0.25, 0.3), (0.25, 0.3), (4, 6), (-0.5, -0.3), (12, 35), 2.0),
+    "rail": ((20, 60), (0.25, 0.3), (0.7, 0.8), (0.3, 0.6), (2, 30), 1.0),
+    "lamp": ((0.2, 0.25), (0.2, 0.25), (8, 11), (0.8, 1.5), (35, 60), 1.0),
+    "house": ((8, 18), (7, 12), (5, 12), (13, 78), (40, 160), 12.0),
+}
+_KINDS = {"street": ("building", "car", "pole"), "highway": ("rail", "lamp", "house")}
 
 
 def _path_by_arc(p_xy: np.ndarray, before_m: float, after_m: float) -> tuple[np.ndarray, ...]:
@@ -47,13 +57,10 @@ def _clear(path_xy: np.ndarray, c: np.ndarray, yaw: float, half: np.ndarray,
 
 
 def _along(path_xy: np.ndarray, heading: np.ndarray, rng: np.random.Generator, kind: str,
-           boxes: list[tuple]) -> None:
-    """Append boxes of one ``kind`` on both sides of the street."""
-    spec = {  # length, depth, height ranges (m), lateral offset of the near face, gap, margin
-        "building": ((8, 20), (6, 14), (6, 22), (0.5, 3.0), (1, 6), 3.0),
-        "car": ((4, 4.6), (1.7, 1.9), (1.4, 1.6), (-1.9, -1.6), (6, 30), 2.0),
-        "pole": ((0.25, 0.3), (0.25, 0.3), (4, 6), (-0.5, -0.3), (12, 35), 2.0),
-    }[kind]
+           boxes: list[tuple], road_half_m: float) -> None:
+    """Append boxes of one ``kind`` (:data:`_SPECS`) on both sides of the road, their near
+    faces offset from its edge ``road_half_m`` off the path."""
+    spec = _SPECS[kind]
     (l_lo, l_hi), (w_lo, w_hi), (h_lo, h_hi), (o_lo, o_hi), (g_lo, g_hi), margin = spec
     n = len(path_xy)
     for side in (-1.0, 1.0):
@@ -62,7 +69,7 @@ def _along(path_xy: np.ndarray, heading: np.ndarray, rng: np.random.Generator, k
             length, depth = rng.uniform(l_lo, l_hi), rng.uniform(w_lo, w_hi)
             k = min(int(s + length / 2), n - 1)
             yaw = heading[k]
-            off = _ROAD_HALF_M + rng.uniform(o_lo, o_hi) + depth / 2
+            off = road_half_m + rng.uniform(o_lo, o_hi) + depth / 2
             normal = np.array([-np.sin(yaw), np.cos(yaw)])
             c = path_xy[k] + side * off * normal
             half = np.array([length / 2, depth / 2])
@@ -123,15 +130,18 @@ def _box_bases(terrain: Terrain, boxes: list[tuple]) -> np.ndarray:
 
 def build_world(p_xy_m: np.ndarray, ground_z_m: float, rng: np.random.Generator,
                 texture_size_px: int, ground_texel_m: float = 0.03,
-                facade_texel_m: float = 0.05, terrain: Terrain | None = None) -> BoxWorld:
-    """A street along the path ``p_xy_m`` (N, 2): buildings, parked cars and poles on both
-    sides (never on the road: at least 6 m from the path), large blocks far away. With a
-    ``terrain`` the ground is its height field and every box stands on it
-    (``ground_z_m`` is then unused by the renderer)."""
+                facade_texel_m: float = 0.05, terrain: Terrain | None = None,
+                road: str = "street") -> BoxWorld:
+    """A road along the path ``p_xy_m`` (N, 2), large blocks far away. A ``"street"`` has
+    buildings, parked cars and poles on both sides (never on the road: at least 6 m from
+    the path); a ``"highway"`` guard rails and lamp posts at its edges (12 m from the path)
+    and sparse houses 25-90 m off, so that most texture is far. With a ``terrain`` the
+    ground is its height field and every box stands on it (``ground_z_m`` is then unused by
+    the renderer)."""
     path_xy, heading = _path_by_arc(np.asarray(p_xy_m, dtype=float), 40.0, 150.0)
     boxes: list[tuple] = []
-    for kind in ("building", "car", "pole"):
-        _along(path_xy, heading, rng, kind, boxes)
+    for kind in _KINDS[road]:
+        _along(path_xy, heading, rng, kind, boxes, _ROAD_HALF_M[road])
     _far(path_xy, rng, 25, boxes)
     ground, facade = street_textures(rng, texture_size_px)
     m = len(boxes)
