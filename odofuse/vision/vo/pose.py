@@ -26,6 +26,7 @@ import numpy as np
 
 from odofuse.core.geometry import inv_T, make_T
 from odofuse.core.pnp_covariance import pnp_covariance
+from odofuse.core.pose_refine import epipolar_distance_px, refine_near_points_far_bearings
 from odofuse.core.types import StereoCalib
 from odofuse.vision._features import match, match_guided, match_ids, mutual_check
 from odofuse.vision._stereo_ba import StereoObs, refine_stereo_ba
@@ -59,13 +60,18 @@ class PairEstimate:
 
 
 def estimate_pose_pnp(p_prev_m: np.ndarray, uv_curr_px: np.ndarray, K: np.ndarray,
-                      vo: VoParams) -> tuple[np.ndarray | None, np.ndarray]:
+                      vo: VoParams, far: np.ndarray | None = None,
+                      uv_prev_px: np.ndarray | None = None
+                      ) -> tuple[np.ndarray | None, np.ndarray]:
     """P3P-RANSAC pose of the current camera from 3-D points of the previous one.
 
     Parameters
     ----------
     p_prev_m : (M, 3) points in cam0 at ``t`` (m). uv_curr_px : (M, 2) their pixels at ``t+1``.
-    K : (3, 3) intrinsics. vo : the settings (``vo.pnp``, ``vo.refine``).
+    K : (3, 3) intrinsics. vo : the settings (``vo.pnp``, ``vo.refine``, ``vo.points.far``).
+    far : (M,) bool, the points beyond the depth limit (``vo.points.far`` other than
+        ``"drop"``), or None (all points are near).
+    uv_prev_px : (M, 2) the points' pixels at ``t`` (``vo.points.far="bearing"``).
 
     Returns
     -------
@@ -73,7 +79,10 @@ def estimate_pose_pnp(p_prev_m: np.ndarray, uv_curr_px: np.ndarray, K: np.ndarra
     RANSAC fails) and the (K,) indices of the inliers. With ``vo/refine=lm`` the pose is
     refined on the inliers by ``cv2.solvePnPRefineLM``; with ``vo.refine.inlier_ratio > 0``, the
     inliers whose reprojection error exceeds that multiple of their median are dropped and
-    the pose is refined again on the rest (these are the returned inliers).
+    the pose is refined again on the rest (these are the returned inliers). With ``far``,
+    the refinement uses the near inliers (when at least ``vo.pnp.min_inliers``) and, with
+    ``"bearing"``, the far inliers' epipolar distances; the returned inliers are the near
+    ones followed by the far ones whose epipolar distance is within the RANSAC threshold.
     """
     obj = np.ascontiguousarray(p_prev_m, dtype=np.float64).reshape(-1, 1, 3)
     img = np.ascontiguousarray(uv_curr_px, dtype=np.float64).reshape(-1, 1, 2)
@@ -89,6 +98,9 @@ def estimate_pose_pnp(p_prev_m: np.ndarray, uv_curr_px: np.ndarray, K: np.ndarra
     if not ok or inl is None or len(inl) < 4:
         return None, np.zeros(0, dtype=int)
     inliers = inl.reshape(-1).astype(int)
+    far_inl = np.zeros(0, dtype=int)
+    if far is not None and np.count_nonzero(~far[inliers]) >= pnp.min_inliers:
+        inliers, far_inl = inliers[~far[inliers]], inliers[far[inliers]]
     if isinstance(refine, LmRefine):
         rvec, tvec = cv2.solvePnPRefineLM(obj[inliers], img[inliers], Kc, None, rvec, tvec)
         if refine.inlier_ratio > 0 and len(inliers) >= 2 * pnp.min_inliers:
@@ -100,7 +112,14 @@ def estimate_pose_pnp(p_prev_m: np.ndarray, uv_curr_px: np.ndarray, K: np.ndarra
                 rvec, tvec = cv2.solvePnPRefineLM(obj[inliers], img[inliers], Kc, None,
                                                   rvec, tvec)
     R, _ = cv2.Rodrigues(rvec)
-    return make_T(R, tvec.reshape(3)), inliers
+    T = make_T(R, tvec.reshape(3))
+    if len(far_inl) and vo.points.far == "bearing" and uv_prev_px is not None:
+        uv_curr = img.reshape(-1, 2)
+        T = refine_near_points_far_bearings(T, obj[inliers].reshape(-1, 3), uv_curr[inliers],
+                                            uv_prev_px[far_inl], uv_curr[far_inl], Kc)
+        d = epipolar_distance_px(T, uv_prev_px[far_inl], uv_curr[far_inl], Kc)
+        inliers = np.concatenate([inliers, far_inl[np.abs(d) <= pnp.reprojection_error_px]])
+    return T, inliers
 
 
 def _reproj_rms(T_curr_prev: np.ndarray, p_prev_m: np.ndarray, uv_px: np.ndarray,
@@ -167,18 +186,25 @@ def _estimate_pair(prev: FrameFeatures, curr: FrameFeatures, calib: StereoCalib,
     if len(prev.feats) < pnp.min_matches or len(curr.feats) < pnp.min_matches:
         return fail
     z = prev.p_cam0_m[:, 2]
+    limit_m = vo.depth_limit_m(calib.baseline_m)
     with np.errstate(invalid="ignore"):
-        usable = np.isfinite(z) & (z >= vo.points.min_depth_m) & \
-            (z <= vo.depth_limit_m(calib.baseline_m))
+        usable = np.isfinite(z) & (z >= vo.points.min_depth_m)
+        if vo.points.far == "drop":
+            usable &= z <= limit_m
     ab = _match_pair(prev, curr, usable, vo, calib.K, T_prev_curr_guess)
     n_matches = len(ab)
     if n_matches < pnp.min_matches:
         return PairEstimate(None, n_matches, 0, np.nan)
     p_prev = prev.p_cam0_m[ab[:, 0]]
     uv_curr = curr.feats.uv_px[ab[:, 1]]
-    T_cp, inl = estimate_pose_pnp(p_prev, uv_curr, calib.K, vo)
+    far = None if vo.points.far == "drop" else p_prev[:, 2] > limit_m
+    T_cp, inl = estimate_pose_pnp(p_prev, uv_curr, calib.K, vo, far,
+                                  prev.feats.uv_px[ab[:, 0]])
     if T_cp is None or len(inl) < pnp.min_inliers:
         return PairEstimate(None, n_matches, len(inl), np.nan)
+    n_inliers = len(inl)
+    if far is not None and np.count_nonzero(~far[inl]) >= pnp.min_inliers:
+        inl = inl[~far[inl]]  # the 3-D points the pose's distance rests on
     if isinstance(vo.refine, StereoBaRefine):
         a, b = ab[inl, 0], ab[inl, 1]
         T_cp, _ = refine_stereo_ba(
@@ -188,7 +214,7 @@ def _estimate_pair(prev: FrameFeatures, curr: FrameFeatures, calib: StereoCalib,
     rms = _reproj_rms(T_cp, p_prev[inl], uv_curr[inl], calib.K)
     T_pc = inv_T(T_cp)
     if not np.all(np.isfinite(T_pc)) or np.linalg.norm(T_pc[:3, 3]) > pnp.max_step_m:
-        return PairEstimate(None, n_matches, len(inl), np.nan)
+        return PairEstimate(None, n_matches, n_inliers, np.nan)
     cov = pnp_covariance(T_pc, p_prev[inl], uv_curr[inl], calib.K)
-    return PairEstimate(T_pc, n_matches, len(inl), rms, cov)
+    return PairEstimate(T_pc, n_matches, n_inliers, rms, cov)
 

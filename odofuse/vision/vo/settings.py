@@ -245,16 +245,26 @@ class PointParams:
     max_depth_baselines : the depth limit in stereo baselines when ``max_depth_m`` is None.
         40 is ORB-SLAM2's "close point" rule (``ThDepth``): beyond about 40 baselines a
         one-frame stereo depth is too uncertain to constrain the translation (on KITTI,
-        21.5 m, a disparity of 17.7 px). Far keypoints still serve as 2-D matches.
+        21.5 m, a disparity of 17.7 px).
+    far : what the points beyond the depth limit do. ``"drop"``: nothing. ``"ransac"``: they
+        join the RANSAC as 3-D points; the refinement uses the near inliers only.
+        ``"bearing"``: as ``"ransac"``, and the far inliers join the refinement as bearings,
+        by their distance from the epipolar line
+        (:func:`odofuse.core.pose_refine.refine_near_points_far_bearings`): they fix the
+        rotation and the direction of travel, the near points alone the distance. Both
+        need ``vo/refine=lm`` and fall back to all inliers as 3-D points when fewer than
+        ``vo.pnp.min_inliers`` are near.
     """
 
     min_depth_m: float = 1.0
     max_depth_m: float | None = None
     max_depth_baselines: float = 40.0
+    far: str = "drop"
 
     def __post_init__(self) -> None:
         check(self, "vo.points", min_depth_m=at_least(0.0), max_depth_baselines=above(0.0),
-              max_depth_m=optional(above(self.min_depth_m)))
+              max_depth_m=optional(above(self.min_depth_m)),
+              far=one_of("drop", "ransac", "bearing"))
 
     def depth_limit_m(self, baseline_m: float) -> float:
         """The largest depth of a usable 3-D point (m) for a rig with this baseline."""
@@ -281,6 +291,9 @@ class VoParams:
                 f"vo.features: not a detector's settings: {self.features!r}")
         require(isinstance(self.refine, (NoRefine, LmRefine, StereoBaRefine)),
                 f"vo.refine: not a refinement's settings: {self.refine!r}")
+        require(self.points.far == "drop" or isinstance(self.refine, LmRefine),
+                f"vo.points.far={self.points.far}: needs vo/refine=lm (got "
+                f"vo/refine={self.refine.method})")
 
     @property
     def detector(self) -> str:
