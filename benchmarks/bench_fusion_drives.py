@@ -27,7 +27,9 @@ an edit did not change. ``synthetic_long`` renders 2400 frames once (cached);
 ``synthetic_calib`` is the same drive with VO handed a written calibration with the errors a
 real rig's has (``dataset.synthetic.calib_error.*``: the images, IMU and truth use the true
 one), where VO's errors are systematic and the truth exact. ``--quick`` scores their frames
-0-599 only (``dataset.last=599``), and the output says so.
+0-599 only (``dataset.last=599``), and the output says so. ``synthetic_highway``
+(``dataset=synthetic_highway``) is driven at 27 m/s, 2.7 m between frames, with most of its
+texture far.
 """
 
 from __future__ import annotations
@@ -72,6 +74,8 @@ DRIVES: tuple[Drive, ...] = (
           "dataset=synthetic_long dataset.synthetic.calib_error.baseline_pct=0.3 "
           "dataset.synthetic.calib_error.principal_px=1.0 "
           "dataset.synthetic.calib_error.cam_imu_deg=0.1 sensors=vision_imu_gps"),
+    Drive("synthetic_highway", "synthetic highway (300 frames at 27 m/s, most texture far)",
+          "dataset=synthetic_highway sensors=vision_imu_gps"),
     Drive("kitti06", "KITTI odometry 06, frames 0-50",
           "dataset=kitti_odometry dataset.root={R}/odometry dataset.sequence=06 "
           "dataset.raw_root={R}/raw dataset.last=50 sensors=vision_imu_gps"),

@@ -1,13 +1,17 @@
-"""VO speed and accuracy of every preset on three drives, single-threaded.
+"""VO speed and accuracy of every preset on every drive, fast motion included, single-threaded.
 
 Usage: ``taskset -c 1 python benchmarks/bench_vo.py [--data ../shared/data/kitti]
-[--drives synthetic 06 0039] [--presets ...] [--repeat 1] [--no-stages]
-[--synthetic-cache DIR] [--klt-variant vo.PART.KEY=VALUE,...] [--hat]``.
+[--drives synthetic 06 0039@3 ...] [--presets ...] [--repeat 1] [--no-stages]
+[--synthetic-cache DIR] [--klt-variant vo.PART.KEY=VALUE,...]
+[--variant VO:vo.PART.KEY=VALUE,...] [--hat]``.
 
-Drives: the synthetic default drive (300 frames, generated once into ``--synthetic-cache``),
-KITTI odometry 06 frames 0-50 and KITTI raw ``2011_09_26_drive_0039_sync`` (160 frames);
-``synthetic:SEED`` is the default drive rendered from another seed (another world),
-``synthetic:A-B`` the worlds of seeds A to B.
+Drives (:data:`DRIVES` by default): the synthetic default drive (300 frames, generated once
+into ``--synthetic-cache``), ``synthetic_highway`` (``conf/dataset/synthetic_highway.yaml``:
+27 m/s, 2.7 m between frames, most texture far), KITTI odometry 06 frames 0-50 and KITTI
+raw ``2011_09_26_drive_0039_sync`` (160 frames) and ``_0001_sync`` (54 frames);
+``NAME@STEP`` keeps every STEP-th frame of a drive (``0039@3``: 1.4-2.5 m between frames,
+as on a highway at 10 Hz); ``synthetic:SEED`` is the default drive rendered from another
+seed (another world), ``synthetic:A-B`` the worlds of seeds A to B.
 For every preset on every drive it prints seconds per frame (image reading included; wall
 clock and process CPU time, the best of ``--repeat`` runs: on a shared machine the CPU time
 is the better estimate of the time on an idle core), the position RMSE against ground truth
@@ -40,8 +44,11 @@ from typing import Any
 
 import cv2
 import numpy as np
+from omegaconf import OmegaConf
 
 from odofuse._malloc import keep_heap_pad
+from odofuse._resources import conf_dir
+from odofuse.core.geometry import so3_log
 from odofuse.core.kitti_devkit import kitti_segment_errors
 from odofuse.core.metrics import anchor_at_first, ate, drift_pct, position_error_m, rpe
 from odofuse.core.three_cornered_hat import three_cornered_hat
@@ -49,6 +56,7 @@ from odofuse.core.types import StereoCalib, Trajectory
 from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
 from odofuse.data.sequence import Sequence, StereoFrames
 from odofuse.pipeline.presets import vision_preset
+from odofuse.pipeline.schema import to_params
 from odofuse.sim.params import SyntheticParams
 from odofuse.vision.depth import DepthParams
 from odofuse.vision.vo import VoParams, run_vo
@@ -71,7 +79,18 @@ PRESETS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
 def preset(name: str) -> tuple[VoParams, DepthParams]:
     """The settings of preset ``name`` as the config composes them."""
     return vision_preset(*PRESETS[name])
+DRIVES = ("synthetic", "synthetic_highway", "06", "06@2", "06@3", "0039", "0039@2", "0039@3",
+          "0001", "0001@2")
+"""The drives run by default: every stereo drive of ``../shared``, each at fast motion too."""
 YARDSTICK = "thesis recipe"
+
+
+@functools.cache
+def highway() -> SyntheticParams:
+    """The drive of ``dataset=synthetic_highway`` (``conf/dataset/synthetic_highway.yaml``)."""
+    cfg = OmegaConf.to_container(OmegaConf.load(conf_dir() / "dataset" / "synthetic_highway.yaml"))
+    assert isinstance(cfg, dict)
+    return to_params(SyntheticParams, cfg["synthetic"])
 DEFAULT = "klt_f2f (frame-to-frame KLT)"
 """The pipeline's default (``vo=klt_f2f depth=ncc_sub`` in ``conf/config.yaml``)."""
 SIFT = "sift (SIFT+SGBM)"
@@ -84,16 +103,26 @@ def is_synthetic(name: str) -> bool:
 
 
 def load_drive(name: str, data: Path, synthetic_cache: Path) -> Sequence:
-    """One of the benchmark drives by name (``synthetic``, ``06``, ``0039``)."""
+    """One of the benchmark drives by name: ``synthetic``, ``synthetic:SEED``,
+    ``synthetic_highway`` (:func:`highway`), ``06``, ``0039``, ``0001``; ``NAME@STEP`` keeps
+    every ``STEP``-th frame (fast motion: ``0039@3`` moves 1.4-2.5 m between frames)."""
+    name, at, step_s = name.partition("@")
+    if at and not (step_s.isdigit() and int(step_s) >= 1):
+        raise SystemExit(f"--drives: {name}@{step_s}: the step is not an integer >= 1")
+    step = int(step_s) if at else 1
+    if name == "synthetic_highway":
+        return load_synthetic(synthetic_cache, highway(), seed=0, step=step)
     if is_synthetic(name):
         seed = int(name.partition(":")[2] or 0)
-        return load_synthetic(synthetic_cache, SyntheticParams(), seed=seed)
+        return load_synthetic(synthetic_cache, SyntheticParams(), seed=seed, step=step)
     if name == "06":
         # with the raw OXTS: it flags records 0-11, whose truth is made up (real_truth)
-        return load_kitti_odometry(data / "odometry", "06", 0, 50, raw_root=data / "raw")
-    if name == "0039":
-        return load_kitti_raw(data / "raw", "2011_09_26", "0039")
-    raise SystemExit(f"unknown drive {name!r} (synthetic, synthetic:SEED, 06, 0039)")
+        return load_kitti_odometry(data / "odometry", "06", 0, 50, step=step,
+                                   raw_root=data / "raw")
+    if name in ("0039", "0001"):
+        return load_kitti_raw(data / "raw", "2011_09_26", name, step=step)
+    raise SystemExit(f"unknown drive {name!r} (synthetic, synthetic:SEED, synthetic_highway, "
+                     "06, 0039, 0001, each optionally @STEP)")
 
 
 def expand_drives(names: list[str]) -> list[str]:
@@ -132,6 +161,26 @@ def world_summary(rows: dict[str, dict[str, dict[str, float]]]) -> list[str]:
     return lines
 
 
+def default_against_sift(rows: dict[str, dict[str, dict[str, float]]]) -> list[str]:
+    """Lines with the default's RMSE and t_err over SIFT+SGBM's on each drive that ran both,
+    and on how many drives the default is no worse in both."""
+    out, wins, n = [], 0, 0
+    for drive, by in rows.items():
+        if DEFAULT not in by or SIFT not in by:
+            continue
+        d, s = by[DEFAULT], by[SIFT]
+        ok = d["rmse"] <= s["rmse"] and not d["t_err"] > s["t_err"]  # t_err NaN below 100 m
+        wins, n = wins + ok, n + 1
+        t_ratio = d["t_err"] / s["t_err"]
+        t_txt = "     -" if np.isnan(t_ratio) else f"{t_ratio:6.2f}x"
+        out.append(f"  {drive:<18} RMSE {d['rmse'] / s['rmse']:6.2f}x  t_err {t_txt}  "
+                   f"{'no worse' if ok else 'WORSE'}")
+    if not n:
+        return []
+    return [f"\ndefault ({DEFAULT}) over {SIFT}, no worse in RMSE and t_err on {wins} of {n} "
+            "drives:", *out]
+
+
 def hat_lines(traj: dict[str, Trajectory], ref_a: str, ref_b: str) -> list[str]:
     """Three-cornered-hat per-pair errors of every preset in ``traj`` (its VO trajectory),
     against the references ``ref_a`` and ``ref_b`` (see the module docstring); a preset that
@@ -167,7 +216,10 @@ def accuracy(est_T: np.ndarray, seq: Sequence) -> dict[str, float]:
     seg = kitti_segment_errors(est, gt)
     t_err = 100 * float(np.mean(seg.t_err_per_m)) if len(seg.t_err_per_m) else float("nan")
     r = rpe(est, gt)
+    end_rot = np.degrees(float(np.linalg.norm(so3_log(gt.T_world_body[-1, :3, :3].T
+                                                      @ est_T[-1, :3, :3]))))
     return {"rmse": float(np.sqrt(np.mean(err**2))), "drift": drift_pct(est, gt),
+            "end_rot_deg": end_rot,
             "t_err": t_err, "ate": ate(est, gt, "se3")["ate_se3_rmse_m"],
             "rpe_mm": 1e3 * float(np.sqrt(np.mean(r["trans_m"] ** 2))),
             "rpe_mdeg": 1e3 * float(np.degrees(np.sqrt(np.mean(r["rot_rad"] ** 2)))),
@@ -193,6 +245,15 @@ def klt_variant(spec: str) -> tuple[str, tuple[str, str | None, tuple[str, ...]]
     ``vo.features.err_ratio=3,vo.refine.inlier_ratio=2``; a key the KLT preset does not
     read fails as on the command line."""
     return f"klt {spec}", ("klt", None, tuple(spec.split(",")))
+
+
+def variant(spec: str) -> tuple[str, tuple[str, str | None, tuple[str, ...]]]:
+    """A preset from any ``conf/vo`` option with Hydra overrides, ``VO:OVERRIDES`` (the
+    overrides comma-separated), e.g. ``klt_f2f:vo.features.levels=5``."""
+    vo, colon, overrides = spec.partition(":")
+    if not colon or not vo:
+        raise SystemExit(f"--variant: {spec!r} is not VO:OVERRIDES (klt_f2f:vo.features.levels=5)")
+    return spec, (vo, None, tuple(overrides.split(",")))
 
 
 def stage_times_s(frames: StereoFrames, calib: StereoCalib, vo: VoParams,
@@ -242,13 +303,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     repo = Path(__file__).resolve().parents[1]
     ap.add_argument("--data", type=Path, default=repo.parent / "shared" / "data" / "kitti")
-    ap.add_argument("--drives", nargs="*", default=["synthetic", "06", "0039"])
+    ap.add_argument("--drives", nargs="*", default=list(DRIVES))
     ap.add_argument("--synthetic-cache", type=Path, default=repo / "outputs" / "cache")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--presets", nargs="*", default=list(PRESETS))
     ap.add_argument("--klt-variant", action="append", default=[],
                     help="add a preset: vo=klt with comma-separated overrides (repeatable), "
                          "e.g. vo.features.err_ratio=3,vo.refine.inlier_ratio=2")
+    ap.add_argument("--variant", action="append", default=[],
+                    help="add a preset: a conf/vo option with comma-separated overrides, "
+                         "VO:OVERRIDES (repeatable), e.g. klt_f2f:vo.features.levels=5")
     ap.add_argument("--no-stages", action="store_true")
     ap.add_argument("--no-heap-pad", action="store_true",
                     help="leave glibc's heap trimming as it is (the CLI keeps a pad: "
@@ -261,8 +325,7 @@ def main() -> None:
                     help="presets of the per-stage breakdown (default: the pipeline default "
                          "and SIFT+SGBM)")
     args = ap.parse_args()
-    for spec in args.klt_variant:
-        name, options = klt_variant(spec)
+    for name, options in [*map(klt_variant, args.klt_variant), *map(variant, args.variant)]:
         PRESETS[name] = options
         args.presets.append(name)
     hat_refs = (SIFT, "fast (ORB+sparse)")
@@ -284,7 +347,7 @@ def main() -> None:
         w = max(20, *(len(n) + 1 for n in args.presets))
         print(f"{'preset':<{w}}{'wall s/f':>9}{'cpu s/f':>9}{'Hz(cpu)':>8}{'RMSE m':>8}"
               f"{'drift %':>8}{'t_err %':>8}{'ATE m':>8}{'RPE mm':>7}{'mdeg':>6}"
-              f"{'failed':>7}{'inliers':>8}")
+              f"{'end deg':>8}{'failed':>7}{'inliers':>8}")
         cpu_of: dict[str, float] = {}
         traj: dict[str, Trajectory] = {}
         rows[drive] = {}
@@ -302,7 +365,7 @@ def main() -> None:
             traj[name] = Trajectory(seq.t_s, res.T_first_cam0(), "cam0_first", "cam0")
             print(f"{name:<{w}}{min(walls):>9.3f}{min(cpus):>9.3f}{1 / min(cpus):>8.1f}"
                   f"{m['rmse']:>8.3f}{m['drift']:>8.3f}{m['t_err']:>8.2f}{m['ate']:>8.3f}"
-                  f"{m['rpe_mm']:>7.1f}{m['rpe_mdeg']:>6.1f}"
+                  f"{m['rpe_mm']:>7.1f}{m['rpe_mdeg']:>6.1f}{m['end_rot_deg']:>8.3f}"
                   f"{res.n_failed:>7d}{res.n_inliers.mean():>8.0f}", flush=True)
         real = {k: m for k, m in rows[drive].items() if "rmse_real" in m}
         if real:
@@ -318,6 +381,7 @@ def main() -> None:
             print(f"{drive}: per-pair error without ground truth (three-cornered hat)")
             print("\n".join(hat_lines(traj, *hat_refs)))
     print("\n".join(world_summary(rows)))
+    print("\n".join(default_against_sift(rows)))
     if not args.no_stages:
         seq = load_drive("06", args.data, args.synthetic_cache)
         for name in args.stages_preset:
