@@ -340,12 +340,13 @@ def test_feature_thread_errors_reach_the_caller(preset: str) -> None:
 
 
 # bounds about 1.25x what each measured: 06 RMSE, end drift; 0039 KITTI t_err, ATE after an
-# SE(3) alignment (truth at the images' times). klt_f2f (the default): 0.229 m, 0.434 %;
-# 0.494 %, 0.237 m. klt_dense: 0.229 m, 0.435 %; 0.474 %, 0.231 m. SIFT+SGBM's figures
-# (docs/decisions/0001-default-vo-klt-f2f.md): 0.231 m, 0.444 %; 0.741 %, 0.313 m.
+# SE(3) alignment (truth at the images' times). klt_f2f (the default, far points as
+# bearings): 0.290 m, 0.747 %; 0.558 %, 0.199 m (decision 0024: with them dropped 0.229 m,
+# 0.434 %; 0.494 %, 0.237 m). klt_dense: 0.229 m, 0.435 %; 0.474 %, 0.231 m. SIFT+SGBM's
+# figures (docs/decisions/0001-default-vo-klt-f2f.md): 0.231 m, 0.444 %; 0.741 %, 0.313 m.
 @pytest.mark.kitti
 @pytest.mark.parametrize(("preset", "bounds"), [
-    ("klt_f2f", (0.286, 0.0054, 0.0061, 0.30)),
+    ("klt_f2f", (0.36, 0.0093, 0.0070, 0.25)),
     ("klt_dense", (0.287, 0.0054, 0.0059, 0.29)),
 ])
 def test_klt_presets_on_kitti06_and_drive_0039(kitti_root: Path, preset: str,
