@@ -5,12 +5,16 @@
    ``vo.features.guided_radius_px > 0``, only against those within a window around the
    point's projection by the previous relative motion (constant velocity, as ORB-SLAM's
    tracking), falling back to all keypoints when that fails; KLT keypoints by track id;
-2. 3-D points at ``t`` with a depth in ``vo.points``' range and their matched 2-D keypoints
-   at ``t+1`` go to ``cv2.solvePnPRansac`` (``vo.pnp``): this gives ``T_curr_prev``;
-3. the RANSAC pose is refined on all inliers (``vo.refine``): ``lm`` runs
-   ``cv2.solvePnPRefineLM``; ``stereo_ba`` a two-frame stereo bundle adjustment (pose and
-   inlier points, reprojection in the left and right images of both frames, Huber loss),
-   which also uses the depth measured at ``t+1``;
+2. 3-D points at ``t`` with a depth in ``vo.points``' range (and, with ``vo.points.far``
+   other than ``drop``, those beyond it) and their matched 2-D keypoints at ``t+1`` go to
+   ``cv2.solvePnPRansac`` (``vo.pnp``): this gives ``T_curr_prev``;
+3. the RANSAC pose is refined on all inliers, or on the near ones when far points took
+   part (``vo.refine``): ``lm`` runs ``cv2.solvePnPRefineLM``; ``stereo_ba`` a two-frame
+   stereo bundle adjustment (pose and inlier points, reprojection in the left and right
+   images of both frames, Huber loss), which also uses the depth measured at ``t+1``. With
+   ``vo.points.far=bearing`` the far inliers then join by their epipolar distances
+   (:func:`odofuse.core.pose_refine.refine_near_points_far_bearings`); the pair's
+   reprojection RMS and covariance are those of the near inliers;
 4. a pair with too few matches or inliers, or too long a step, fails.
 
 RANSAC draws from OpenCV's RNG, which is re-seeded from ``vo.pnp.seed`` before each pair,
