@@ -14,7 +14,8 @@ model (``odofuse.fusion.models.fused_models``), so each such drive also runs
 Then the checks, PASS / FAIL (``n/a`` where a figure is missing), on the estimator's output
 (the smoothed rows): ``vision_imu`` no worse than the better of ``vision`` and ``imu`` in
 ATE, t_err and end heading; ``vision_imu_gps`` no worse than the better of ``imu_gps`` and
-``gps`` in ATE, and no worse than ``vision_imu`` in t_err and end heading.
+``gps`` in ATE, and no worse than ``vision_imu`` in t_err and end heading. Last, whether
+the causal IMU+GPS and all-three tracks' 3-sigma coverage lies in [0.95, 0.999] (item 5).
 
     python benchmarks/bench_fusion_drives.py                      # every drive
     python benchmarks/bench_fusion_drives.py --quick              # the long drives: 600 frames
@@ -100,6 +101,9 @@ CHECKS = (("VI<=min(V,I) ATE", "vision_imu", ("vision", "imu"), "ate_rmse_m"),
           ("VIG<=VI t_err", "vision_imu_gps", ("vision_imu",), "kitti_t_err_pct"),
           ("VIG<=VI heading", "vision_imu_gps", ("vision_imu",), "heading_end_error_deg"))
 """(column, model, the models it must not be worse than, figure)."""
+COVERAGE_MODELS = ("imu_gps.causal", "vision_imu_gps.causal")
+COVERAGE_RANGE = (0.95, 0.999)
+"""Issue 27 item 5: the causal GPS-fused tracks' 3-sigma coverage lies in this range."""
 
 
 def figure(models: Mapping[str, Mapping[str, Any]], model: str, key: str) -> float:
@@ -119,6 +123,34 @@ def checks(models: Mapping[str, Mapping[str, Any]]) -> dict[str, bool | None]:
         else:
             out[column] = mine <= min(theirs)
     return out
+
+
+def coverage_checks(models: Mapping[str, Mapping[str, Any]]) -> dict[str, bool | None]:
+    """Each model of :data:`COVERAGE_MODELS`: whether its ``pos_3sigma_coverage`` lies in
+    :data:`COVERAGE_RANGE` (None: no such figure)."""
+    lo, hi = COVERAGE_RANGE
+    out: dict[str, bool | None] = {}
+    for model in COVERAGE_MODELS:
+        c = figure(models, model, "pos_3sigma_coverage")
+        out[model] = None if not math.isfinite(c) else lo <= c <= hi
+    return out
+
+
+def coverage_table(results: Mapping[str, Mapping[str, Any]]) -> str:
+    """Each drive's causal coverage and its verdict, and the count in range."""
+    lines = ["| drive | " + " | ".join(COVERAGE_MODELS) + " | in range |",
+             "|---|" + "---|" * len(COVERAGE_MODELS) + "---:|"]
+    n_in = n_all = 0
+    for name, res in results.items():
+        verdicts = res["coverage"]
+        cells = [(f"{_cell(figure(res['models'], m, 'pos_3sigma_coverage'), 3)} "
+                  f"{_verdict(v)}").strip() for m, v in verdicts.items()]
+        good = sum(v is True for v in verdicts.values())
+        known = sum(v is not None for v in verdicts.values())
+        n_in, n_all = n_in + good, n_all + known
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {good}/{known} |")
+    lines.append("| **all** | " + " | " * (len(COVERAGE_MODELS) - 1) + f" | {n_in}/{n_all} |")
+    return "\n".join(lines)
 
 
 def _cell(x: float, digits: int) -> str:
@@ -207,7 +239,8 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
             note = f"the sensors=imu_gps run's GPS differs (ATE {b:.3f} m, this run {a:.3f} m)"
     what = drive.what + (", frames 0-599 only (--quick)" if short else "")
     return {"what": what, "overrides": words, "models": models,
-            "checks": checks(models), "note": note, "seconds": time.perf_counter() - t0}
+            "checks": checks(models), "coverage": coverage_checks(models), "note": note,
+            "seconds": time.perf_counter() - t0}
 
 
 def report(results: Mapping[str, Mapping[str, Any]], extra: list[str], quick: bool) -> str:
@@ -221,6 +254,8 @@ def report(results: Mapping[str, Mapping[str, Any]], extra: list[str], quick: bo
                      f"`{' '.join(res['overrides'])}`\n\n{drive_table(res['models'])}"
                      + (f"\n\nnote: {res['note']}" if res["note"] else ""))
     parts.append("## checks (smoothed rows)\n\n" + checks_table(results))
+    lo, hi = COVERAGE_RANGE
+    parts.append(f"## causal 3-sigma coverage in [{lo}, {hi}]\n\n" + coverage_table(results))
     return "\n\n".join(parts)
 
 

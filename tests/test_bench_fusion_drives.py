@@ -46,6 +46,28 @@ def test_checks_compare_against_the_better_of_the_parts(bench: ModuleType) -> No
     assert table.splitlines()[-1].endswith(" 5/7 |")
 
 
+def test_coverage_checks_want_the_causal_tracks_neither_over_nor_under_confident(
+        bench: ModuleType) -> None:
+    """Issue 27 item 5: a causal GPS-fused track passes with a 3-sigma coverage in
+    [0.95, 0.999]; 1.000 (uselessly wide, or too few frames) and 0.9 fail; no figure is n/a."""
+    def models(ig: float | None, vig: float | None) -> dict[str, dict[str, float | None]]:
+        return {"imu_gps.causal": {"pos_3sigma_coverage": ig},
+                "vision_imu_gps.causal": {"pos_3sigma_coverage": vig}}
+
+    assert bench.coverage_checks(models(0.97, 0.999)) == {
+        "imu_gps.causal": True, "vision_imu_gps.causal": True}
+    assert bench.coverage_checks(models(1.0, 0.9)) == {
+        "imu_gps.causal": False, "vision_imu_gps.causal": False}
+    assert bench.coverage_checks(models(0.95, None))["vision_imu_gps.causal"] is None
+    results = {"a": {"models": models(0.97, 1.0), "coverage": bench.coverage_checks(
+        models(0.97, 1.0))}, "b": {"models": models(0.96, None), "coverage":
+        bench.coverage_checks(models(0.96, None))}}
+    table = bench.coverage_table(results).splitlines()
+    assert table[2] == "| a | 0.970 PASS | 1.000 FAIL | 1/2 |"
+    assert table[3] == "| b | 0.960 PASS | n/a | 1/1 |"
+    assert table[-1].endswith(" 2/3 |")
+
+
 def test_a_tiny_synthetic_drive_gets_every_model_and_its_table(
         bench: ModuleType, tmp_path: Path) -> None:
     """On the tiny synthetic drive the vision_imu_gps run and its sensors=imu_gps companion
@@ -62,6 +84,7 @@ def test_a_tiny_synthetic_drive_gets_every_model_and_its_table(
     rows = bench.drive_table(res["models"]).splitlines()[2:]
     assert [r.split(" | ")[0].strip("| ") for r in rows] == list(bench.MODELS)
     assert set(res["checks"]) == {c for c, *_ in bench.CHECKS}
+    assert set(res["coverage"]) == set(bench.COVERAGE_MODELS)
 
 
 def test_the_calibration_error_drive_hands_vo_a_rig_s_errors(bench: ModuleType,
