@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odofuse.core.geometry import inv_T
+from odofuse.core.geometry import inv_T, skew
 from odofuse.core.metrics import associate_by_time
 from odofuse.core.types import Trajectory
 from odofuse.errors import OdofuseError
@@ -112,16 +112,6 @@ def rotate_covariance(R: np.ndarray, cov: np.ndarray) -> np.ndarray:
     return _sym(R @ np.asarray(cov, dtype=float) @ np.swapaxes(R, -1, -2))
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) cross-product matrices of (..., 3) vectors."""
-    v = np.asarray(v, dtype=float)
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
-
-
 def _lever_jacobian(R_world_body: np.ndarray, t_body_point_m: np.ndarray) -> np.ndarray:
     """(N, 3, 6) first-order map of ``[dp, dtheta]`` to the error of the point
     ``p + R t``: ``[I, -[R t]x]`` (attitude errors in the world frame, ``R_true =
@@ -129,7 +119,7 @@ def _lever_jacobian(R_world_body: np.ndarray, t_body_point_m: np.ndarray) -> np.
     Rt = np.asarray(R_world_body, float) @ np.asarray(t_body_point_m, float)
     J = np.zeros(Rt.shape[:-1] + (3, 6))
     J[..., :, :3] = np.eye(3)
-    J[..., :, 3:] = -_skew(Rt)
+    J[..., :, 3:] = -skew(Rt)
     return J
 
 
@@ -184,7 +174,7 @@ def anchored_covariance(cov_pos_att: np.ndarray, cross_pos_att: np.ndarray,
     q = p + np.einsum("nij,j->ni", R, np.asarray(t_body_point_m, float))
     M = np.zeros_like(J)
     M[..., :, :3] = np.eye(3)
-    M[..., :, 3:] = -_skew(q - p[anchor])
+    M[..., :, 3:] = -skew(q - p[anchor])
     JXM = J @ X @ np.swapaxes(M, -1, -2)
     C = (J @ P @ np.swapaxes(J, -1, -2) + M @ P[anchor] @ np.swapaxes(M, -1, -2)
          - JXM - np.swapaxes(JXM, -1, -2))

@@ -19,6 +19,7 @@ __all__ = [
     "rot_from_rpy",
     "nearest_rotation",
     "rpy_from_rot",
+    "skew",
     "so3_exp",
     "so3_log",
     "wrap_angle",
@@ -117,6 +118,18 @@ def nearest_rotation(R: np.ndarray) -> np.ndarray:
     D[..., 0, 0] = D[..., 1, 1] = 1.0
     D[..., 2, 2] = d
     return U @ D @ Vt
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrices ``[v]_x`` of vectors (..., 3) -> (..., 3, 3)."""
+    v = np.asarray(v, dtype=float)
+    if v.ndim == 1:  # the filter's hot path: one vector
+        return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
 
 
 def so3_exp(rotvec_rad: np.ndarray) -> np.ndarray:

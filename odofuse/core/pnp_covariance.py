@@ -22,19 +22,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from odofuse.core.geometry import skew
+
 __all__ = ["pnp_jacobian", "pnp_covariance", "robust_sigma_px"]
 
 _MAD_TO_STD = 1.482602218505602
 """Ratio of a normal variable's std to its median absolute value."""
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    """(M, 3, 3) cross-product matrices of (M, 3) vectors."""
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
 
 
 def _points_curr(T_prev_curr: np.ndarray, p_prev_m: np.ndarray) -> np.ndarray:
@@ -63,7 +56,7 @@ def pnp_jacobian(T_prev_curr: np.ndarray, p_prev_m: np.ndarray, K: np.ndarray) -
     dpi = np.zeros((len(X), 2, 3))
     dpi[:, 0, 0], dpi[:, 0, 2] = fx / z, -fx * x / z**2
     dpi[:, 1, 1], dpi[:, 1, 2] = fy / z, -fy * y / z**2
-    dX = np.concatenate([np.broadcast_to(-T[:3, :3].T, (len(X), 3, 3)), _skew(X)], axis=2)
+    dX = np.concatenate([np.broadcast_to(-T[:3, :3].T, (len(X), 3, 3)), skew(X)], axis=2)
     return (dpi @ dX).reshape(-1, 6)
 
 

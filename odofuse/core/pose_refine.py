@@ -12,13 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from odofuse.core.geometry import make_T, so3_exp
+from odofuse.core.geometry import make_T, skew, so3_exp
 
 __all__ = ["epipolar_distance_px", "refine_near_points_far_bearings"]
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 def epipolar_distance_px(T_curr_prev: np.ndarray, uv_prev_px: np.ndarray,
@@ -36,11 +32,20 @@ def epipolar_distance_px(T_curr_prev: np.ndarray, uv_prev_px: np.ndarray,
     -------
     (M,) distances; 0 for a pair consistent with some depth along the previous ray.
     """
-    K_inv = np.linalg.inv(K)
-    E = _skew(T_curr_prev[:3, 3]) @ T_curr_prev[:3, :3]
+    return _line_distance(T_curr_prev, np.linalg.inv(K), _homogeneous(uv_prev_px),
+                          _homogeneous(uv_curr_px))
+
+
+def _homogeneous(uv_px: np.ndarray) -> np.ndarray:
+    return np.column_stack([uv_px, np.ones(len(uv_px))])
+
+
+def _line_distance(T_curr_prev: np.ndarray, K_inv: np.ndarray, p1: np.ndarray,
+                   p2: np.ndarray) -> np.ndarray:
+    """:func:`epipolar_distance_px` of homogeneous pixels ``p1``, ``p2`` (M, 3), given
+    ``K^-1``."""
+    E = skew(T_curr_prev[:3, 3]) @ T_curr_prev[:3, :3]
     F = K_inv.T @ E @ K_inv
-    p1 = np.column_stack([uv_prev_px, np.ones(len(uv_prev_px))])
-    p2 = np.column_stack([uv_curr_px, np.ones(len(uv_curr_px))])
     lines = p1 @ F.T  # (M, 3): l = F p1
     norm = np.hypot(lines[:, 0], lines[:, 1])
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -77,6 +82,8 @@ def refine_near_points_far_bearings(T_curr_prev: np.ndarray, p_near_prev_m: np.n
     if len(p_near_prev_m) < 3:
         return T_curr_prev
     R0, t0 = T_curr_prev[:3, :3], T_curr_prev[:3, 3]
+    # what every evaluation shares, computed once
+    K_inv, p1, p2 = np.linalg.inv(K), _homogeneous(uv_far_prev_px), _homogeneous(uv_far_curr_px)
 
     def pose(x: np.ndarray) -> np.ndarray:
         return make_T(so3_exp(x[:3]) @ R0, t0 + x[3:])
@@ -84,12 +91,9 @@ def refine_near_points_far_bearings(T_curr_prev: np.ndarray, p_near_prev_m: np.n
     def residuals(x: np.ndarray) -> np.ndarray:
         T = pose(x)
         r_near = (_project_px(T, p_near_prev_m, K) - uv_near_curr_px).ravel()
-        r_far = epipolar_distance_px(T, uv_far_prev_px, uv_far_curr_px, K)
+        r_far = _line_distance(T, K_inv, p1, p2)
         return np.concatenate([r_near, r_far])
 
-    n_res = 2 * len(p_near_prev_m) + len(uv_far_prev_px)
-    if n_res < 6:
-        return T_curr_prev
     sol = least_squares(residuals, np.zeros(6), method="lm", max_nfev=max_nfev,
                         x_scale=np.array([1e-3, 1e-3, 1e-3, 1e-2, 1e-2, 1e-2]))
     T = pose(sol.x)

@@ -6,7 +6,7 @@ dbg, dmount, dclone_p, dclone_theta, dvo_bore, dvo_scale, ds]``. Pure numpy.
 
 from __future__ import annotations
 
-import numpy as np
+from odofuse.core.geometry import skew
 
 __all__ = ["N_BASE", "N_CLONE", "POS", "VEL", "ATT", "ACC_BIAS", "GYRO_BIAS", "CLONE_POS",
            "CLONE_ATT", "VO_BORE", "VO_SCALE", "MOUNT", "has_clone", "has_speed_scale", "skew"]
@@ -33,7 +33,3 @@ def has_clone(n: int) -> bool:
     """Whether an error state of size ``n`` holds the VO clone (and the boresight)."""
     return n >= N_CLONE
 
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """(3, 3) cross-product matrix ``[v]_x`` of a (3,) vector."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
