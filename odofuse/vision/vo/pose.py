@@ -63,6 +63,18 @@ class PairEstimate:
     cov_prev_curr: np.ndarray | None = None  # (6, 6), see VoResult.cov_prev_curr
 
 
+def _split_far(inliers: np.ndarray, far: np.ndarray | None, min_inliers: int
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """``(near, far)`` inliers when far points took part (``far``: (M,) bool over all points)
+    and at least ``min_inliers`` are near; otherwise all of them and none (every inlier
+    then counts as a 3-D point)."""
+    if far is not None:
+        near = ~far[inliers]
+        if np.count_nonzero(near) >= min_inliers:
+            return inliers[near], inliers[~near]
+    return inliers, np.zeros(0, dtype=int)
+
+
 def estimate_pose_pnp(p_prev_m: np.ndarray, uv_curr_px: np.ndarray, K: np.ndarray,
                       vo: VoParams, far: np.ndarray | None = None,
                       uv_prev_px: np.ndarray | None = None
@@ -101,10 +113,7 @@ def estimate_pose_pnp(p_prev_m: np.ndarray, uv_curr_px: np.ndarray, K: np.ndarra
         flags=PNP_FLAGS[pnp.solver])
     if not ok or inl is None or len(inl) < 4:
         return None, np.zeros(0, dtype=int)
-    inliers = inl.reshape(-1).astype(int)
-    far_inl = np.zeros(0, dtype=int)
-    if far is not None and np.count_nonzero(~far[inliers]) >= pnp.min_inliers:
-        inliers, far_inl = inliers[~far[inliers]], inliers[far[inliers]]
+    inliers, far_inl = _split_far(inl.reshape(-1).astype(int), far, pnp.min_inliers)
     if isinstance(refine, LmRefine):
         rvec, tvec = cv2.solvePnPRefineLM(obj[inliers], img[inliers], Kc, None, rvec, tvec)
         if refine.inlier_ratio > 0 and len(inliers) >= 2 * pnp.min_inliers:
@@ -207,8 +216,7 @@ def _estimate_pair(prev: FrameFeatures, curr: FrameFeatures, calib: StereoCalib,
     if T_cp is None or len(inl) < pnp.min_inliers:
         return PairEstimate(None, n_matches, len(inl), np.nan)
     n_inliers = len(inl)
-    if far is not None and np.count_nonzero(~far[inl]) >= pnp.min_inliers:
-        inl = inl[~far[inl]]  # the 3-D points the pose's distance rests on
+    inl = _split_far(inl, far, pnp.min_inliers)[0]  # the 3-D points the distance rests on
     if isinstance(vo.refine, StereoBaRefine):
         a, b = ab[inl, 0], ab[inl, 1]
         T_cp, _ = refine_stereo_ba(
