@@ -83,13 +83,9 @@ def _png(scene, params: SyntheticParams) -> None:  # noqa: ANN001 - SyntheticSce
 
 
 def _long(frames: int, seed: int) -> None:
-    from omegaconf import OmegaConf
+    from odofuse.pipeline.presets import synthetic_preset
 
-    from odofuse._resources import conf_dir
-    from odofuse.pipeline.schema import to_params
-
-    cfg = OmegaConf.to_container(OmegaConf.load(conf_dir() / "dataset" / "synthetic_long.yaml"))
-    base = to_params(SyntheticParams, cfg["synthetic"])
+    base = synthetic_preset("synthetic_long")
     rates = {}
     n, cam = base.route.n_frames, base.camera
     for label, grade in (("terrain", base.route.max_grade_pct), ("flat", 0.0)):

@@ -44,10 +44,8 @@ from typing import Any
 
 import cv2
 import numpy as np
-from omegaconf import OmegaConf
 
 from odofuse._malloc import keep_heap_pad
-from odofuse._resources import conf_dir
 from odofuse.core.geometry import so3_log
 from odofuse.core.kitti_devkit import kitti_segment_errors
 from odofuse.core.metrics import anchor_at_first, ate, drift_pct, position_error_m, rpe
@@ -55,8 +53,7 @@ from odofuse.core.three_cornered_hat import three_cornered_hat
 from odofuse.core.types import StereoCalib, Trajectory
 from odofuse.data.loaders import load_kitti_odometry, load_kitti_raw, load_synthetic
 from odofuse.data.sequence import Sequence, StereoFrames
-from odofuse.pipeline.presets import vision_preset
-from odofuse.pipeline.schema import to_params
+from odofuse.pipeline.presets import synthetic_preset, vision_preset
 from odofuse.sim.params import SyntheticParams
 from odofuse.vision.depth import DepthParams
 from odofuse.vision.vo import VoParams, run_vo
@@ -79,23 +76,23 @@ PRESETS: dict[str, tuple[str, str | None, tuple[str, ...]]] = {
 def preset(name: str) -> tuple[VoParams, DepthParams]:
     """The settings of preset ``name`` as the config composes them."""
     return vision_preset(*PRESETS[name])
-DRIVES = ("synthetic", "synthetic_highway", "06", "06@2", "06@3", "0039", "0039@2", "0039@3",
-          "0001", "0001@2")
-"""The drives run by default: every stereo drive of ``../shared``, each at fast motion too."""
 YARDSTICK = "thesis recipe"
-
-
-@functools.cache
-def highway() -> SyntheticParams:
-    """The drive of ``dataset=synthetic_highway`` (``conf/dataset/synthetic_highway.yaml``)."""
-    cfg = OmegaConf.to_container(OmegaConf.load(conf_dir() / "dataset" / "synthetic_highway.yaml"))
-    assert isinstance(cfg, dict)
-    return to_params(SyntheticParams, cfg["synthetic"])
 DEFAULT = "klt_f2f (frame-to-frame KLT)"
 """The pipeline's default (``vo=klt_f2f depth=ncc_sub`` in ``conf/config.yaml``)."""
 SIFT = "sift (SIFT+SGBM)"
 """The thesis-faithful SIFT+SGBM (``vo=sift``): beside the
 default in the per-stage breakdown, and a reference of the three-cornered hat."""
+
+
+DRIVES = ("synthetic", "synthetic_highway", "06", "06@2", "06@3", "0039", "0039@2", "0039@3",
+          "0001", "0001@2")
+"""The drives run by default: every stereo drive of ``../shared``, each at fast motion too."""
+
+
+@functools.cache
+def highway() -> SyntheticParams:
+    """The drive of ``dataset=synthetic_highway`` (``conf/dataset/synthetic_highway.yaml``)."""
+    return synthetic_preset("synthetic_highway")
 
 
 def is_synthetic(name: str) -> bool:

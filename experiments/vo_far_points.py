@@ -5,7 +5,8 @@ For each drive (``benchmarks/bench_vo.py``'s names: ``synthetic``, ``synthetic_h
 ``dataset=synthetic_long`` at its half size or at KITTI's full size) it runs the default VO
 (``vo=klt_f2f``) with each ``vo.points.far`` rule and prints VO's summed per-frame rotation
 error about cam0's x (pitch), y (yaw) and z (roll) axes in degrees, its distance-weighted
-direction of travel against the truth's (yaw, pitch, deg), its distance scale, the one-frame
+direction of travel against the truth's (yaw, pitch, deg, as ``vo_direction_bias.py``
+measures it), its distance scale, the one-frame
 RPE, RMSE without alignment and KITTI t_err (decision 0024).
 
     python experiments/vo_far_points.py --drives 0039 0001 06
@@ -25,22 +26,20 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
+sys.path.insert(0, str(REPO / "experiments"))
+
 import bench_vo  # noqa: E402
+from vo_direction_bias import travel_direction_deg  # noqa: E402
 
 
 def _load(name: str, data: Path, cache: Path):  # noqa: ANN202 - a Sequence
     if not name.startswith("synthetic_long"):
         return bench_vo.load_drive(name, data, cache)
-    from omegaconf import OmegaConf
-
-    from odofuse._resources import conf_dir
     from odofuse.data.loaders import load_synthetic
-    from odofuse.pipeline.schema import to_params
-    from odofuse.sim.params import CameraRig, SyntheticParams
+    from odofuse.pipeline.presets import synthetic_preset
+    from odofuse.sim.params import CameraRig
 
-    cfg = OmegaConf.to_container(OmegaConf.load(conf_dir() / "dataset" / "synthetic_long.yaml"))
-    assert isinstance(cfg, dict)
-    params = to_params(SyntheticParams, cfg["synthetic"])
+    params = synthetic_preset("synthetic_long")
     if name == "synthetic_long_full":
         params = dataclasses.replace(params, camera=CameraRig(
             frame_jitter_std_s=params.camera.frame_jitter_std_s))
@@ -70,19 +69,9 @@ def main() -> None:
         for rule in args.rules:
             vo, depth = bench_vo.vision_preset("klt_f2f", None, (f"vo.points.far={rule}",))
             res = run_vo(seq.require_frames(), seq.require_calib(), vo, depth)
-            t_gt, t_vo = T_rel_gt[:, :3, 3], res.T_prev_curr[:, :3, 3]
-            moving = np.linalg.norm(t_gt, axis=1) > 0.2
-            w = np.linalg.norm(t_gt[moving], axis=1)
-
-            def yaw(t: np.ndarray) -> np.ndarray:
-                return np.degrees(np.arctan2(t[:, 0], t[:, 2]))
-
-            def pitch(t: np.ndarray) -> np.ndarray:
-                return np.degrees(np.arctan2(-t[:, 1], t[:, 2]))
-
-            d_yaw = np.average(yaw(t_vo[moving]) - yaw(t_gt[moving]), weights=w)
-            d_pitch = np.average(pitch(t_vo[moving]) - pitch(t_gt[moving]), weights=w)
-            scale = np.linalg.norm(t_vo[moving], axis=1).sum() / w.sum()
+            yaw_vo, pitch_vo, path_vo = travel_direction_deg(res.T_first_cam0())
+            yaw_gt, pitch_gt, path_gt = travel_direction_deg(T_gt)
+            d_yaw, d_pitch, scale = yaw_vo - yaw_gt, pitch_vo - pitch_gt, path_vo / path_gt
             R_gt, R_vo = T_rel_gt[:, :3, :3], res.T_prev_curr[:, :3, :3]
             rot = so3_log(np.einsum("nji,njk->nik", R_gt, R_vo))
             rx, ry, rz = np.degrees(rot.sum(axis=0))

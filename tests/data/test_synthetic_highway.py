@@ -5,11 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
 
-from odofuse._resources import conf_dir
 from odofuse.errors import ConfigError
-from odofuse.pipeline.schema import to_params
+from odofuse.pipeline.presets import synthetic_preset
 from odofuse.sim.drive import synthetic_scene
 from odofuse.sim.params import SyntheticParams
 from odofuse.sim.route import simulate_motion
@@ -17,9 +15,7 @@ from odofuse.sim.scene import build_world
 
 
 def _preset() -> SyntheticParams:
-    cfg = OmegaConf.to_container(OmegaConf.load(conf_dir() / "dataset" / "synthetic_highway.yaml"))
-    assert isinstance(cfg, dict)
-    return to_params(SyntheticParams, cfg["synthetic"])
+    return synthetic_preset("synthetic_highway")
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
