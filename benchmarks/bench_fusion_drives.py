@@ -15,7 +15,12 @@ Then the checks, PASS / FAIL (``n/a`` where a figure is missing), on the estimat
 (the smoothed rows): ``vision_imu`` no worse than the better of ``vision`` and ``imu`` in
 ATE, t_err and end heading; ``vision_imu_gps`` no worse than the better of ``imu_gps`` and
 ``gps`` in ATE, and no worse than ``vision_imu`` in t_err and end heading. Last, whether
-the causal IMU+GPS and all-three tracks' 3-sigma coverage lies in [0.95, 0.999] (item 5).
+the causal IMU+GPS and all-three tracks' 3-sigma coverage lies in [0.95, 0.999] (item 5),
+and what the drive can tell of it: the frames of a fused track's error are far from
+independent, so a drive is worth ``nees_pos_n_eff`` independent frames
+(:mod:`odofuse.core.consistency_support`); over that many, a consistent filter's mean NEES
+lies in a 95 % interval about 3, and the verdict says whether the track's does
+(``consistent``), lies above it (``overconfident``) or below it (``too wide``).
 
     python benchmarks/bench_fusion_drives.py                      # every drive
     python benchmarks/bench_fusion_drives.py --quick              # the long drives: 600 frames
@@ -153,6 +158,46 @@ def coverage_table(results: Mapping[str, Mapping[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def nees_verdicts(models: Mapping[str, Mapping[str, Any]]) -> dict[str, str]:
+    """Each model of :data:`COVERAGE_MODELS`: what its mean NEES says over the independent
+    frames the drive is worth (``nees_pos_n_eff``;
+    :func:`odofuse.core.consistency_support.nees_verdict` at 95 %)."""
+    from odofuse.core.consistency_support import nees_verdict
+
+    return {m: nees_verdict(figure(models, m, "nees_pos_mean"),
+                            figure(models, m, "nees_pos_n_eff")) for m in COVERAGE_MODELS}
+
+
+def nees_table(results: Mapping[str, Mapping[str, Any]]) -> str:
+    """What each drive can tell of the causal tracks' consistency: the mean NEES, the
+    effective independent frames, the 95 % interval of a consistent filter's mean NEES over
+    that many, the probability that a consistent filter shows a coverage of 1.000, and the
+    verdict; then the count of each verdict."""
+    from odofuse.core.consistency_support import (
+        all_inside_probability,
+        consistent_nees_interval,
+    )
+
+    lines = ["| drive | model | coverage | NEES mean | effective frames | consistent 95 % "
+             "| P(1.000 if consistent) | verdict |", "|---|---|---:|---:|---:|---:|---:|---|"]
+    counts: dict[str, int] = {}
+    for name, res in results.items():
+        for m, verdict in res["nees"].items():
+            if verdict == "n/a":
+                continue
+            counts[verdict] = counts.get(verdict, 0) + 1
+            n_eff = figure(res["models"], m, "nees_pos_n_eff")
+            lo, hi = consistent_nees_interval(n_eff)
+            lines.append(f"| {name} | {m} | "
+                         f"{_cell(figure(res['models'], m, 'pos_3sigma_coverage'), 3)} | "
+                         f"{_cell(figure(res['models'], m, 'nees_pos_mean'), 2)} | "
+                         f"{n_eff:.1f} | {lo:.2f}-{hi:.2f} | "
+                         f"{all_inside_probability(n_eff):.2f} | {verdict} |")
+    lines.append("\n" + ", ".join(f"{v}: {counts.get(v, 0)}"
+                                  for v in ("consistent", "overconfident", "too wide")))
+    return "\n".join(lines)
+
+
 def _cell(x: float, digits: int) -> str:
     return f"{x:.{digits}f}" if math.isfinite(x) else ""
 
@@ -239,7 +284,8 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
             note = f"the sensors=imu_gps run's GPS differs (ATE {b:.3f} m, this run {a:.3f} m)"
     what = drive.what + (", frames 0-599 only (--quick)" if short else "")
     return {"what": what, "overrides": words, "models": models,
-            "checks": checks(models), "coverage": coverage_checks(models), "note": note,
+            "checks": checks(models), "coverage": coverage_checks(models),
+            "nees": nees_verdicts(models), "note": note,
             "seconds": time.perf_counter() - t0}
 
 
@@ -256,6 +302,8 @@ def report(results: Mapping[str, Mapping[str, Any]], extra: list[str], quick: bo
     parts.append("## checks (smoothed rows)\n\n" + checks_table(results))
     lo, hi = COVERAGE_RANGE
     parts.append(f"## causal 3-sigma coverage in [{lo}, {hi}]\n\n" + coverage_table(results))
+    parts.append("## what each drive can tell of the causal consistency\n\n"
+                 + nees_table(results))
     return "\n\n".join(parts)
 
 

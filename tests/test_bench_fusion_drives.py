@@ -68,6 +68,29 @@ def test_coverage_checks_want_the_causal_tracks_neither_over_nor_under_confident
     assert table[-1].endswith(" 2/3 |")
 
 
+def test_nees_verdicts_weigh_the_mean_nees_by_the_drive_s_effective_frames(
+        bench: ModuleType) -> None:
+    """A mean NEES of 1.6 is too wide over 16 effective frames and consistent over 3; 45
+    over 1.3 frames is overconfident; a model without the figures is n/a. The table gives
+    the 95 % interval and the chance that a consistent filter shows a coverage of 1.000,
+    and counts each verdict."""
+    models = {"imu_gps.causal": {"nees_pos_mean": 1.6, "nees_pos_n_eff": 16.0,
+                                 "pos_3sigma_coverage": 1.0},
+              "vision_imu_gps.causal": {"nees_pos_mean": 45.0, "nees_pos_n_eff": 1.3,
+                                        "pos_3sigma_coverage": 0.13}}
+    assert bench.nees_verdicts(models) == {"imu_gps.causal": "too wide",
+                                           "vision_imu_gps.causal": "overconfident"}
+    short = {"imu_gps.causal": {"nees_pos_mean": 1.6, "nees_pos_n_eff": 3.0}}
+    assert bench.nees_verdicts(short) == {"imu_gps.causal": "consistent",
+                                          "vision_imu_gps.causal": "n/a"}
+    table = bench.nees_table({"a": {"models": models, "nees": bench.nees_verdicts(models)},
+                              "b": {"models": short, "nees": bench.nees_verdicts(short)}})
+    lines = table.splitlines()
+    assert lines[2] == "| a | imu_gps.causal | 1.000 | 1.60 | 16.0 | 1.92-4.31 | 0.62 | too wide |"
+    assert len(lines) == 7  # header, rule, three rows, a blank line, the counts
+    assert lines[-1] == "consistent: 1, overconfident: 1, too wide: 1"
+
+
 def test_a_tiny_synthetic_drive_gets_every_model_and_its_table(
         bench: ModuleType, tmp_path: Path) -> None:
     """On the tiny synthetic drive the vision_imu_gps run and its sensors=imu_gps companion

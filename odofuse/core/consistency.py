@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from odofuse.core.consistency_support import effective_frames, whitened_errors
 from odofuse.core.geometry import inv_T, skew
 from odofuse.core.metrics import associate_by_time
 from odofuse.core.types import Trajectory
@@ -264,7 +265,9 @@ def output_covariance(level: Trajectory, out: Trajectory, T_body_point: np.ndarr
 
 def consistency_figures(track: Trajectory, cov: PositionCovariance, gt: Trajectory,
                         max_diff_s: float) -> dict[str, float]:
-    """``nees_pos_mean`` and ``pos_3sigma_coverage`` of ``track`` against ``gt``.
+    """``nees_pos_mean``, ``pos_3sigma_coverage`` and ``nees_pos_n_eff`` of ``track``
+    against ``gt``: the last is how many independent frames the NEES is worth
+    (:func:`odofuse.core.consistency_support.effective_frames`).
 
     The poses are paired by time as the other figures are
     (:func:`odofuse.core.metrics.associate_by_time`); frames without a truth are left out,
@@ -281,5 +284,7 @@ def consistency_figures(track: Trajectory, cov: PositionCovariance, gt: Trajecto
     est, ref = associate_by_time(track, gt, max_diff_s=max_diff_s)
     idx = np.searchsorted(track.t_s, est.t_s)
     keep = np.ones(len(idx), bool) if cov.anchor_t_s is None else est.t_s != cov.anchor_t_s
-    pc = position_consistency((est.p_world_m - ref.p_world_m)[keep], cov.cov_m2[idx[keep]])
-    return {"nees_pos_mean": pc.nees_mean, "pos_3sigma_coverage": pc.coverage_3sigma}
+    err, C = (est.p_world_m - ref.p_world_m)[keep], cov.cov_m2[idx[keep]]
+    pc = position_consistency(err, C)
+    return {"nees_pos_mean": pc.nees_mean, "pos_3sigma_coverage": pc.coverage_3sigma,
+            "nees_pos_n_eff": effective_frames(whitened_errors(err, C))}

@@ -70,7 +70,8 @@ def score_models(tracks: Mapping[ModelName, Trajectory], gt: Trajectory | None,
         (e.g. the reference's own accuracy). rpe_delta_frames, kitti_lengths_m : the RPE
         frame delta and the KITTI segment lengths (m) of :func:`standard_metrics`.
     covariances : model -> its position covariance on its track's poses (same world and
-        body); those models get ``nees_pos_mean`` and ``pos_3sigma_coverage``
+        body); those models get ``nees_pos_mean``, ``pos_3sigma_coverage`` and
+        ``nees_pos_n_eff``
         (:func:`~odofuse.core.consistency.consistency_figures`).
     truth_orientation : False where ``gt`` holds positions only: no figure that needs its
         orientation is computed (``standard_metrics(orientation=False)``).

@@ -191,6 +191,11 @@ def test_consistency_figures_pair_by_time_and_skip_frames_without_truth() -> Non
     assert fig["nees_pos_mean"] == pytest.approx(float(np.mean(d2)))
     assert fig["pos_3sigma_coverage"] == pytest.approx(float(np.mean(d2 <= 9.0)))
     assert 0.0 < fig["pos_3sigma_coverage"] < 1.0
+    from odofuse.core.consistency_support import effective_frames, whitened_errors
+
+    assert fig["nees_pos_n_eff"] == pytest.approx(
+        effective_frames(whitened_errors(err, cov.cov_m2[keep])))
+    assert 1.0 <= fig["nees_pos_n_eff"] <= 4.0
     # an anchored track: its anchor (zero error and covariance by construction) is left out
     rel = PositionCovariance(cov.t_s, cov.cov_m2, cov.world, cov.body, float(out.t_s[1]))
     fig = consistency_figures(out, rel, gt, 0.02)
