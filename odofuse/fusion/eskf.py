@@ -308,9 +308,10 @@ class EskfState:
         self.update(-self.v, H, np.eye(3) * self.prm.zupt_sigma_mps**2)
 
     def update_vo(self, T_rel: np.ndarray, sigma_pos_m: float, sigma_rot_rad: float,
-                  noise: np.ndarray | None = None) -> None:
+                  noise: np.ndarray | None = None) -> float:
         """Relative pose ``T_imuprev_imucurr`` between the clone and the current pose
-        (:func:`odofuse.fusion.vo_update.vo_model`).
+        (:func:`odofuse.fusion.vo_update.vo_model`); returns the Gaussian log-likelihood of
+        its innovation, ``-0.5 (d2 + log det S + 6 log 2 pi)``.
 
         ``noise`` : (6, 6) covariance of ``[translation (m, previous IMU frame), rotation
         error (rad, current IMU frame)]`` (:meth:`odofuse.fusion.inputs.FusionInputs.
@@ -318,7 +319,9 @@ class EskfState:
         r, H = vo_model(self, T_rel)
         if noise is None:
             noise = np.diag(np.r_[np.full(3, sigma_pos_m**2), np.full(3, sigma_rot_rad**2)])
-        self.update(r, H, noise)
+        logdet_S = float(np.linalg.slogdet(H @ self.P @ H.T + noise)[1])
+        _, d2 = self.update(r, H, noise)
+        return -0.5 * (d2 + logdet_S + 6.0 * np.log(2.0 * np.pi))
 
 
 def _scale(x: Nominal) -> np.ndarray:

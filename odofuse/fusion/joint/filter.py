@@ -148,6 +148,8 @@ class JointFilter:
         # log-likelihood of the GPS innovations, rejected fixes included: the evidence
         # the fixes give for the filter's noise model (``fusion.joint.motion.pos_rw_m_per_sqrt_s``)
         self.gps_loglik = 0.0
+        # and of the VO innovations (every VO step is applied: VO has no gate)
+        self.vo_loglik = 0.0
         self.n_frames = 0
         self.n_bias_reopened = 0
         self._recent_u: list[np.ndarray] = []
@@ -204,8 +206,9 @@ class JointFilter:
                 self.P_p.append(kf.P.copy())
                 self.F_p.append(F @ self._J_prev)
             if self.use_vo and vo_T_imuprev_imucurr is not None:
-                kf.update_vo(np.asarray(vo_T_imuprev_imucurr, float), *self.vo_sigma,
-                             self.vo_noise if vo_noise is None else vo_noise)
+                self.vo_loglik += kf.update_vo(np.asarray(vo_T_imuprev_imucurr, float),
+                                               *self.vo_sigma,
+                                               self.vo_noise if vo_noise is None else vo_noise)
         if (self.use_imu and prm.zupt.enabled and f is not None and not filled
                 and _stationary(f, cast(np.ndarray, w), kf.R, kf.ba, float(np.linalg.norm(kf.v)),
                                 prm.zupt, prm.imu.gravity_mps2)):

@@ -99,7 +99,9 @@ def run_joint(
     record was not filled in; ``pos_att_cross``, ``pos_att_cross_filtered``: (anchors, N,
     6, 6), :mod:`odofuse.fusion.cross_covariance`) and, with GPS, ``gps_loglik``:
     the Gaussian log-likelihood of the GPS innovations (no ground truth in it; its maximum
-    over a noise figure calibrates that figure, ``fusion.joint.motion.pos_rw_m_per_sqrt_s``).
+    over a noise figure calibrates that figure, ``fusion.joint.motion.pos_rw_m_per_sqrt_s``);
+    with VO, ``vo_loglik``, the same of the VO innovations
+    (``experiments/vo_noise_from_innovations.py``, decision 0025).
     """
     del rng
     params = params or JointParams()
@@ -209,6 +211,8 @@ def run_joint(
     }
     if use_gps:
         info["gps_loglik"] = float(filt.gps_loglik)
+    if use_vo:
+        info["vo_loglik"] = float(filt.vo_loglik)
     if filt.use_speed:
         info["n_speed_updates"] = filt.n_speed
         info["speed_scale"] = scale_out
