@@ -13,6 +13,12 @@ Two measurements behind VO's boresight states (``fusion.joint.vo.bore_*``,
    positive to the left), the median over straight road (vf > 5 m/s, |wu| < 0.02 rad/s).
    The non-holonomic constraint assumes it zero; the boresight learns VO's direction
    against that assumption.
+3. For the KITTI drives of the first table, the same OXTS angles over the drive's frames
+   (speed-weighted, every record faster than 1 m/s, sideways and up) and VO's offset plus
+   them. The truth's attitude is the OXTS's, so a truth whose attitude is off its own
+   velocity by an angle turns the truth's direction of travel by it: where the car moves
+   along its axis, VO's offset plus the angle is what is left of VO's own error and of the
+   written camera-IMU rotation, which is one per recording day.
 
     python experiments/vo_direction_bias.py
     python experiments/vo_direction_bias.py --drives raw0039,raw0001 --no-oxts
@@ -65,25 +71,51 @@ def oxts_side_angle_deg(oxts_dir: Path) -> tuple[float, int] | None:
         straight.sum())
 
 
+RAW_FRAMES = {"kitti06": ("2011_09_30", "0020", 0, 51), "raw0039": ("2011_09_26", "0039", 0, 160),
+              "raw0001": ("2011_09_26", "0001", 0, 54)}
+"""The OXTS records of each KITTI drive's frames: date, raw drive, first and end record."""
+
+
+def oxts_motion_angles_deg(oxts_dir: Path, first: int, end: int) -> tuple[float, float]:
+    """Speed-weighted mean angles (deg) of the OXTS's own velocity against its attitude over
+    records ``first:end`` where it moves faster than 1 m/s: sideways ``atan2(vl, vf)``
+    (positive left) and up ``atan2(vu, vf)`` (positive up)."""
+    from odofuse.io.kitti import OXTS_FIELDS, read_oxts
+
+    rec = read_oxts(oxts_dir)[first:end]
+    col = {name: k for k, name in enumerate(OXTS_FIELDS)}
+    vf, vl, vu = rec[:, col["vf"]], rec[:, col["vl"]], rec[:, col["vu"]]
+    m = vf > 1.0
+    return (float(np.degrees(np.average(np.arctan2(vl[m], vf[m]), weights=vf[m]))),
+            float(np.degrees(np.average(np.arctan2(vu[m], vf[m]), weights=vf[m]))))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     add_drive_options(ap)
     ap.add_argument("--no-oxts", action="store_true", help="skip the OXTS side angles")
     args = ap.parse_args(argv)
     print("| drive | VO yaw deg | truth yaw deg | VO - truth yaw | VO - truth pitch | "
-          "VO scale |")
-    print("|---|---:|---:|---:|---:|---:|")
+          "VO scale | OXTS side, up | VO - truth + OXTS: yaw, pitch |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    raw = args.data.resolve() / "raw"
     for drive, arts in vo_runs(args):
         vo = arts["vo"].trajectory.T_world_body
         gt = arts["dataset"].require_ground_truth().T_world_body
         n = min(len(vo), len(gt))
         y_vo, p_vo, d_vo = travel_direction_deg(vo[:n])
         y_gt, p_gt, d_gt = travel_direction_deg(gt[:n])
+        oxts = "- | -"
+        if drive.name in RAW_FRAMES:
+            date, number, first, end = RAW_FRAMES[drive.name]
+            side, up = oxts_motion_angles_deg(
+                raw / date / f"{date}_drive_{number}_sync" / "oxts", first, end)
+            oxts = (f"{side:+.3f}, {up:+.3f} | {y_vo - y_gt + side:+.3f}, "
+                    f"{p_vo - p_gt + up:+.3f}")
         print(f"| {drive.name} | {y_vo:.3f} | {y_gt:.3f} | {y_vo - y_gt:+.3f} | "
-              f"{p_vo - p_gt:+.3f} | {d_vo / d_gt:.4f} |")
+              f"{p_vo - p_gt:+.3f} | {d_vo / d_gt:.4f} | {oxts} |")
     if args.no_oxts:
         return 0
-    raw = args.data.resolve() / "raw"
     print("\n| raw drive | straight records | OXTS velocity against its heading, deg (left +) |")
     print("|---|---:|---:|")
     for day in sorted(p for p in raw.glob("20*") if p.is_dir()):
