@@ -4,6 +4,11 @@
 # VO sees is far (the regime where sub-pixel disparity decides the distance scale). KITTI's
 # image size, an IMU of the OXTS RT3003 class and 3 ms camera-time jitter. Generated once and
 # cached under paths.cache_dir like the default drive.
+# Sigmas are calibrated on the drive of the next seed (calibration=other_seed), so a run uses
+# no ground truth of the drive it scores; calibration=same_sequence calibrates on the drive itself.
+defaults:
+  - override /calibration@_global_.calibration: other_seed
+
 name: synthetic
 date: "2030_01_01"
 drive: "0001"

@@ -6,6 +6,11 @@
 # (620 x 188, same field of view) keeps rendering and VO affordable. Generated once and
 # cached under paths.cache_dir like the default drive. Pair it with
 # gps.error_model=gauss_markov for time-correlated GPS errors.
+# Sigmas are calibrated on the drive of the next seed (calibration=other_seed), so a run uses
+# no ground truth of the drive it scores; calibration=same_sequence calibrates on the drive itself.
+defaults:
+  - override /calibration@_global_.calibration: other_seed
+
 name: synthetic
 date: "2030_01_01"
 drive: "0001"

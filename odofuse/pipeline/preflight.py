@@ -158,4 +158,20 @@ def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
     active = dag.active(sensors, wanted)
     validate_settings(dag, cfg, active)
     check_dataset(cfg, sensors, fused=bool(fused_models(sensors)))
+    _check_variants(dag, cfg, active, sensors)
     return active
+
+
+def _check_variants(dag: Dag, cfg: Mapping[str, Any], active: Iterable[str],
+                    sensors: list[str]) -> None:
+    """The other drives of each active step's declared variant inputs (the drives of
+    ``calibration.sequences``): their configs can be made and their data are there."""
+    from odofuse.fusion.models import fused_models
+    from odofuse.pipeline.dag import import_target
+
+    for step in active:
+        for var in dag.steps[step].variants:
+            make = import_target(var.config, f"variants.{var.name}")
+            for name in select(cfg, var.over) or ():
+                check_dataset(make(cfg, str(name)), sensors,
+                              fused=bool(fused_models(sensors)))

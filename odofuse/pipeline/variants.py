@@ -19,14 +19,21 @@ __all__ = ["variant_config"]
 def variant_config(plain: Mapping[str, Any], name: str) -> dict[str, Any]:
     """The config of another drive of the same dataset kind (for calibration)."""
     variant = copy.deepcopy(dict(plain))
+    nmea = (variant.get("gps") or {}).get("nmea_path")
+    if nmea:
+        raise ConfigError(f"calibration.sequences={list(plain['calibration']['sequences'])}: "
+                          f"gps.nmea_path={nmea} is the scored drive's receiver log, not "
+                          f"drive {name!r}'s; calibrate on the drive itself "
+                          "(calibration=same_sequence) or use sigma=manufacturer")
     ds = variant["dataset"]
     kind = ds["name"]
     if kind == "synthetic":
         try:
-            ds["seed"] = int(name)
+            # "+N": the seed N after the scored drive's (calibration=other_seed)
+            ds["seed"] = int(ds["seed"]) + int(name) if name.startswith("+") else int(name)
         except ValueError as exc:
-            raise ConfigError(f"calibration.sequences: synthetic drives are named by seed, "
-                              f"got {name!r}") from exc
+            raise ConfigError(f"calibration.sequences: synthetic drives are named by seed "
+                              f"or by '+N' (N seeds on), got {name!r}") from exc
     elif kind == "kitti_odometry":
         ds["sequence"] = name
     elif kind == "kitti_raw":

@@ -176,7 +176,7 @@ def test_sigkill_mid_step_then_rerun_recomputes(tmp_path: Path) -> None:
     run_dir = tmp_path / "killed"
     env = {**os.environ, "ODOFUSE_OUTPUT_DIR": str(tmp_path / "outputs"), "CI": "1"}
     args = [*TINY, "dataset.synthetic.route.n_frames=200", "vo=sift", "runtime.threads=1",
-            f"hydra.run.dir={run_dir}"]
+            "calibration=same_sequence", f"hydra.run.dir={run_dir}"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "odofuse", *args], cwd=tmp_path, env=env,
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -231,7 +231,7 @@ def test_calibration_on_other_drives_records_no_leakage(shared_cache: Path,
     assert doc["calibration"] == {"source": "ground_truth", "sequences": ["synthetic/seed1"],
                                   "leakage": False}
     same = tmp_path / "same"
-    run_and_write(compose_plain(shared_cache), same)
+    run_and_write(compose_plain(shared_cache, ["calibration=same_sequence"]), same)
     other = json.loads((same / "metrics.json").read_text())
     assert other["calibration"]["leakage"] is True
     assert doc["sigmas"]["vision"]["position_m"] != other["sigmas"]["vision"]["position_m"]

@@ -18,7 +18,8 @@ from tests.pipeline.conftest import compose_plain
 # the settings dataset=euroc brings, given to the synthetic drive itself
 SAME_AS_EUROC = ["imu.init_source=ground_truth", "fusion.joint.nhc.enabled=false",
                  "fusion.joint.zupt.enabled=false",
-                 "fusion.joint.nhc.init_mount_pitch_sigma_rad=0"]
+                 "fusion.joint.nhc.init_mount_pitch_sigma_rad=0",
+                 "calibration=same_sequence"]  # as an EuRoC run: sigmas from its own truth
 
 
 @pytest.fixture(scope="module")

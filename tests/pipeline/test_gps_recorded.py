@@ -16,7 +16,7 @@ from odofuse.pipeline.app import execute
 from odofuse.pipeline.steps.gps import gps_key_config
 from tests.pipeline.conftest import compose_plain
 
-IMU_GPS = ["sensors=imu_gps"]
+IMU_GPS = ["sensors=imu_gps", "calibration=same_sequence"]  # a receiver log is this drive's
 
 
 @pytest.fixture(scope="module")
@@ -117,6 +117,12 @@ def test_nmea_on_the_wrong_clock_or_missing(shared_cache: Path, drive: Any,
         gps_key_config({"gps": {"nmea_path": str(nowhere)}})
     with pytest.raises(ConfigError, match="gps.nmea_on_bad_sentence"):
         _run(shared_cache, [f"gps.nmea_path={log}", "gps.nmea_on_bad_sentence=drop"])
+    # a receiver log belongs to the scored drive: calibrating on another one is refused
+    # before any step runs (the synthetic datasets' default calibrates on the next seed)
+    with pytest.raises(ConfigError, match=r"gps\.nmea_path=.*calibration=same_sequence"):
+        execute(compose_plain(tmp_path / "other", ["sensors=imu_gps", f"gps.nmea_path={log}"]),
+                wanted=("metrics",))
+    assert not (tmp_path / "other" / "cache" / "gps").exists()
     sub = {"gps": {"nmea_path": str(log)}, "seed": 0}
     before = gps_key_config(sub)["nmea_sha256"]
     log.write_text(log.read_text().replace("GPGGA", "GNGGA", 1))

@@ -47,12 +47,14 @@ def test_the_note_only_where_the_window_covers_the_drive() -> None:
     assert init_gps_note(None, models) is None
 
 
-@pytest.mark.parametrize(("overrides", "leaks"), [([], True), (["sigma=manufacturer"], False)])
+@pytest.mark.parametrize(("overrides", "leaks"), [
+    (["calibration=same_sequence"], True), ([], False), (["sigma=manufacturer"], False)])
 def test_a_run_with_leakage_says_so_at_the_top(shared_cache: Path, tmp_path: Path,
                                                capsys: pytest.CaptureFixture[str],
                                                overrides: list[str], leaks: bool) -> None:
-    """Sigmas from the scored drive's own truth (the default): the report's note and the
-    printed summary say so; datasheet sigmas: neither does."""
+    """Sigmas from the scored drive's own truth (``calibration=same_sequence``): the report's
+    note and the printed summary say so; the synthetic default (the next seed's truth) and
+    datasheet sigmas: neither does."""
     from odofuse.pipeline.app import print_summary
 
     run_and_write(compose_plain(shared_cache, ["sensors=imu_gps", *overrides]), tmp_path)
