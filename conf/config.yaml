@@ -4,7 +4,7 @@ defaults:
   - base_config
   - sensors: vision_imu_gps
   - sigma: ground_truth
-  - calibration: same_sequence
+  - calibration: same_sequence  # the synthetic datasets choose other_seed (decision 0026)
   - fusion: joint
   - depth: ncc_sub
   - vo: klt_f2f
