@@ -186,17 +186,23 @@ class EskfState:
     def update(self, r: np.ndarray, H: np.ndarray, Rm: np.ndarray, gate: float | None = None
                ) -> tuple[bool, float]:
         """Kalman update with residual ``r``; returns (applied, squared Mahalanobis)."""
+        applied, d2, _ = self._update(r, H, Rm, gate)
+        return applied, d2
+
+    def _update(self, r: np.ndarray, H: np.ndarray, Rm: np.ndarray, gate: float | None
+                ) -> tuple[bool, float, np.ndarray]:
+        """:meth:`update`, also returning the innovation covariance ``S``."""
         PHt = self.P @ H.T
         S = H @ PHt + Rm
         d2 = float(r @ np.linalg.solve(S, r))
         if gate is not None and d2 > gate:
-            return False, d2
+            return False, d2, S
         K = np.linalg.solve(S, PHt.T).T
         dx = K @ r
         I_KH = np.eye(self.n) - K @ H
         self.P = I_KH @ self.P @ I_KH.T + K @ Rm @ K.T
         self._inject(dx)
-        return True, d2
+        return True, d2, S
 
     def _inject(self, dx: np.ndarray) -> None:
         self.set_nominal(boxplus(self.nominal(), dx))
@@ -319,9 +325,8 @@ class EskfState:
         r, H = vo_model(self, T_rel)
         if noise is None:
             noise = np.diag(np.r_[np.full(3, sigma_pos_m**2), np.full(3, sigma_rot_rad**2)])
-        logdet_S = float(np.linalg.slogdet(H @ self.P @ H.T + noise)[1])
-        _, d2 = self.update(r, H, noise)
-        return -0.5 * (d2 + logdet_S + 6.0 * np.log(2.0 * np.pi))
+        _, d2, S = self._update(r, H, noise, None)
+        return -0.5 * (d2 + float(np.linalg.slogdet(S)[1]) + 6.0 * np.log(2.0 * np.pi))
 
 
 def _scale(x: Nominal) -> np.ndarray:

@@ -157,21 +157,21 @@ def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
     check_selection(ds["first"], ds["last"], ds["step"])
     active = dag.active(sensors, wanted)
     validate_settings(dag, cfg, active)
-    check_dataset(cfg, sensors, fused=bool(fused_models(sensors)))
-    _check_variants(dag, cfg, active, sensors)
+    fused = bool(fused_models(sensors))
+    check_dataset(cfg, sensors, fused=fused)
+    _check_variants(dag, cfg, active, sensors, fused)
     return active
 
 
 def _check_variants(dag: Dag, cfg: Mapping[str, Any], active: Iterable[str],
-                    sensors: list[str]) -> None:
+                    sensors: list[str], fused: bool) -> None:
     """The other drives of each active step's declared variant inputs (the drives of
-    ``calibration.sequences``): their configs can be made and their data are there."""
-    from odofuse.fusion.models import fused_models
+    ``calibration.sequences``): their configs can be made and their data are there
+    (:func:`check_dataset`, ``fused`` as for the run's own drive)."""
     from odofuse.pipeline.dag import import_target
 
     for step in active:
         for var in dag.steps[step].variants:
             make = import_target(var.config, f"variants.{var.name}")
             for name in select(cfg, var.over) or ():
-                check_dataset(make(cfg, str(name)), sensors,
-                              fused=bool(fused_models(sensors)))
+                check_dataset(make(cfg, str(name)), sensors, fused=fused)
