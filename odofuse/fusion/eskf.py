@@ -5,11 +5,12 @@ Nominal state: ``p_level_m`` (3), ``v_level_mps`` (3), ``R_level_imu`` (3x3),
 vehicle's direction of travel in the IMU frame), with VO a clone of the previous pose
 (``clone_p``, ``clone_R``), and with a speed sensor its scale-factor error ``speed_scale``
 (1: the sensor reads ``(1 + s)`` times the forward speed); with VO also ``vo_bore`` (2:
-pitch and yaw of VO's direction of travel against the IMU's, :mod:`odofuse.fusion.vo_update`)
-and ``vo_scale`` (1: VO reads ``(1 + s)`` times the motion).
-Error state (17; 26 with VO; one more with the speed scale, last): ``[dp, dv, dtheta, dba,
-dbg, dmount, dclone_p, dclone_theta, dvo_bore, dvo_scale, ds]`` (:mod:`odofuse.fusion.eskf_layout`),
-attitude errors in the level frame (``R_true =
+pitch and yaw of VO's direction of travel against the IMU's,
+:mod:`odofuse.fusion.vo_update`), ``vo_scale`` (1: VO reads ``(1 + s)`` times the motion)
+and ``vo_drift`` (3: VO's rotation error per metre travelled, rad/m).
+Error state (17; 29 with VO; one more with the speed scale, last): ``[dp, dv, dtheta, dba,
+dbg, dmount, dclone_p, dclone_theta, dvo_bore, dvo_scale, dvo_drift, ds]``
+(:mod:`odofuse.fusion.eskf_layout`), attitude errors in the level frame (``R_true =
 exp(dtheta) R``). :class:`Nominal` names the nominal state, :func:`boxplus` /
 :func:`boxminus` map between the two. The state is handed its noise figures and constraint
 sigmas (:class:`EskfParams`; the caller picks them for its sensor set). Propagation
@@ -37,6 +38,7 @@ from odofuse.fusion.eskf_layout import (
     POS,
     VEL,
     VO_BORE,
+    VO_DRIFT,
     VO_SCALE,
     has_clone,
     has_speed_scale,
@@ -47,7 +49,7 @@ from odofuse.fusion.vo_update import vo_model
 
 __all__ = ["EskfParams", "EskfState", "Nominal", "boxplus", "boxminus", "N_BASE", "N_CLONE",
            "POS", "VEL", "ATT", "ACC_BIAS", "GYRO_BIAS", "CLONE_POS", "CLONE_ATT", "VO_BORE",
-           "VO_SCALE", "has_speed_scale", "skew"]
+           "VO_SCALE", "VO_DRIFT", "has_speed_scale", "skew"]
 
 _P, _V, _TH, _BA, _BG, _MT = POS, VEL, ATT, ACC_BIAS, GYRO_BIAS, MOUNT
 _CP, _CT = CLONE_POS, CLONE_ATT
@@ -65,6 +67,8 @@ class Nominal(NamedTuple):
         with VO.
     vo_bore : (2,) VO boresight pitch and yaw (rad), meaningful with VO.
     vo_scale : (1,) VO's distance scale-factor error, meaningful with VO.
+    vo_drift : (3,) VO's rotation error per metre travelled, in the current IMU frame
+        (rad/m), meaningful with VO.
     speed_scale : (1,) the speed sensor's scale-factor error; None without a speed sensor.
     """
 
@@ -78,12 +82,13 @@ class Nominal(NamedTuple):
     clone_R: np.ndarray
     vo_bore: np.ndarray
     vo_scale: np.ndarray
+    vo_drift: np.ndarray
     speed_scale: np.ndarray | None = None
 
 
 class EskfState:
-    """Nominal state + error covariance (17, or 23 with the pose clone; +1 with the speed
-    scale)."""
+    """Nominal state + error covariance (17, or 29 with the pose clone and VO's own states;
+    +1 with the speed scale)."""
 
     def __init__(self, p_level_m: np.ndarray, v_level_mps: np.ndarray,
                  R_level_imu: np.ndarray, sigma0: np.ndarray, params: EskfParams,
@@ -96,7 +101,8 @@ class EskfState:
         R_level_imu : (3, 3) initial attitude. sigma0 : (17,) initial error stds in the
             order ``[dp, dv, dtheta, dba, dbg, dmount]``.
         params : the noise figures and constraints' sigmas.
-        use_vo : carry a clone of the previous pose (6 more error states) for VO updates.
+        use_vo : carry a clone of the previous pose and VO's boresight, scale and drift (12
+            more error states) for VO updates.
         use_speed : carry the speed sensor's scale factor (one more error state, prior std
             ``params.speed_scale_sigma``, random walk ``params.speed_scale_rw_per_sqrt_s``).
         """
@@ -110,6 +116,7 @@ class EskfState:
         self.mount = np.zeros(2)
         self.vo_bore = np.zeros(2)
         self.vo_scale = np.zeros(1)
+        self.vo_drift = np.zeros(3)
         self.n = (N_CLONE if use_vo else N_BASE) + int(use_speed)
         self.use_speed = use_speed
         self.speed_scale = np.zeros(1)
@@ -135,6 +142,9 @@ class EskfState:
             self.P[VO_SCALE, VO_SCALE] = params.vo_scale_sigma**2
             if params.vo_scale_sigma > 0:
                 self.q_rw[VO_SCALE] = params.vo_scale_rw_per_sqrt_s**2
+            self.P[VO_DRIFT, VO_DRIFT] = np.eye(3) * params.vo_drift_sigma_rad_per_m**2
+            if params.vo_drift_sigma_rad_per_m > 0:
+                self.q_rw[VO_DRIFT] = params.vo_drift_rw_rad_per_m_per_sqrt_s**2
 
     # -- propagation -------------------------------------------------------------------
     def propagate_imu(self, f0: np.ndarray, f1: np.ndarray, w0: np.ndarray, w1: np.ndarray,
@@ -212,13 +222,14 @@ class EskfState:
         return Nominal(self.p.copy(), self.v.copy(), self.R.copy(), self.ba.copy(),
                        self.bg.copy(), self.mount.copy(), self.clone_p.copy(),
                        self.clone_R.copy(), self.vo_bore.copy(), self.vo_scale.copy(),
+                       self.vo_drift.copy(),
                        self.speed_scale.copy() if self.use_speed else None)
 
     def set_nominal(self, x: Nominal) -> None:
         """Make ``x`` the nominal state (its arrays, not copies; the covariance stays)."""
         self.p, self.v, self.R, self.ba, self.bg = x.p, x.v, x.R, x.ba, x.bg
         self.mount, self.clone_p, self.clone_R = x.mount, x.clone_p, x.clone_R
-        self.vo_bore, self.vo_scale = x.vo_bore, x.vo_scale
+        self.vo_bore, self.vo_scale, self.vo_drift = x.vo_bore, x.vo_scale, x.vo_drift
         if self.use_speed:
             assert x.speed_scale is not None  # a state with the speed scale has one
             self.speed_scale = x.speed_scale
@@ -345,6 +356,7 @@ def boxminus(a: Nominal, b: Nominal, n: int) -> np.ndarray:
     if has_clone(n):
         dx[_CP], dx[_CT] = a.clone_p - b.clone_p, so3_log(a.clone_R @ b.clone_R.T)
         dx[VO_BORE], dx[VO_SCALE] = a.vo_bore - b.vo_bore, a.vo_scale - b.vo_scale
+        dx[VO_DRIFT] = a.vo_drift - b.vo_drift
     if has_speed_scale(n):
         dx[-1] = _scale(a)[0] - _scale(b)[0]
     return dx
@@ -354,12 +366,13 @@ def boxplus(x: Nominal, dx: np.ndarray) -> Nominal:
     """Nominal state ``x (+) dx`` (the injection of an update)."""
     n = len(dx)
     clone_p, clone_R, scale, bore = x.clone_p, x.clone_R, x.speed_scale, x.vo_bore
-    vo_scale = x.vo_scale
+    vo_scale, drift = x.vo_scale, x.vo_drift
     if has_clone(n):
         clone_p, clone_R = x.clone_p + dx[_CP], so3_exp(dx[_CT]) @ x.clone_R
         bore, vo_scale = x.vo_bore + dx[VO_BORE], x.vo_scale + dx[VO_SCALE]
+        drift = x.vo_drift + dx[VO_DRIFT]
     if has_speed_scale(n):
         scale = _scale(x) + dx[-1:]
     return Nominal(x.p + dx[_P], x.v + dx[_V], so3_exp(dx[_TH]) @ x.R, x.ba + dx[_BA],
                    x.bg + dx[_BG], x.mount + dx[_MT], clone_p, clone_R, bore, vo_scale,
-                   scale)
+                   drift, scale)

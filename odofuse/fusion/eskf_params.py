@@ -39,6 +39,9 @@ class EskfParams:
         stays zero).
     vo_scale_sigma, vo_scale_rw_per_sqrt_s : prior std and random walk of VO's distance
         scale-factor error (dimensionless; with VO; 0 keeps it at zero).
+    vo_drift_sigma_rad_per_m, vo_drift_rw_rad_per_m_per_sqrt_s : prior std and random walk
+        of each axis of VO's rotation drift (rad per metre travelled; with VO; 0 keeps it
+        at zero).
     """
 
     gravity_mps2: float
@@ -62,3 +65,5 @@ class EskfParams:
     vo_bore_pitch: bool = True
     vo_scale_sigma: float = 0.0
     vo_scale_rw_per_sqrt_s: float = 0.0
+    vo_drift_sigma_rad_per_m: float = 0.0
+    vo_drift_rw_rad_per_m_per_sqrt_s: float = 0.0

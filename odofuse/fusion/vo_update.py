@@ -1,4 +1,4 @@
-"""The VO relative-pose measurement of the joint filter, with VO's boresight.
+"""The VO relative-pose measurement of the joint filter, with VO's boresight, scale and drift.
 
 A VO step says how the IMU moved between the clone (the previous frame's pose) and the
 current pose: a translation in the previous IMU frame and a rotation. VO's translation
@@ -18,7 +18,14 @@ depth bias: ``vo_scale`` = s, VO reads ``(1 + s)`` times the motion) scales it:
 
     t_vo = (1 + s) exp([0, pitch, yaw]) R_clone^T (p - p_clone)
 
-learnt against GPS, or against the accelerometer where the speed changes. Pure numpy.
+learnt against GPS, or against the accelerometer where the speed changes. VO's rotation
+drift ``vo_drift`` = d (rad per metre travelled, in the current IMU frame: a far point's
+bearing bias, a turn VO under-measures) turns VO's measured rotation:
+
+    R_vo = R_clone^T R exp(d |t|),   |t| = |R_clone^T (p - p_clone)|
+
+Against the gyro it is the difference of the two rotations, the same as a gyro bias; the
+gyro's bias prior (its grade) says which of the two drifts. Pure numpy.
 """
 
 from __future__ import annotations
@@ -28,7 +35,16 @@ from typing import Protocol
 import numpy as np
 
 from odofuse.core.geometry import so3_exp, so3_log
-from odofuse.fusion.eskf_layout import ATT, CLONE_ATT, CLONE_POS, POS, VO_BORE, VO_SCALE, skew
+from odofuse.fusion.eskf_layout import (
+    ATT,
+    CLONE_ATT,
+    CLONE_POS,
+    POS,
+    VO_BORE,
+    VO_DRIFT,
+    VO_SCALE,
+    skew,
+)
 
 __all__ = ["vo_model"]
 
@@ -43,6 +59,7 @@ class _VoState(Protocol):
     clone_R: np.ndarray
     vo_bore: np.ndarray
     vo_scale: np.ndarray
+    vo_drift: np.ndarray
 
 
 def vo_model(kf: _VoState, T_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -70,8 +87,19 @@ def vo_model(kf: _VoState, T_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     J_r = np.eye(3) - 0.5 * skew(beta)
     H[:3, VO_BORE] = -k * (R_b @ skew(u) @ J_r)[:, 1:3]
     H[:3, VO_SCALE] = (R_b @ u)[:, None]
-    r_R = so3_log((Rc_t @ kf.R).T @ T_rel[:3, :3])
-    R1t = kf.R.T
+    dist_m = float(np.linalg.norm(u))
+    d = kf.vo_drift
+    R_d = so3_exp(d * dist_m)
+    r_R = so3_log((Rc_t @ kf.R @ R_d).T @ T_rel[:3, :3])
+    R1t = R_d.T @ kf.R.T
     H[3:, ATT] = R1t
     H[3:, CLONE_ATT] = -R1t
+    # d(exp(d |t|))/dd = |t| J_r(d |t|), the right Jacobian to first order
+    H[3:, VO_DRIFT] = dist_m * (np.eye(3) - 0.5 * skew(d * dist_m))
+    if dist_m > 0.0 and d.any():
+        # the drift's rotation grows with the predicted distance: d (u / |u|)^T du/dx
+        du = np.outer(d, u / dist_m) @ Rc_t
+        H[3:, POS] += du
+        H[3:, CLONE_POS] -= du
+        H[3:, CLONE_ATT] += du @ skew(dp)
     return np.r_[r_t, r_R], H

@@ -11,12 +11,13 @@ import pytest
 from odofuse.core.geometry import inv_T, make_T, relative_T, rot_z, so3_exp
 from odofuse.core.imu import ImuBias
 from odofuse.fusion import JointParams, run_joint
-from odofuse.fusion.eskf import VO_BORE, VO_SCALE, EskfParams, EskfState, boxplus
+from odofuse.fusion.eskf import VO_BORE, VO_SCALE, EskfParams, EskfState
 from odofuse.fusion.joint import VoUpdate
 from odofuse.fusion.joint.filter import make_filter
 from odofuse.fusion.joint.prior import initial_sigmas
 from odofuse.fusion.vo_update import vo_model
 from tests.fusion import synth
+from tests.fusion.fd import numeric_jacobian
 
 
 def _params(bore_sigma_rad: float) -> EskfParams:
@@ -37,15 +38,8 @@ def test_vo_jacobian_matches_finite_differences(seed: int) -> None:
     kf.vo_scale = rng.normal(size=1) * 0.01
     T = make_T((kf.clone_R.T @ kf.R) @ so3_exp(rng.normal(size=3) * 1e-4),
                kf.clone_R.T @ (kf.p - kf.clone_p) + rng.normal(size=3) * 0.01)
-    r0, H = vo_model(kf, T)
-    x0, eps = kf.nominal(), 1e-6
-    H_num = np.zeros_like(H)
-    for i in range(kf.n):
-        dx = np.zeros(kf.n)
-        dx[i] = eps
-        kf.set_nominal(boxplus(x0, dx))
-        H_num[:, i] = -(vo_model(kf, T)[0] - r0) / eps
-    kf.set_nominal(x0)
+    _, H = vo_model(kf, T)
+    H_num = numeric_jacobian(kf, lambda k: vo_model(k, T)[0])
     np.testing.assert_allclose(H[:3], H_num[:3], atol=2e-4)
     np.testing.assert_allclose(H[3:], H_num[3:], atol=1e-3)
     assert np.abs(H[:3, VO_BORE]).max() > 0.1  # the boresight moves the translation

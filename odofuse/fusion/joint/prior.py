@@ -57,7 +57,9 @@ def eskf_params(params: JointParams, use_vo: bool, measures_distance: bool = Fal
         vo_bore_rw_rad_per_sqrt_s=params.vo.bore_rw_rad_per_sqrt_s,
         vo_bore_pitch=params.vo.bore_pitch,
         vo_scale_sigma=params.vo.scale_sigma if measures_distance else 0.0,
-        vo_scale_rw_per_sqrt_s=params.vo.scale_rw_per_sqrt_s if measures_distance else 0.0)
+        vo_scale_rw_per_sqrt_s=params.vo.scale_rw_per_sqrt_s if measures_distance else 0.0,
+        vo_drift_sigma_rad_per_m=params.vo.drift_sigma_rad_per_m,
+        vo_drift_rw_rad_per_m_per_sqrt_s=params.vo.drift_rw_rad_per_m_per_sqrt_s)
 
 
 def initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,

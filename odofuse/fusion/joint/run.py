@@ -126,6 +126,7 @@ def run_joint(
     mount_out = np.empty((n, 2))
     bore_out = np.zeros((n, 2))  # VO's boresight pitch and yaw (rad), with VO
     vo_scale_out = np.zeros(n)  # VO's distance scale-factor error, with VO
+    drift_out = np.zeros((n, 3))  # VO's rotation drift (rad/m, IMU frame), with VO
     scale_out = np.zeros(n)  # the speed sensor's scale-factor error, with speed
     spread = np.empty(n)
     cov = np.empty((n, 6, 6))  # [position, attitude] covariance per frame
@@ -157,7 +158,7 @@ def run_joint(
         T[k] = ep.T_level_imu
         v_out[k], ba_out[k], bg_out[k] = kf.v, kf.ba, kf.bg
         mount_out[k] = kf.mount
-        bore_out[k], vo_scale_out[k] = kf.vo_bore, kf.vo_scale[0]
+        bore_out[k], vo_scale_out[k], drift_out[k] = kf.vo_bore, kf.vo_scale[0], kf.vo_drift
         scale_out[k] = kf.speed_scale[0]
         spread[k] = ep.spread_m
         cov[k] = kf.P[_POS_ATT]
@@ -167,7 +168,7 @@ def run_joint(
         for k, (x, P) in enumerate(zip(x_s, P_s)):
             T[k] = make_T(x.R, x.p)
             v_out[k], ba_out[k], bg_out[k], mount_out[k] = x.v, x.ba, x.bg, x.mount
-            bore_out[k], vo_scale_out[k] = x.vo_bore, x.vo_scale[0]
+            bore_out[k], vo_scale_out[k], drift_out[k] = x.vo_bore, x.vo_scale[0], x.vo_drift
             if filt.use_speed:
                 scale_out[k] = x.speed_scale[0]
             spread[k] = np.sqrt(max(float(np.trace(P[POS, POS])), 0.0))
@@ -194,6 +195,7 @@ def run_joint(
         "mount_pitch_yaw_rad": mount_out,
         "vo_bore_pitch_yaw_rad": bore_out,
         "vo_scale": vo_scale_out,
+        "vo_drift_rad_per_m": drift_out,
         "gps_mahalanobis2": np.asarray(filt.d2),
         "n_zupt": filt.n_zupt,
         "n_gate_recoveries": filt.n_recover,

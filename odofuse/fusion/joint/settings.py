@@ -142,6 +142,12 @@ class VoUpdate:
         the models that fuse GPS or a speed sensor (what measures distance; vision+IMU keeps
         VO's scale); 0 keeps it at zero.
     scale_rw_per_sqrt_s : its random walk (1/sqrt(s); ``sigma^2 dt``).
+    drift_sigma_rad_per_m : prior std of each axis of VO's rotation drift, the rotation
+        error VO makes per metre travelled (rad/m; VO reads ``exp(d |t|)`` more rotation
+        than the motion has over a step of ``|t|`` metres: a slow heading drift, which the
+        gyro's own priors tell apart from a gyro bias; :mod:`odofuse.fusion.vo_update`); 0
+        keeps it at zero.
+    drift_rw_rad_per_m_per_sqrt_s : its random walk (rad/m/sqrt(s); ``sigma^2 dt``).
     """
 
     init_accel_bias_sigma_mps2: float = 0.05
@@ -156,11 +162,14 @@ class VoUpdate:
     bore_pitch: bool = True
     scale_sigma: float = 0.0
     scale_rw_per_sqrt_s: float = 0.0
+    drift_sigma_rad_per_m: float = 0.0
+    drift_rw_rad_per_m_per_sqrt_s: float = 0.0
 
     def __post_init__(self) -> None:
         _nonneg(self, "vo", "init_accel_bias_sigma_mps2", "init_gyro_bias_sigma_radps",
                 "gyro_end_weight", "gyro_noise_density_radps_per_sqrt_hz", "bore_sigma_rad",
-                "bore_rw_rad_per_sqrt_s", "scale_sigma", "scale_rw_per_sqrt_s")
+                "bore_rw_rad_per_sqrt_s", "scale_sigma", "scale_rw_per_sqrt_s",
+                "drift_sigma_rad_per_m", "drift_rw_rad_per_m_per_sqrt_s")
         check(self, f"{_PREFIX}.vo", gyro_priors=one_of("vo", "imu"),
               noise=one_of("calibrated", "per_frame", "moment"), noise_scale=above(0))
 
