@@ -11,10 +11,13 @@ the consistency figures a covariance). A ``vision_imu_gps`` run makes no ``imu_g
 model (``odofuse.fusion.models.fused_models``), so each such drive also runs
 ``sensors=imu_gps`` with the same overrides and takes ``imu_gps`` from it.
 
-Then the checks, PASS / FAIL (``n/a`` where a figure is missing), on the estimator's output
-(the smoothed rows): ``vision_imu`` no worse than the better of ``vision`` and ``imu`` in
-ATE, t_err and end heading; ``vision_imu_gps`` no worse than the better of ``imu_gps`` and
-``gps`` in ATE, and no worse than ``vision_imu`` in t_err and end heading. Last, whether
+Then the checks (``benchmarks/fusion_checks.py``), PASS / FAIL (``n/a`` where a figure is
+missing), on the smoothed rows and again on the causal ones: ``vision_imu`` no worse than
+the better of ``vision`` and ``imu`` in ATE, t_err and end heading; ``vision_imu_gps`` no
+worse than the better of ``imu_gps`` and ``gps`` in ATE, and no worse than ``vision_imu`` in
+t_err and end heading. Then item 1's figures on named drives: vision+IMU's t_err at most
+0.85x vision's on 0039 and ``synthetic_long``, its end heading error within 2x IMU alone's
+on 0001. Last, whether
 the causal IMU+GPS and all-three tracks' 3-sigma coverage lies in [0.95, 0.999] (item 5),
 and what the drive can tell of it: the frames of a fused track's error are far from
 independent, so a drive is worth ``nees_pos_n_eff`` independent frames
@@ -54,6 +57,9 @@ from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "benchmarks"))
+
+import fusion_checks as fc  # noqa: E402  (the benchmarks folder, put on the path above)
 
 RAW = "dataset=kitti_raw dataset.root={R}/raw"
 QUICK_LONG = "dataset.last=599"
@@ -99,137 +105,14 @@ MODELS = ("vision", "imu", "gps", "vision_imu", "vision_imu.causal", "imu_gps",
 FIGURES = (("ATE RMSE m", "ate_rmse_m", 3), ("KITTI t_err %", "kitti_t_err_pct", 3),
            ("end heading err deg", "heading_end_error_deg", 3),
            ("3-sigma coverage", "pos_3sigma_coverage", 3), ("NEES mean", "nees_pos_mean", 2))
-CHECKS = (("VI<=min(V,I) ATE", "vision_imu", ("vision", "imu"), "ate_rmse_m"),
-          ("VI<=min(V,I) t_err", "vision_imu", ("vision", "imu"), "kitti_t_err_pct"),
-          ("VI<=min(V,I) heading", "vision_imu", ("vision", "imu"), "heading_end_error_deg"),
-          ("VIG<=min(IG,G) ATE", "vision_imu_gps", ("imu_gps", "gps"), "ate_rmse_m"),
-          ("VIG<=VI t_err", "vision_imu_gps", ("vision_imu",), "kitti_t_err_pct"),
-          ("VIG<=VI heading", "vision_imu_gps", ("vision_imu",), "heading_end_error_deg"))
-"""(column, model, the models it must not be worse than, figure)."""
-COVERAGE_MODELS = ("imu_gps.causal", "vision_imu_gps.causal")
-COVERAGE_RANGE = (0.95, 0.999)
-"""Issue 27 item 5: the causal GPS-fused tracks' 3-sigma coverage lies in this range."""
-
-
-def figure(models: Mapping[str, Mapping[str, Any]], model: str, key: str) -> float:
-    """A model's figure, NaN where the model or the figure is missing (null)."""
-    value = models.get(model, {}).get(key)
-    return float("nan") if value is None else float(value)
-
-
-def checks(models: Mapping[str, Mapping[str, Any]]) -> dict[str, bool | None]:
-    """Each check of :data:`CHECKS`: True (PASS), False (FAIL), None (a figure is missing)."""
-    out: dict[str, bool | None] = {}
-    for column, model, others, key in CHECKS:
-        mine = figure(models, model, key)
-        theirs = [figure(models, o, key) for o in others]
-        if not all(math.isfinite(x) for x in (mine, *theirs)):
-            out[column] = None
-        else:
-            out[column] = mine <= min(theirs)
-    return out
-
-
-def coverage_checks(models: Mapping[str, Mapping[str, Any]]) -> dict[str, bool | None]:
-    """Each model of :data:`COVERAGE_MODELS`: whether its ``pos_3sigma_coverage`` lies in
-    :data:`COVERAGE_RANGE` (None: no such figure)."""
-    lo, hi = COVERAGE_RANGE
-    out: dict[str, bool | None] = {}
-    for model in COVERAGE_MODELS:
-        c = figure(models, model, "pos_3sigma_coverage")
-        out[model] = None if not math.isfinite(c) else lo <= c <= hi
-    return out
-
-
-def coverage_table(results: Mapping[str, Mapping[str, Any]]) -> str:
-    """Each drive's causal coverage and its verdict, and the count in range."""
-    lines = ["| drive | " + " | ".join(COVERAGE_MODELS) + " | in range |",
-             "|---|" + "---|" * len(COVERAGE_MODELS) + "---:|"]
-    n_in = n_all = 0
-    for name, res in results.items():
-        verdicts = res["coverage"]
-        cells = [(f"{_cell(figure(res['models'], m, 'pos_3sigma_coverage'), 3)} "
-                  f"{_verdict(v)}").strip() for m, v in verdicts.items()]
-        good = sum(v is True for v in verdicts.values())
-        known = sum(v is not None for v in verdicts.values())
-        n_in, n_all = n_in + good, n_all + known
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {good}/{known} |")
-    lines.append("| **all** | " + " | " * (len(COVERAGE_MODELS) - 1) + f" | {n_in}/{n_all} |")
-    return "\n".join(lines)
-
-
-def nees_verdicts(models: Mapping[str, Mapping[str, Any]]) -> dict[str, str]:
-    """Each model of :data:`COVERAGE_MODELS`: what its mean NEES says over the independent
-    frames the drive is worth (``nees_pos_n_eff``;
-    :func:`odofuse.core.consistency_support.nees_verdict` at 95 %)."""
-    from odofuse.core.consistency_support import nees_verdict
-
-    return {m: nees_verdict(figure(models, m, "nees_pos_mean"),
-                            figure(models, m, "nees_pos_n_eff")) for m in COVERAGE_MODELS}
-
-
-def nees_table(results: Mapping[str, Mapping[str, Any]]) -> str:
-    """What each drive can tell of the causal tracks' consistency: the mean NEES, the
-    effective independent frames, the 95 % interval of a consistent filter's mean NEES over
-    that many, the probability that a consistent filter shows a coverage of 1.000, and the
-    verdict; then the count of each verdict."""
-    from odofuse.core.consistency_support import (
-        all_inside_probability,
-        consistent_nees_interval,
-    )
-
-    lines = ["| drive | model | coverage | NEES mean | effective frames | consistent 95 % "
-             "| P(1.000 if consistent) | verdict |", "|---|---|---:|---:|---:|---:|---:|---|"]
-    counts: dict[str, int] = {}
-    for name, res in results.items():
-        for m, verdict in res["nees"].items():
-            if verdict == "n/a":
-                continue
-            counts[verdict] = counts.get(verdict, 0) + 1
-            n_eff = figure(res["models"], m, "nees_pos_n_eff")
-            lo, hi = consistent_nees_interval(n_eff)
-            lines.append(f"| {name} | {m} | "
-                         f"{_cell(figure(res['models'], m, 'pos_3sigma_coverage'), 3)} | "
-                         f"{_cell(figure(res['models'], m, 'nees_pos_mean'), 2)} | "
-                         f"{n_eff:.1f} | {lo:.2f}-{hi:.2f} | "
-                         f"{all_inside_probability(n_eff):.2f} | {verdict} |")
-    lines.append("\n" + ", ".join(f"{v}: {counts.get(v, 0)}"
-                                  for v in ("consistent", "overconfident", "too wide")))
-    return "\n".join(lines)
-
-
-def _cell(x: float, digits: int) -> str:
-    return f"{x:.{digits}f}" if math.isfinite(x) else ""
-
-
-def _verdict(ok: bool | None) -> str:
-    return "n/a" if ok is None else ("PASS" if ok else "FAIL")
-
-
 def drive_table(models: Mapping[str, Mapping[str, Any]]) -> str:
     """The markdown table of one drive's models (:data:`MODELS` order, then the rest)."""
     order = [m for m in MODELS if m in models] + sorted(set(models) - set(MODELS))
     lines = ["| model | " + " | ".join(c for c, _, _ in FIGURES) + " |",
              "|---|" + "---:|" * len(FIGURES)]
     for m in order:
-        cells = [_cell(figure(models, m, key), d) for _, key, d in FIGURES]
+        cells = [fc.cell(fc.figure(models, m, key), d) for _, key, d in FIGURES]
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
-
-
-def checks_table(results: Mapping[str, Mapping[str, Any]]) -> str:
-    """The PASS/FAIL table of every drive, and the count of checks passed."""
-    lines = ["| drive | " + " | ".join(c for c, *_ in CHECKS) + " | passed |",
-             "|---|" + "---|" * len(CHECKS) + "---:|"]
-    n_pass = n_applicable = 0
-    for name, res in results.items():
-        verdicts = list(res["checks"].values())
-        passed = sum(v is True for v in verdicts)
-        applicable = sum(v is not None for v in verdicts)
-        n_pass, n_applicable = n_pass + passed, n_applicable + applicable
-        lines.append(f"| {name} | " + " | ".join(_verdict(v) for v in verdicts)
-                     + f" | {passed}/{applicable} |")
-    lines.append("| **all** | " + " | " * (len(CHECKS) - 1) + f" | {n_pass}/{n_applicable} |")
     return "\n".join(lines)
 
 
@@ -279,13 +162,16 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
         for m in ("imu_gps", "imu_gps.causal"):
             if m in companion:
                 models[m] = companion[m]
-        a, b = figure(models, "gps", "ate_rmse_m"), figure(companion, "gps", "ate_rmse_m")
+        a = fc.figure(models, "gps", "ate_rmse_m")
+        b = fc.figure(companion, "gps", "ate_rmse_m")
         if not math.isclose(a, b, rel_tol=1e-9):
             note = f"the sensors=imu_gps run's GPS differs (ATE {b:.3f} m, this run {a:.3f} m)"
     what = drive.what + (", frames 0-599 only (--quick)" if short else "")
     return {"what": what, "overrides": words, "models": models,
-            "checks": checks(models), "coverage": coverage_checks(models),
-            "nees": nees_verdicts(models), "note": note,
+            "checks": fc.checks(models), "checks_causal": fc.checks(models, causal=True),
+            "targets": fc.target_checks(drive.name, models),
+            "coverage": fc.coverage_checks(models),
+            "nees": fc.nees_verdicts(models), "note": note,
             "seconds": time.perf_counter() - t0}
 
 
@@ -299,11 +185,14 @@ def report(results: Mapping[str, Mapping[str, Any]], extra: list[str], quick: bo
         parts.append(f"## {name}: {res['what']} ({res['seconds']:.0f} s)\n\n"
                      f"`{' '.join(res['overrides'])}`\n\n{drive_table(res['models'])}"
                      + (f"\n\nnote: {res['note']}" if res["note"] else ""))
-    parts.append("## checks (smoothed rows)\n\n" + checks_table(results))
-    lo, hi = COVERAGE_RANGE
-    parts.append(f"## causal 3-sigma coverage in [{lo}, {hi}]\n\n" + coverage_table(results))
+    parts.append("## checks (smoothed rows)\n\n" + fc.checks_table(results))
+    parts.append("## checks (causal rows)\n\n" + fc.checks_table(results, "checks_causal"))
+    parts.append("## item 1's figures on named drives\n\n" + fc.targets_table(results))
+    lo, hi = fc.COVERAGE_RANGE
+    parts.append(f"## causal 3-sigma coverage in [{lo}, {hi}]\n\n"
+                 + fc.coverage_table(results))
     parts.append("## what each drive can tell of the causal consistency\n\n"
-                 + nees_table(results))
+                 + fc.nees_table(results))
     return "\n\n".join(parts)
 
 
