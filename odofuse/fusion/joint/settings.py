@@ -144,8 +144,9 @@ class VoUpdate:
     scale_rw_per_sqrt_s : its random walk (1/sqrt(s); ``sigma^2 dt``).
     drift_sigma_rad_per_m : prior std of each axis of VO's rotation drift, the rotation
         error VO makes per metre travelled (rad/m; VO reads ``exp(d |t|)`` more rotation
-        than the motion has over a step of ``|t|`` metres: a slow heading drift, which the
-        gyro's own priors tell apart from a gyro bias; :mod:`odofuse.fusion.vo_update`); 0
+        than the motion has over a step of ``|t|`` metres: a slow heading drift). Against
+        the gyro it is the same difference as a gyro bias, so ``init_gyro_bias_sigma_radps``
+        decides which of the two drifts (:mod:`odofuse.fusion.vo_update`, decision 0027); 0
         keeps it at zero.
     drift_rw_rad_per_m_per_sqrt_s : its random walk (rad/m/sqrt(s); ``sigma^2 dt``).
     """
