@@ -159,6 +159,11 @@ class ImuSim:
     accel_bias_mps2, gyro_bias_radps : std of the constant per-axis bias (m/s^2, rad/s).
         The defaults of these four are a consumer MEMS IMU.
     bias_tau_s : correlation time of a grade's bias random walk (s, > 0).
+    rates : what a record's angular rate is: ``"instantaneous"``, the rate at the record's
+        time, or ``"interval_mean"``, the mean rate over the interval since the previous
+        record (the rotation between the two records over their time apart; the first
+        record keeps its instantaneous rate), as KITTI's synced OXTS records carry it
+        (decision 0005). The accelerations are instantaneous either way.
     mount_rpy_deg : the IMU turned in the car, ``R_car_imu = Rz(yaw) Ry(pitch) Rx(roll)``
         (deg, each within +-45).
     height_m : height of the IMU above the ground (m).
@@ -170,6 +175,7 @@ class ImuSim:
     gyro_noise_std_radps: float = 0.001
     gyro_bias_radps: float = 0.0005
     bias_tau_s: float = 600.0
+    rates: str = "instantaneous"
     mount_rpy_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)
     height_m: float = 0.93
 
@@ -178,6 +184,7 @@ class ImuSim:
         check(self, f"{KEY}.imu", grade=one_of("custom", *IMU_GRADES),
               accel_noise_std_mps2=nonneg, accel_bias_mps2=nonneg, gyro_noise_std_radps=nonneg,
               gyro_bias_radps=nonneg, bias_tau_s=all_of(finite(), above(0)),
+              rates=one_of("instantaneous", "interval_mean"),
               mount_rpy_deg=_rpy_within(45.0), height_m=all_of(finite(), above(0)))
 
 
