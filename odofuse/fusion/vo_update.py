@@ -89,14 +89,18 @@ def vo_model(kf: _VoState, T_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     H[:3, VO_SCALE] = (R_b @ u)[:, None]
     dist_m = float(np.linalg.norm(u))
     d = kf.vo_drift
-    R_d = so3_exp(d * dist_m)
-    r_R = so3_log((Rc_t @ kf.R @ R_d).T @ T_rel[:3, :3])
-    R1t = R_d.T @ kf.R.T
+    R_pred, R1t = Rc_t @ kf.R, kf.R.T
+    H[3:, VO_DRIFT] = dist_m * np.eye(3)
+    drifting = dist_m > 0.0 and bool(d.any())
+    if drifting:  # a drift of zero (the state off, or not yet learnt) turns nothing
+        R_d = so3_exp(d * dist_m)
+        R_pred, R1t = R_pred @ R_d, R_d.T @ R1t
+        # d(exp(d |t|))/dd = |t| J_r(d |t|), the right Jacobian to first order
+        H[3:, VO_DRIFT] -= 0.5 * dist_m * skew(d * dist_m)
+    r_R = so3_log(R_pred.T @ T_rel[:3, :3])
     H[3:, ATT] = R1t
     H[3:, CLONE_ATT] = -R1t
-    # d(exp(d |t|))/dd = |t| J_r(d |t|), the right Jacobian to first order
-    H[3:, VO_DRIFT] = dist_m * (np.eye(3) - 0.5 * skew(d * dist_m))
-    if dist_m > 0.0 and d.any():
+    if drifting:
         # the drift's rotation grows with the predicted distance: d (u / |u|)^T du/dx
         du = np.outer(d, u / dist_m) @ Rc_t
         H[3:, POS] += du
