@@ -28,7 +28,15 @@ from __future__ import annotations
 import numpy as np
 
 from odofuse.core.geodesy import level_m_to_lla
-from odofuse.core.geometry import inv_T, make_T, rot_from_rpy, so3_exp, so3_log, wrap_angle
+from odofuse.core.geometry import (
+    inv_T,
+    make_T,
+    relative_T,
+    rot_from_rpy,
+    so3_exp,
+    so3_log,
+    wrap_angle,
+)
 from odofuse.core.noise import IMU_GRADES, imu_errors
 from odofuse.sim.params import SyntheticParams
 from odofuse.sim.route import GRAVITY_MPS2, TrueMotion
@@ -71,7 +79,7 @@ def imu_readings(motion: TrueMotion, params: SyntheticParams,
     f_true = np.einsum("nji,nj->ni", R, motion.a_level_mps2 - g)
     omega = motion.omega_imu_radps
     if params.imu.rates == "interval_mean":
-        omega = interval_mean_rates(R, motion.t_s, omega[0])
+        omega = interval_mean_rates(motion.T_level_imu, motion.t_s, omega[0])
     if any(params.imu.mount_rpy_deg):
         R_car_imu = _R_car_imu(params)
         f_true, omega = f_true @ R_car_imu, omega @ R_car_imu  # R^T x, row-wise
@@ -86,7 +94,7 @@ def imu_readings(motion: TrueMotion, params: SyntheticParams,
     return accel, gyro
 
 
-def interval_mean_rates(R_level_imu: np.ndarray, t_s: np.ndarray, omega0_radps: np.ndarray
+def interval_mean_rates(T_level_imu: np.ndarray, t_s: np.ndarray, omega0_radps: np.ndarray
                         ) -> np.ndarray:
     """(N, 3) mean angular rates over each interval since the previous sample, in the IMU
     frame (rad/s): ``log(R_{k-1}^T R_k) / (t_k - t_{k-1})``, the first sample's given
@@ -94,9 +102,9 @@ def interval_mean_rates(R_level_imu: np.ndarray, t_s: np.ndarray, omega0_radps: 
 
     Parameters
     ----------
-    R_level_imu : (N, 3, 3) attitudes. t_s : (N,) times (s), increasing.
+    T_level_imu : (N, 4, 4) poses. t_s : (N,) times (s), increasing.
     """
-    dR = np.einsum("nji,njk->nik", R_level_imu[:-1], R_level_imu[1:])
+    dR = relative_T(T_level_imu)[:, :3, :3]
     dt = np.diff(np.asarray(t_s, float))
     return np.vstack([np.asarray(omega0_radps, float)[None],
                       so3_log(dR) / dt[:, None]])
