@@ -19,9 +19,10 @@ def add_drive_options(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--cache", type=Path, default=REPO / "outputs" / "cache")
 
 
-def vo_runs(args: argparse.Namespace) -> Iterator[tuple[Any, dict]]:
-    """``(drive, artifacts)`` with the ``vo`` and ``dataset`` artifacts of each drive named in
-    ``args.drives``, in the benchmark's order."""
+def vo_runs(args: argparse.Namespace,
+            steps: tuple[str, ...] = ("vo", "dataset")) -> Iterator[tuple[Any, dict]]:
+    """``(drive, artifacts)`` with the artifacts of ``steps`` (the ``vo`` and ``dataset`` ones
+    by default) of each drive named in ``args.drives``, in the benchmark's order."""
     import bench_fusion_drives as bench
 
     from odofuse.pipeline.app import execute
@@ -33,5 +34,5 @@ def vo_runs(args: argparse.Namespace) -> Iterator[tuple[Any, dict]]:
         with tempfile.TemporaryDirectory() as tmp:
             cfg = bench.compose(drive.words(args.data.resolve()), args.cache.resolve(),
                                 Path(tmp))
-            arts, _ = execute(cfg, ("vo", "dataset"))
+            arts, _ = execute(cfg, steps)
         yield drive, arts

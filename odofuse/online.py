@@ -98,7 +98,11 @@ class OnlineFusion:
     Parameters
     ----------
     init : initial state in the level frame (``p_level_m``, ``v_level_mps``,
-        ``R_level_imu``; ``odofuse.core.imu.InitialState``).
+        ``R_level_imu``; ``odofuse.core.imu.InitialState``). The batch run of a model with
+        VO and the IMU starts from its roll and pitch aligned over the first
+        ``fusion.joint.vo.align_window_s`` of VO (``odofuse.fusion.joint.initial_alignment``);
+        an online run starts from the state it is given (align the first frames with
+        ``odofuse.fusion.vo_alignment.align_with_vo`` before the filter starts).
     sigmas : ``{"vision" | "gps": SensorSigma-like}`` (``position_m``, ``orientation_rad``)
         for the sensors fused.
     params : the joint filter's settings (defaults if None).

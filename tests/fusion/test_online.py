@@ -11,19 +11,23 @@ from odofuse.core.imu import ImuBias
 from odofuse.core.types import GpsFixes, StereoCalib
 from odofuse.errors import FusionError
 from odofuse.fusion import JointParams, align_gps, run_joint
-from odofuse.fusion.joint import GpsUpdate, ImuNoise
+from odofuse.fusion.joint import GpsUpdate, ImuNoise, initial_alignment
 from odofuse.online import OnlineFusion
 from tests.fusion import synth
 from tests.fusion.drive0020 import drive0020_inputs
 
 
 def _online_track(inputs, sensors, params=None) -> np.ndarray:
-    """Feed ``inputs`` frame by frame (GPS fix, IMU sample, then VO) to OnlineFusion."""
+    """Feed ``inputs`` frame by frame (GPS fix, IMU sample, then VO) to OnlineFusion, from
+    the initial state the batch run starts from (:func:`initial_alignment`: with VO and a
+    ``vo.align_window_s``, its roll and pitch read the first frames, which an online run has
+    not seen yet)."""
+    init = initial_alignment(inputs, params or JointParams(), frozenset(sensors)).init
     calib = None
     if "vision" in sensors:
         calib = StereoCalib(np.eye(3) * 700.0 + np.diag([0, 0, -699.0]), 0.54, (100, 100),
                             inputs.T_cam0_imu)
-    online = OnlineFusion(inputs.init, inputs.sigmas, params, sensors, calib=calib,
+    online = OnlineFusion(init, inputs.sigmas, params, sensors, calib=calib,
                           imu_bias=inputs.imu_bias)
     z = align_gps(inputs.t_s, inputs.gps) if "gps" in sensors else None
     out = []

@@ -18,7 +18,7 @@ design reasons, ``docs/decisions/`` the measured choices behind the defaults.
 
 from odofuse.fusion.joint.filter import JointEpoch, JointFilter, make_filter
 from odofuse.fusion.joint.prior import eskf_params
-from odofuse.fusion.joint.run import filter_for, run_joint
+from odofuse.fusion.joint.run import filter_for, initial_alignment, run_joint
 from odofuse.fusion.joint.settings import (
     BiasFault,
     GpsUpdate,
@@ -35,4 +35,5 @@ from odofuse.fusion.joint.settings import (
 
 __all__ = ["JointParams", "ImuNoise", "GpsUpdate", "VoUpdate", "SpeedUpdate", "MotionNoise",
            "InitialPrior", "Nhc", "Zupt", "BiasFault", "Smoother", "JointFilter", "JointEpoch",
-           "make_filter", "eskf_params", "filter_for", "run_joint"]
+           "make_filter", "eskf_params", "filter_for", "initial_alignment",
+           "run_joint"]

@@ -31,11 +31,12 @@ from odofuse.fusion.inputs import (
 from odofuse.fusion.joint.filter import JointFilter, make_filter
 from odofuse.fusion.joint.settings import JointParams
 from odofuse.fusion.result import FusionResult
+from odofuse.fusion.vo_alignment import VoAlignment, align_with_vo
 
 _POS_ATT = np.ix_(*2 * (np.r_[POS.start:POS.stop, ATT.start:ATT.stop],))
 """Index of the (6, 6) ``[position, attitude]`` block of the error covariance."""
 
-__all__ = ["filter_for", "run_joint"]
+__all__ = ["filter_for", "initial_alignment", "run_joint"]
 
 
 def _stamped(t_s: np.ndarray, t_fix_s: np.ndarray, tol_s: float = 1e-3) -> np.ndarray:
@@ -48,14 +49,34 @@ def _stamped(t_s: np.ndarray, t_fix_s: np.ndarray, tol_s: float = 1e-3) -> np.nd
 
 
 
+def initial_alignment(inputs: FusionInputs, params: JointParams,
+                      sensors: frozenset[str]) -> VoAlignment:
+    """The initial state :func:`filter_for` starts from: ``inputs.init`` with, for a model
+    that fuses VO and the IMU and ``fusion.joint.vo.align_window_s > 0``, its roll, pitch
+    and velocity from VO and the accelerometer (:func:`align_with_vo`)."""
+    none = VoAlignment(inputs.init, np.zeros(2), 0, 0.0)
+    if not {"vision", "imu"} <= sensors or params.vo.align_window_s <= 0 \
+            or inputs.imu is None or inputs.vo_T_prev_curr is None:
+        return none
+    bias = inputs.imu_bias
+    accel, gyro = inputs.imu.accel_mps2, inputs.imu.gyro_radps
+    if bias is not None:
+        accel, gyro = accel - bias.accel_mps2, gyro - bias.gyro_radps
+    return align_with_vo(inputs.init, inputs.t_s, accel, gyro, inputs.vo_T_imuprev_imucurr(),
+                         inputs.vo_failed, params.vo.align_window_s, params.imu.gravity_mps2,
+                         params.vo.gyro_end_weight)
+
+
 def filter_for(inputs: FusionInputs, params: JointParams, sensors: frozenset[str],
-               record: bool = False) -> JointFilter:
+               record: bool = False, init: object | None = None) -> JointFilter:
     """The :class:`JointFilter` that :func:`run_joint` runs over ``inputs`` with ``sensors``
-    (sigmas from ``inputs.sigmas``)."""
+    (sigmas from ``inputs.sigmas``), from ``init`` (None: :func:`initial_alignment`'s)."""
     if "imu" in sensors and inputs.imu is None:
         raise FusionError("run_joint: the joint filter needs raw IMU samples (inputs.imu)")
     use_vo, use_gps = "vision" in sensors, "gps" in sensors
-    return make_filter(inputs.init, params, use_imu="imu" in sensors, use_vo=use_vo,
+    if init is None:
+        init = initial_alignment(inputs, params, sensors).init
+    return make_filter(init, params, use_imu="imu" in sensors, use_vo=use_vo,
                        use_gps=use_gps, gps_sigma=inputs.sigma("gps") if use_gps else None,
                        vo_sigma=inputs.sigma("vision") if use_vo else None,
                        T_cam0_imu=inputs.T_cam0_imu, record=record,
@@ -111,7 +132,8 @@ def run_joint(
         raise FusionError(f"run_joint: sensors {sorted(missing)} requested but absent from inputs")
     t0 = time.perf_counter()
     smooth = params.smoother.enabled and ("gps" in sensors or params.smoother.without_gps)
-    filt = filter_for(inputs, params, sensors, record=smooth)
+    aligned = initial_alignment(inputs, params, sensors)
+    filt = filter_for(inputs, params, sensors, record=smooth, init=aligned.init)
     use_imu, use_vo, use_gps = filt.use_imu, filt.use_vo, filt.use_gps
     vo_T = inputs.vo_T_imuprev_imucurr() if use_vo else None
     vo_C = _per_frame_vo_noise(inputs, params) if use_vo else None
@@ -211,6 +233,9 @@ def run_joint(
         **cross,
         "seconds": time.perf_counter() - t0,
     }
+    if aligned.frames:
+        info["vo_alignment"] = {"frames": aligned.frames, "window_s": aligned.window_s,
+                                "tilt_rad": aligned.tilt_rad}
     if use_gps:
         info["gps_loglik"] = float(filt.gps_loglik)
     if use_vo:

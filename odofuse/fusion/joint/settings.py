@@ -149,6 +149,10 @@ class VoUpdate:
         decides which of the two drifts (:mod:`odofuse.fusion.vo_update`, decision 0027); 0
         keeps it at zero.
     drift_rw_rad_per_m_per_sqrt_s : its random walk (rad/m/sqrt(s); ``sigma^2 dt``).
+    align_window_s : seconds of VO from the first frame that give the filter its initial
+        roll, pitch and velocity (:mod:`odofuse.fusion.vo_alignment`: VO's motion against
+        the accelerometer; the heading and position stay the initial state's; decision
+        0028); 0 keeps the initial state's.
     """
 
     init_accel_bias_sigma_mps2: float = 0.05
@@ -165,12 +169,14 @@ class VoUpdate:
     scale_rw_per_sqrt_s: float = 0.0
     drift_sigma_rad_per_m: float = 0.0
     drift_rw_rad_per_m_per_sqrt_s: float = 0.0
+    align_window_s: float = 5.0
 
     def __post_init__(self) -> None:
-        _nonneg(self, "vo", "init_accel_bias_sigma_mps2", "init_gyro_bias_sigma_radps",
-                "gyro_end_weight", "gyro_noise_density_radps_per_sqrt_hz", "bore_sigma_rad",
-                "bore_rw_rad_per_sqrt_s", "scale_sigma", "scale_rw_per_sqrt_s",
-                "drift_sigma_rad_per_m", "drift_rw_rad_per_m_per_sqrt_s")
+        _nonneg(self, "vo", "align_window_s", "init_accel_bias_sigma_mps2",
+                "init_gyro_bias_sigma_radps", "gyro_end_weight",
+                "gyro_noise_density_radps_per_sqrt_hz", "bore_sigma_rad", "bore_rw_rad_per_sqrt_s",
+                "scale_sigma", "scale_rw_per_sqrt_s", "drift_sigma_rad_per_m",
+                "drift_rw_rad_per_m_per_sqrt_s")
         check(self, f"{_PREFIX}.vo", gyro_priors=one_of("vo", "imu"),
               noise=one_of("calibrated", "per_frame", "moment"), noise_scale=above(0))
 
