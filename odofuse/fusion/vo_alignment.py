@@ -47,7 +47,7 @@ class VoAlignment:
     Attributes
     ----------
     init : the initial state with the aligned attitude and velocity (the guess's position
-        and heading).
+        and heading) and the roll/pitch std it was asked to state.
     tilt_rad : (2,) the roll/pitch correction applied, ``(dtheta_x, dtheta_y)`` in the level
         frame (rad).
     frames : frames the fit used (0: no alignment; ``init`` is the guess).
@@ -94,8 +94,8 @@ def _fit(t_s: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def align_with_vo(
     init: InitialState, t_s: np.ndarray, accel_mps2: np.ndarray, gyro_radps: np.ndarray,
     T_imuprev_imucurr: np.ndarray, vo_failed: np.ndarray | None, window_s: float,
-    gravity_mps2: float, gyro_end_weight: float = 1.0, min_frames: int = 10,
-    iterations: int = 5,
+    gravity_mps2: float, gyro_end_weight: float = 1.0,
+    rollpitch_sigma_rad: float | None = None, min_frames: int = 10, iterations: int = 5,
 ) -> VoAlignment:
     """Roll, pitch and velocity of ``init`` from VO and the accelerometer (module docstring).
 
@@ -112,6 +112,8 @@ def align_with_vo(
     gravity_mps2 : gravity magnitude (m/s^2). gyro_end_weight : the end sample's weight in
         each interval's rate (1: KITTI's synced rates, means over the interval before the
         record; decision 0005).
+    rollpitch_sigma_rad : the std of the aligned roll and pitch (rad) the aligned state
+        states (``InitialState.rollpitch_sigma_rad``), or None (not stated).
     min_frames : fewest frames (first included) before the first failed VO step or a
         non-finite sample that the fit needs; with fewer ``init`` is returned unchanged.
     iterations : attitude corrections at most (stops earlier below 1e-7 rad).
@@ -153,6 +155,7 @@ def align_with_vo(
         if np.linalg.norm(dtheta) < 1e-7:
             break
     aligned = replace(init, R_level_imu=R0, v_level_mps=v0,
+                      rollpitch_sigma_rad=rollpitch_sigma_rad,
                       detail=(init.detail + "; " if init.detail else "")
                       + f"roll/pitch and velocity from VO + accelerometer over {n} frames")
     return VoAlignment(aligned, total[:2], n, float(tk[-1]))

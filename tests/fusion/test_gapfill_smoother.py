@@ -8,7 +8,7 @@ import pytest
 from odofuse.core.types import GpsFixes, ImuSamples
 from odofuse.fusion import JointParams, run_joint
 from odofuse.fusion.inputs import FusionInputs, gapfilled_imu_samples
-from odofuse.fusion.joint import ImuNoise, Smoother
+from odofuse.fusion.joint import ImuNoise, Smoother, VoUpdate
 from tests.fusion import synth
 from tests.fusion.drive0020 import drive0020_inputs, rmse_2d_m
 
@@ -109,7 +109,9 @@ def test_smoother_with_vo_clones_keeps_exact_inputs_exact(drive) -> None:
     inp = FusionInputs(inp.t_s, inp.init, inp.sigmas, imu=inp.imu,
                        vo_T_prev_curr=inp.vo_T_prev_curr, vo_failed=inp.vo_failed,
                        T_cam0_imu=inp.T_cam0_imu, gps=gps)
-    res = run_joint(inp, JointParams(), frozenset({"imu", "vision", "gps"}))
+    # from the exact initial state (the VO alignment is an estimate: test_vo_alignment.py)
+    params = JointParams(vo=VoUpdate(align_window_s=0.0))
+    res = run_joint(inp, params, frozenset({"imu", "vision", "gps"}))
     assert res.info["smoothed"]
     err = np.linalg.norm(res.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
     assert err.max() < 4.4e-7  # 3.5e-7 m

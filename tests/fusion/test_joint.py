@@ -9,7 +9,7 @@ from odofuse.core.geometry import angle_between_rotations
 from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion import JointParams, run_joint
 from odofuse.fusion.inputs import FusionInputs
-from odofuse.fusion.joint import GpsUpdate, ImuNoise, Nhc, Zupt
+from odofuse.fusion.joint import GpsUpdate, ImuNoise, Nhc, VoUpdate, Zupt
 from tests.fusion import synth
 from tests.fusion.drive0020 import rmse_2d_m
 
@@ -18,6 +18,11 @@ from tests.fusion.drive0020 import rmse_2d_m
 def drive() -> synth.Drive:
     return synth.circle_drive(n=300)
 
+
+FROM_EXACT_STATE = JointParams(vo=VoUpdate(align_window_s=0.0))
+"""The filter from the exact initial state it is handed: the VO alignment, an estimate with
+its own discretisation error (about 5e-6 rad on the circle), is tested in
+``test_vo_alignment.py``."""
 
 def test_imu_only_with_true_start_is_dead_reckoning(drive) -> None:
     inp = synth.inputs(drive, np.random.default_rng(0), vo=False)
@@ -80,7 +85,7 @@ def test_vo_updates_track_truth(drive) -> None:
 
 def test_exact_vo_keeps_dead_reckoning_exact(drive) -> None:
     inp = synth.inputs(drive, np.random.default_rng(0), vo_sigma_m=0.0, vo_sigma_rad=0.0)
-    res = run_joint(inp, JointParams(), frozenset({"imu", "vision"}))
+    res = run_joint(inp, FROM_EXACT_STATE, frozenset({"imu", "vision"}))
     err = np.linalg.norm(res.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
     assert err.max() < 1.1e-5  # 8.2e-6 m
 
@@ -94,7 +99,7 @@ def test_failed_vo_pairs_are_ignored(drive) -> None:
     vo[50:60, :3, 3] += 5.0  # garbage where the pairs failed
     inp = FusionInputs(inp.t_s, inp.init, inp.sigmas, imu=inp.imu, vo_T_prev_curr=vo,
                        vo_failed=failed, T_cam0_imu=inp.T_cam0_imu)
-    res = run_joint(inp, JointParams(), frozenset({"imu", "vision"}))
+    res = run_joint(inp, FROM_EXACT_STATE, frozenset({"imu", "vision"}))
     err = np.linalg.norm(res.trajectory.p_world_m - drive.truth.p_world_m, axis=1)
     assert err.max() < 1.1e-5  # 8.3e-6 m
 

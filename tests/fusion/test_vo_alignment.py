@@ -9,7 +9,7 @@ import pytest
 
 from odofuse.core.geometry import make_T, relative_T, rot_z, so3_exp, so3_log
 from odofuse.core.imu import InitialState
-from odofuse.errors import ConfigError
+from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion.joint import JointParams, run_joint
 from odofuse.fusion.joint.settings import VoUpdate
 from odofuse.fusion.vo_alignment import align_with_vo
@@ -135,3 +135,23 @@ def test_alignment_window_is_checked() -> None:
     with pytest.raises(ConfigError, match="align_window_s"):
         VoUpdate(align_window_s=-1.0)
 
+
+
+def test_the_aligned_state_states_its_roll_pitch_std() -> None:
+    """The aligned state carries ``vo.align_rollpitch_sigma_rad``, which the filter's
+    initial roll/pitch std then is (in place of ``prior.rollpitch_sigma_rad``)."""
+    from odofuse.fusion.joint.prior import initial_sigmas
+
+    rng = np.random.default_rng(5)
+    t, R, p, f, w, _ = _drive(rng)
+    guess = InitialState(np.zeros(3), np.zeros(3), R[0], "gps", yaw_sigma_rad=0.02)
+    out = align_with_vo(guess, t, f, w, _vo(R, p), None, 5.0, G, rollpitch_sigma_rad=0.004)
+    assert out.init.rollpitch_sigma_rad == 0.004 and guess.rollpitch_sigma_rad is None
+    params = JointParams()
+    assert np.array_equal(initial_sigmas(out.init, params, None, True)[6:8], [0.004, 0.004])
+    assert np.array_equal(initial_sigmas(guess, params, None, True)[6:8],
+                          2 * [params.prior.rollpitch_sigma_rad])
+    with pytest.raises(FusionError, match="rollpitch_sigma_rad"):
+        InitialState(np.zeros(3), np.zeros(3), R[0], "gps", rollpitch_sigma_rad=0.0)
+    with pytest.raises(ConfigError, match="align_rollpitch_sigma_rad"):
+        VoUpdate(align_rollpitch_sigma_rad=0.0)

@@ -65,6 +65,9 @@ class InitialState:
     gps_used_s : seconds of GPS fixes, from the first sample, that the state was made from
         (the latest fix its course fits, alignment or position fit read; 0 for a source
         other than ``"gps"``). A model without GPS in its name uses no fix after it.
+    rollpitch_sigma_rad : std of the initial roll and pitch (rad) where the state's maker
+        states one (the visual-inertial alignment, ``odofuse.fusion.vo_alignment``); None:
+        not stated (an estimator uses its own prior).
     """
 
     p_level_m: np.ndarray
@@ -74,6 +77,7 @@ class InitialState:
     detail: str = ""
     yaw_sigma_rad: float | None = None
     gps_used_s: float = 0.0
+    rollpitch_sigma_rad: float | None = None
 
     def __post_init__(self) -> None:
         for name, shape in (("p_level_m", (3,)), ("v_level_mps", (3,)), ("R_level_imu", (3, 3))):
@@ -90,6 +94,11 @@ class InitialState:
             if not (np.isfinite(ys) and ys > 0):
                 raise FusionError(f"InitialState.yaw_sigma_rad: must be finite > 0, got {ys}")
             object.__setattr__(self, "yaw_sigma_rad", ys)
+        if self.rollpitch_sigma_rad is not None:
+            rp = float(self.rollpitch_sigma_rad)
+            if not (np.isfinite(rp) and rp > 0):
+                raise FusionError(f"InitialState.rollpitch_sigma_rad: must be finite > 0, got {rp}")
+            object.__setattr__(self, "rollpitch_sigma_rad", rp)
 
 
 def integrate_from(

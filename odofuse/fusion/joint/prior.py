@@ -79,6 +79,10 @@ def initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,
         pos0 = max(prior.pos_gps_factor * gps_sigma_m if gps_sigma_m is not None
                    else 0.0, prior.pos_floor_m)
     rp, yaw = prior.rollpitch_sigma_rad, prior.yaw_sigma_rad
+    rp_src = getattr(init, "rollpitch_sigma_rad", None)
+    if rp_src is not None:
+        # the roll/pitch std the initial state's maker states (the VO alignment's)
+        rp = float(rp_src)
     yaw_src = getattr(init, "yaw_sigma_rad", None)
     if prior.yaw_from_source and yaw_src is not None:
         # the initial state's own heading std (GPS course / in-motion alignment)

@@ -64,7 +64,7 @@ def initial_alignment(inputs: FusionInputs, params: JointParams,
         accel, gyro = accel - bias.accel_mps2, gyro - bias.gyro_radps
     return align_with_vo(inputs.init, inputs.t_s, accel, gyro, inputs.vo_T_imuprev_imucurr(),
                          inputs.vo_failed, params.vo.align_window_s, params.imu.gravity_mps2,
-                         params.vo.gyro_end_weight)
+                         params.vo.gyro_end_weight, params.vo.align_rollpitch_sigma_rad)
 
 
 def filter_for(inputs: FusionInputs, params: JointParams, sensors: frozenset[str],

@@ -153,6 +153,9 @@ class VoUpdate:
         roll, pitch and velocity (:mod:`odofuse.fusion.vo_alignment`: VO's motion against
         the accelerometer; the heading and position stay the initial state's; decision
         0028); 0 keeps the initial state's.
+    align_rollpitch_sigma_rad : the initial roll/pitch std of a state aligned on VO (rad;
+        the alignment's error against the truth, decision 0028), in place of
+        ``prior.rollpitch_sigma_rad``.
     """
 
     init_accel_bias_sigma_mps2: float = 0.05
@@ -170,6 +173,7 @@ class VoUpdate:
     drift_sigma_rad_per_m: float = 0.0
     drift_rw_rad_per_m_per_sqrt_s: float = 0.0
     align_window_s: float = 5.0
+    align_rollpitch_sigma_rad: float = 0.005
 
     def __post_init__(self) -> None:
         _nonneg(self, "vo", "align_window_s", "init_accel_bias_sigma_mps2",
@@ -178,7 +182,8 @@ class VoUpdate:
                 "scale_sigma", "scale_rw_per_sqrt_s", "drift_sigma_rad_per_m",
                 "drift_rw_rad_per_m_per_sqrt_s")
         check(self, f"{_PREFIX}.vo", gyro_priors=one_of("vo", "imu"),
-              noise=one_of("calibrated", "per_frame", "moment"), noise_scale=above(0))
+              noise=one_of("calibrated", "per_frame", "moment"), noise_scale=above(0),
+              align_rollpitch_sigma_rad=above(0))
 
 
 @dataclass(frozen=True)
