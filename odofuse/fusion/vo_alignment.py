@@ -34,7 +34,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from odofuse.core.geometry import so3_exp
+from odofuse.core.geometry import chain_relative, make_T, so3_exp
 from odofuse.core.imu import InitialState
 
 __all__ = ["VoAlignment", "align_with_vo"]
@@ -58,20 +58,6 @@ class VoAlignment:
     tilt_rad: np.ndarray
     frames: int
     window_s: float
-
-
-def _chain(t_imuprev_imucurr_m: np.ndarray,
-           R_steps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3, 3) ``R_imu0_imuk`` and (n, 3) ``p_imu0_imuk`` chained from n-1 VO translations
-    (IMU frame, m) and the step rotations ``R_steps`` (n-1, 3, 3)."""
-    n = len(t_imuprev_imucurr_m) + 1
-    R = np.empty((n, 3, 3))
-    p = np.empty((n, 3))
-    R[0], p[0] = np.eye(3), np.zeros(3)
-    for k in range(1, n):
-        p[k] = p[k - 1] + R[k - 1] @ t_imuprev_imucurr_m[k - 1]
-        R[k] = R[k - 1] @ R_steps[k - 1]
-    return R, p
 
 
 def _gyro_steps(t_s: np.ndarray, gyro_radps: np.ndarray, end_weight: float) -> np.ndarray:
@@ -133,7 +119,9 @@ def align_with_vo(
     if n < min_frames or not (np.all(np.isfinite(f)) and np.all(np.isfinite(w))
                               and np.all(np.isfinite(T))):
         return VoAlignment(init, np.zeros(2), 0, 0.0)
-    R_rel, p_rel = _chain(T[:, :3, 3], _gyro_steps(t[:n], w, gyro_end_weight))
+    # VO's translations chained with the gyro's step rotations: T_imu0_imuk
+    T_rel = chain_relative(make_T(_gyro_steps(t[:n], w, gyro_end_weight), T[:, :3, 3]))
+    R_rel, p_rel = T_rel[:, :3, :3], T_rel[:, :3, 3]
     tk = t[:n] - t[0]
     dt = np.diff(tk)
     g = np.array([0.0, 0.0, -gravity_mps2])
