@@ -3,7 +3,9 @@
 :class:`OnlineFusion` wraps the joint filter's step-able core
 (:class:`odofuse.fusion.joint.JointFilter`, the very object :func:`odofuse.fusion.run_joint`
 runs in batch), so its output equals the batch filter's causal track
-(``FusionResult.info["T_level_imu_filtered"]``) on the same inputs. Stereo frames go
+(``FusionResult.info["T_level_imu_filtered"]``) on the same inputs: ``T_level_imu`` with
+GPS, ``T_level_imu_track`` without (relative to the first epoch's pose, as the fixed-point
+smoother re-estimates it). Stereo frames go
 through odofuse's frame-to-frame VO (:func:`odofuse.vision.vo.frame_features`,
 :func:`odofuse.vision.vo.estimate_pair`).
 
@@ -52,7 +54,7 @@ from odofuse.core.sample_checks import sample_fault
 from odofuse.core.types import StereoCalib
 from odofuse.errors import FusionError
 from odofuse.fusion.eskf import POS
-from odofuse.fusion.joint import JointEpoch, JointFilter, JointParams, make_filter
+from odofuse.fusion.joint import JointEpoch, JointFilter, JointParams, anchored_pose, make_filter
 from odofuse.fusion.vo_frames import vo_in_imu
 
 __all__ = ["OnlineFusion", "OnlinePose", "BAD_SAMPLE_POLICIES", "MAX_IMU_GAP_S"]
@@ -85,11 +87,17 @@ class OnlinePose(JointEpoch):
         longer than ``max_imu_gap_s``, or an end of it had no IMU sample. Always False
         when the IMU is not among the sensors.
     imu_gap_s : length of that interval (s); 0.0 when it was integrated from the IMU.
+    T_level_imu_track : (4, 4) without GPS (and with ``fusion.joint.smoother.fixed_point``):
+        the pose relative to the first epoch's, as a fixed-point smoother re-estimates that
+        pose, written from the first epoch's pose: the batch run's causal track
+        (:func:`odofuse.fusion.joint.anchored_pose`); None with GPS, whose
+        ``T_level_imu`` is the track.
     """
 
     cov_pos_m2: np.ndarray
     imu_gap: bool
     imu_gap_s: float
+    T_level_imu_track: np.ndarray | None
 
 
 class OnlineFusion:
@@ -169,6 +177,10 @@ class OnlineFusion:
         self._vo_state: tuple[Any, Any, np.ndarray | None] | None = None  # (det, feats, guess)
         self._t_last: float | None = None
         self._imu_at_last = False  # the last epoch had an IMU sample
+        # without GPS the track is relative to the first epoch, re-estimated by a fixed-point
+        # smoother (odofuse.fusion.fixed_point), as in the batch run
+        self._relative = "gps" not in sensors and self.params.smoother.fixed_point
+        self._T_anchor_then: np.ndarray | None = None
 
     # -- bad samples -------------------------------------------------------------------
     def _bad(self, who: str, stream: str, reason: str, detail: str) -> None:
@@ -310,8 +322,13 @@ class OnlineFusion:
         self._imu_at_last = f is not None
         self.n_imu_gaps += int(gap_s > 0)
         P = self.filter.kf.P[POS, POS].copy()
+        track = None
+        if ep.T_level_imu_anchor is not None:
+            if self._T_anchor_then is None:
+                self._T_anchor_then = ep.T_level_imu
+            track = anchored_pose(ep.T_level_imu, ep.T_level_imu_anchor, self._T_anchor_then)
         return OnlinePose(ep.t_s, ep.T_level_imu, ep.v_level_mps, ep.spread_m, ep.gps_used,
-                          P, gap_s > 0, gap_s)
+                          ep.T_level_imu_anchor, P, gap_s > 0, gap_s, track)
 
     def _try_step(self, t_s: float, f: np.ndarray | None, w: np.ndarray | None, filled: bool,
                   vo_T: np.ndarray | None, z: np.ndarray | None, skip_fix: bool,
@@ -320,7 +337,8 @@ class OnlineFusion:
         saved = _snapshot(self.filter)
         try:
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # checked:
-                ep = self.filter.step(t_s, f, w, filled, vo_T, z, skip_fix, imu_gap=imu_gap)
+                ep = self.filter.step(t_s, f, w, filled, vo_T, z, skip_fix, imu_gap=imu_gap,
+                                      anchor=self._relative and self.filter.n_frames == 0)
             if _finite(self.filter):
                 return ep
         except np.linalg.LinAlgError:  # a singular innovation covariance (infinite values)

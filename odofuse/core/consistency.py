@@ -144,7 +144,8 @@ def lever_arm_covariance(cov_pos_att: np.ndarray, R_world_body: np.ndarray,
 
 def anchored_covariance(cov_pos_att: np.ndarray, cross_pos_att: np.ndarray,
                         R_world_body: np.ndarray, p_world_m: np.ndarray,
-                        t_body_point_m: np.ndarray, anchor: int = 0) -> np.ndarray:
+                        t_body_point_m: np.ndarray, anchor: int = 0,
+                        anchor_cov_pos_att: np.ndarray | None = None) -> np.ndarray:
     """(N, 3, 3) covariance of a track's point relative to its pose at frame ``anchor``.
 
     A relative track is scored after it is moved rigidly onto the truth at one of its poses
@@ -166,6 +167,10 @@ def anchored_covariance(cov_pos_att: np.ndarray, cross_pos_att: np.ndarray,
         p_world_m : (N, 3) body positions. t_body_point_m : (3,) the scored point in the body
         frame. anchor : the frame the track is anchored at (frames with a non-finite
         ``cross_pos_att``, those before it, give NaN).
+    anchor_cov_pos_att : (N, 6, 6) the anchor's covariance as frame k's estimate has it, in
+        place of ``cov_pos_att[anchor]``, where the anchor is re-estimated along the track
+        (a fixed-point smoother's, :mod:`odofuse.fusion.fixed_point`; ``X_k`` is then the
+        cross-covariance with that estimate); None: ``cov_pos_att[anchor]``.
     """
     P = np.asarray(cov_pos_att, float)
     X = np.asarray(cross_pos_att, float)
@@ -177,7 +182,8 @@ def anchored_covariance(cov_pos_att: np.ndarray, cross_pos_att: np.ndarray,
     M[..., :, :3] = np.eye(3)
     M[..., :, 3:] = -skew(q - p[anchor])
     JXM = J @ X @ np.swapaxes(M, -1, -2)
-    C = (J @ P @ np.swapaxes(J, -1, -2) + M @ P[anchor] @ np.swapaxes(M, -1, -2)
+    P_a = P[anchor] if anchor_cov_pos_att is None else np.asarray(anchor_cov_pos_att, float)
+    C = (J @ P @ np.swapaxes(J, -1, -2) + M @ P_a @ np.swapaxes(M, -1, -2)
          - JXM - np.swapaxes(JXM, -1, -2))
     C = _sym(C)
     ok = np.all(np.isfinite(C.reshape(len(C), -1)), axis=1)  # NaN before the anchor
@@ -220,6 +226,7 @@ class PositionCovariance:
 def output_covariance(level: Trajectory, out: Trajectory, T_body_point: np.ndarray,
                       cov_pos_att: np.ndarray | None, cov_pos_m2: np.ndarray | None,
                       anchor: int | None = None, cross_pos_att: np.ndarray | None = None,
+                      anchor_cov_pos_att: np.ndarray | None = None,
                       ) -> PositionCovariance | None:
     """The covariance of an output-frame track ``out`` from its level-frame estimate.
 
@@ -237,6 +244,8 @@ def output_covariance(level: Trajectory, out: Trajectory, T_body_point: np.ndarr
         (level frame), or None. cov_pos_m2 : (N, 3, 3) position covariance, used when
         ``cov_pos_att`` is None. anchor : the frame ``out`` is anchored at, or None.
         cross_pos_att : (N, 6, 6) ``Cov(x_k, x_anchor)``, needed with ``anchor``.
+        anchor_cov_pos_att : (N, 6, 6) the anchor's covariance as frame k's estimate has it
+        (:func:`anchored_covariance`), or None.
 
     Returns
     -------
@@ -252,7 +261,8 @@ def output_covariance(level: Trajectory, out: Trajectory, T_body_point: np.ndarr
     if anchor is not None:
         if cov_pos_att is None or cross_pos_att is None:
             return None
-        C = anchored_covariance(cov_pos_att, cross_pos_att, R, p, t, anchor)
+        C = anchored_covariance(cov_pos_att, cross_pos_att, R, p, t, anchor,
+                                anchor_cov_pos_att)
     elif cov_pos_att is not None:
         C = lever_arm_covariance(cov_pos_att, R, t)
     elif cov_pos_m2 is not None:

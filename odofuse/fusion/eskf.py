@@ -45,6 +45,7 @@ from odofuse.fusion.eskf_layout import (
     skew,
 )
 from odofuse.fusion.eskf_params import EskfParams
+from odofuse.fusion.fixed_point import FixedPointPose
 from odofuse.fusion.vo_update import vo_model
 
 __all__ = ["EskfParams", "EskfState", "Nominal", "boxplus", "boxminus", "N_BASE", "N_CLONE",
@@ -118,6 +119,8 @@ class EskfState:
         self.vo_scale = np.zeros(1)
         self.vo_drift = np.zeros(3)
         self.n = (N_CLONE if use_vo else N_BASE) + int(use_speed)
+        # the fixed-point smoothed pose of an anchor frame (:meth:`start_fixed_point`)
+        self.fixed_point: FixedPointPose | None = None
         self.use_speed = use_speed
         self.speed_scale = np.zeros(1)
         d = np.asarray(sigma0, float)
@@ -177,6 +180,8 @@ class EskfState:
         q[_TH] = prm.gyro_noise_density_radps_per_sqrt_hz**2 * dt
         self.R = R1
         self.P = F @ self.P @ F.T + np.diag(q)
+        if self.fixed_point is not None:
+            self.fixed_point = self.fixed_point.propagated(F)
         return F
 
     def propagate_cv(self, dt: float) -> np.ndarray:
@@ -190,7 +195,17 @@ class EskfState:
         q[_V] = prm.cv_accel_noise_density_mps2_per_sqrt_hz**2 * dt
         q[_TH] = prm.cv_gyro_noise_density_radps_per_sqrt_hz**2 * dt
         self.P = F @ self.P @ F.T + np.diag(q)
+        if self.fixed_point is not None:
+            self.fixed_point = self.fixed_point.propagated(F)
         return F
+
+    def start_fixed_point(self) -> FixedPointPose:
+        """Anchor a fixed-point smoother on the current pose
+        (:class:`~odofuse.fusion.fixed_point.FixedPointPose`): from now on every propagation
+        and update also corrects the estimate of this pose."""
+        idx = np.r_[np.arange(self.n)[_P], np.arange(self.n)[_TH]]
+        self.fixed_point = FixedPointPose.start(self.p, self.R, self.P, idx)
+        return self.fixed_point
 
     # -- updates -----------------------------------------------------------------------
     def update(self, r: np.ndarray, H: np.ndarray, Rm: np.ndarray, gate: float | None = None
@@ -208,6 +223,8 @@ class EskfState:
         if gate is not None and d2 > gate:
             return False, d2, S
         K = np.linalg.solve(S, PHt.T).T
+        if self.fixed_point is not None:
+            self.fixed_point = self.fixed_point.updated(r, H, S, K)
         dx = K @ r
         I_KH = np.eye(self.n) - K @ H
         self.P = I_KH @ self.P @ I_KH.T + K @ Rm @ K.T
@@ -246,6 +263,8 @@ class EskfState:
         J[_CP, _P] = np.eye(3)
         J[_CT, _TH] = np.eye(3)
         self.P = J @ self.P @ J.T
+        if self.fixed_point is not None:
+            self.fixed_point = self.fixed_point.propagated(J)
         return J
 
     def recovery_noise(self, z: np.ndarray, dt_streak_s: float) -> np.ndarray:

@@ -77,9 +77,22 @@ class FusionResult:
         ``anchor``, or None where the estimator gives none for that frame
         (``info["pos_att_cross_anchors"]``, ``info["pos_att_cross"]`` /
         ``["pos_att_cross_filtered"]``)."""
-        anchors = self.info.get("pos_att_cross_anchors")
+        smoothed = bool(self.info.get("smoothed")) and not causal
+        anchors = self.info.get("pos_att_cross_anchors" if smoothed else
+                                "pos_att_cross_filtered_anchors",
+                                self.info.get("pos_att_cross_anchors"))
         if anchors is None or anchor not in list(anchors):
             return None
-        smoothed = bool(self.info.get("smoothed")) and not causal
         cross = self.info.get("pos_att_cross" if smoothed else "pos_att_cross_filtered")
         return None if cross is None else cross[list(anchors).index(anchor)]
+
+    def anchor_covariance(self, anchor: int, causal: bool = False) -> np.ndarray | None:
+        """(N, 6, 6) covariance of the anchor's ``[dp, dtheta]`` as the track at each frame
+        has it, where it changes along the track: the causal track of the joint filter
+        without GPS is relative to its anchor's fixed-point estimate
+        (``info["pos_att_anchor_cov_filtered"]``, :mod:`odofuse.fusion.fixed_point`).
+        None: the anchor's own covariance at its frame."""
+        smoothed = bool(self.info.get("smoothed")) and not causal
+        if smoothed or self.info.get("fixed_point_anchor") != anchor:
+            return None
+        return self.info.get("pos_att_anchor_cov_filtered")

@@ -41,7 +41,8 @@ def _online_track(inputs, sensors, params=None) -> np.ndarray:
             ep = online.add_vo(t, T)
         assert not ep.imu_gap and ep.imu_gap_s == 0.0  # clean input: no interval bridged
         assert ep.spread_m == np.sqrt(np.trace(ep.cov_pos_m2))
-        out.append(ep.T_level_imu)
+        assert (ep.T_level_imu_track is None) == ("gps" in sensors)
+        out.append(ep.T_level_imu if ep.T_level_imu_track is None else ep.T_level_imu_track)
     assert not online.skipped
     return np.array(out)
 

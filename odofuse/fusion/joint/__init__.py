@@ -16,7 +16,7 @@ Modules: :mod:`.settings` (``JointParams`` and its parts, ``fusion.joint.*``),
 design reasons, ``docs/decisions/`` the measured choices behind the defaults.
 """
 
-from odofuse.fusion.joint.filter import JointEpoch, JointFilter, make_filter
+from odofuse.fusion.joint.filter import JointEpoch, JointFilter, anchored_pose, make_filter
 from odofuse.fusion.joint.prior import eskf_params
 from odofuse.fusion.joint.run import filter_for, initial_alignment, run_joint
 from odofuse.fusion.joint.settings import (
@@ -35,5 +35,5 @@ from odofuse.fusion.joint.settings import (
 
 __all__ = ["JointParams", "ImuNoise", "GpsUpdate", "VoUpdate", "SpeedUpdate", "MotionNoise",
            "InitialPrior", "Nhc", "Zupt", "BiasFault", "Smoother", "JointFilter", "JointEpoch",
-           "make_filter", "eskf_params", "filter_for", "initial_alignment",
+           "make_filter", "anchored_pose", "eskf_params", "filter_for", "initial_alignment",
            "run_joint"]

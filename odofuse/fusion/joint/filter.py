@@ -32,7 +32,7 @@ from odofuse.fusion.joint.settings import JointParams, Zupt
 from odofuse.fusion.smoother import rts_smoother
 from odofuse.fusion.vo_frames import vo_noise_imu
 
-__all__ = ["JointEpoch", "JointFilter", "make_filter"]
+__all__ = ["JointEpoch", "JointFilter", "anchored_pose", "make_filter"]
 
 
 def _stationary(f: np.ndarray, w: np.ndarray, R_level_imu: np.ndarray, ba: np.ndarray,
@@ -69,6 +69,11 @@ class JointEpoch:
     t_s : frame time (s). T_level_imu : (4, 4) causal pose of the IMU.
     v_level_mps : (3,) velocity. spread_m : sqrt of the position covariance trace (m).
     gps_used : whether a GPS fix was applied at this frame (None: no fix offered).
+    T_level_imu_anchor : (4, 4) the anchor frame's pose as the fixed-point smoother
+        estimates it from every measurement so far (``step(..., anchor=True)``,
+        :mod:`odofuse.fusion.fixed_point`), or None before an anchor. A track relative to
+        the anchor is ``T_anchor|a (T_level_imu_anchor)^-1 T_level_imu``
+        (:func:`anchored_pose`).
     """
 
     t_s: float
@@ -76,6 +81,16 @@ class JointEpoch:
     v_level_mps: np.ndarray
     spread_m: float
     gps_used: bool | None
+    T_level_imu_anchor: np.ndarray | None
+
+
+def anchored_pose(T_level_imu: np.ndarray, T_anchor_now: np.ndarray,
+                  T_anchor_then: np.ndarray) -> np.ndarray:
+    """(..., 4, 4) a causal pose relative to its anchor, written from the anchor's pose as
+    it was estimated at the anchor frame: ``T_anchor_then (T_anchor_now)^-1 T_level_imu``,
+    with ``T_anchor_now`` the fixed-point estimate at the same frame
+    (:attr:`JointEpoch.T_level_imu_anchor`). At the anchor frame it is the pose itself."""
+    return np.asarray(T_anchor_then, float) @ np.linalg.inv(T_anchor_now) @ T_level_imu
 
 
 class JointFilter:
@@ -151,6 +166,7 @@ class JointFilter:
         # and of the VO innovations (every VO step is applied: VO has no gate)
         self.vo_loglik = 0.0
         self.n_frames = 0
+        self._t_anchor = 0.0  # time of the fixed-point anchor (step(..., anchor=True))
         self.n_bias_reopened = 0
         self._recent_u: list[np.ndarray] = []
         self._bias_fault_limit = chi2_quantile(params.bias_fault.prob, 3)
@@ -161,7 +177,7 @@ class JointFilter:
              gps_p_level_m: np.ndarray | None = None, gps_gapfilled: bool = False,
              imu_gap: bool = False, speed_mps: float | None = None,
              vo_noise: np.ndarray | None = None,
-             gps_cov_m2: np.ndarray | None = None) -> JointEpoch:
+             gps_cov_m2: np.ndarray | None = None, anchor: bool = False) -> JointEpoch:
         """Process one frame: propagate from the previous one, then apply its updates.
 
         Parameters
@@ -182,6 +198,8 @@ class JointFilter:
         gps_cov_m2 : (3, 3) ENU covariance the fix states (m^2), its measurement noise; None
             or non-finite: the filter's GPS sigma (``gps_sigma_m``,
             ``fusion.joint.gps.vertical_factor``).
+        anchor : this frame is the anchor of a relative track: from it on, a fixed-point
+            smoother re-estimates its pose (:attr:`JointEpoch.T_level_imu_anchor`).
         """
         prm, kf = self.params, self.kf
         t_s = float(t_s)
@@ -226,12 +244,20 @@ class JointFilter:
         if self.record:
             self.x_f.append(kf.nominal())
             self.P_f.append(kf.P.copy())
+        if anchor:
+            kf.start_fixed_point()
+            self._t_anchor = t_s
+        window = prm.smoother.fixed_point_window_s
+        if (kf.fixed_point is not None and not kf.fixed_point.frozen and window is not None
+                and t_s - self._t_anchor >= window):
+            kf.fixed_point = kf.fixed_point.freeze()
         if self.use_vo:
             self._J_prev = kf.clone_pose()
         self._prev = (t_s, f, w, filled)
         self.n_frames += 1
         return JointEpoch(t_s, make_T(kf.R, kf.p), kf.v.copy(),
-                          float(np.sqrt(np.trace(kf.P[POS, POS]))), gps_used)
+                          float(np.sqrt(np.trace(kf.P[POS, POS]))), gps_used,
+                          None if kf.fixed_point is None else kf.fixed_point.T_level_imu)
 
     def _update_gps(self, z: np.ndarray, t_s: float, cov_m2: np.ndarray | None = None) -> bool:
         """GPS update behind the gate, with gate recovery (``docs/joint_filter.md``); the

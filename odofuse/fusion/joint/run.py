@@ -8,7 +8,7 @@ defaults are decision records in ``docs/decisions/``.
 from __future__ import annotations
 
 import time
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from odofuse.fusion.inputs import (
     align_speed,
     gapfilled_imu_samples,
 )
-from odofuse.fusion.joint.filter import JointFilter, make_filter
+from odofuse.fusion.joint.filter import JointFilter, anchored_pose, make_filter
 from odofuse.fusion.joint.settings import JointParams
 from odofuse.fusion.result import FusionResult
 from odofuse.fusion.vo_alignment import VoAlignment, align_with_vo
@@ -118,7 +118,13 @@ def run_joint(
     the smoother the cross-covariances of each frame's ``[position, attitude]`` errors with
     those of the frames in ``pos_att_cross_anchors`` (frame 0 and the first frame whose
     record was not filled in; ``pos_att_cross``, ``pos_att_cross_filtered``: (anchors, N,
-    6, 6), :mod:`odofuse.fusion.cross_covariance`) and, with GPS, ``gps_loglik``:
+    6, 6), :mod:`odofuse.fusion.cross_covariance`). Without GPS and with
+    ``smoother.fixed_point`` the causal track is relative to the anchor (the later of those
+    frames, ``fixed_point_anchor``) as a fixed-point smoother re-estimates it
+    (:mod:`odofuse.fusion.fixed_point`: ``T_level_imu_anchor_filtered``, its covariance
+    ``pos_att_anchor_cov_filtered``, and ``pos_att_cross_filtered`` the cross-covariances
+    with it, for ``pos_att_cross_filtered_anchors``; no smoother needed) and, with GPS,
+    ``gps_loglik``:
     the Gaussian log-likelihood of the GPS innovations (no ground truth in it; its maximum
     over a noise figure calibrates that figure, ``fusion.joint.motion.pos_rw_m_per_sqrt_s``);
     with VO, ``vo_loglik``, the same of the VO innovations
@@ -166,6 +172,14 @@ def run_joint(
         assert inputs.gps is not None  # use_gps: inputs.available() has it
         gps_gapfilled = detected & _stamped(inputs.t_s, inputs.gps.t_s)
     kf = filt.kf
+    # a track without GPS is scored relative to its anchor: its first pose, or the first
+    # whose record the logger did not fill in
+    real = None if inputs.imu_filled is None else ~np.asarray(inputs.imu_filled, bool)
+    anchors = sorted({0, int(np.argmax(real)) if real is not None and real.any() else 0})
+    fp_anchor = anchors[-1] if params.smoother.fixed_point and not use_gps else None
+    fp_T = np.full((n, 4, 4), np.nan)  # the fixed-point estimate of the anchor's pose
+    fp_cov = np.full((n, 6, 6), np.nan)  # its covariance
+    fp_cross = np.full((n, 6, 6), np.nan)  # Cov(x_k, x_anchor)
     for k in range(n):
         vo_k = None
         # each array is there exactly when its sensor is fused
@@ -176,7 +190,7 @@ def run_joint(
                        bool(gps_gapfilled[k]),
                        speed_mps=None if z_speed is None else float(z_speed[k]),
                        vo_noise=None if vo_C is None or vo_k is None else vo_C[k - 1],
-                       gps_cov_m2=None if c_gps is None else c_gps[k])
+                       gps_cov_m2=None if c_gps is None else c_gps[k], anchor=k == fp_anchor)
         T[k] = ep.T_level_imu
         v_out[k], ba_out[k], bg_out[k] = kf.v, kf.ba, kf.bg
         mount_out[k] = kf.mount
@@ -184,7 +198,20 @@ def run_joint(
         scale_out[k] = kf.speed_scale[0]
         spread[k] = ep.spread_m
         cov[k] = kf.P[_POS_ATT]
+        if kf.fixed_point is not None:
+            fp_T[k] = ep.T_level_imu_anchor
+            fp_cov[k], fp_cross[k] = kf.fixed_point.P_aa, kf.fixed_point.cross_pos_att()
     filtered_T, filtered_spread, filtered_cov = T.copy(), spread.copy(), cov.copy()
+    fixed_point = {}
+    if fp_anchor is not None:
+        # the causal track relative to the anchor as estimated from every measurement so
+        # far: T_a|a (T_a|k)^-1 T_k|k, which is T_a|a at the anchor
+        a = fp_anchor
+        filtered_T[a:] = anchored_pose(filtered_T[a:], fp_T[a:], filtered_T[a])
+        fixed_point = {"fixed_point_anchor": a, "T_level_imu_anchor_filtered": fp_T,
+                       "pos_att_anchor_cov_filtered": fp_cov,
+                       "pos_att_cross_filtered": fp_cross[None],
+                       "pos_att_cross_filtered_anchors": np.array([a])}
     if smooth:
         x_s, P_s = filt.smoothed()
         for k, (x, P) in enumerate(zip(x_s, P_s)):
@@ -195,19 +222,18 @@ def run_joint(
                 scale_out[k] = x.speed_scale[0]
             spread[k] = np.sqrt(max(float(np.trace(P[POS, POS])), 0.0))
             cov[k] = P[_POS_ATT]
-    cross = {}
+    cross: dict[str, Any] = {}
     if smooth and not use_gps:
-        # a track without an absolute sensor is scored relative to its first pose (or the
-        # first whose record the logger did not fill in): its errors' cross-covariances with
-        # that frame's give the covariance of the relative error
-        real = None if inputs.imu_filled is None else ~np.asarray(inputs.imu_filled, bool)
-        anchors = sorted({0, int(np.argmax(real)) if real is not None and real.any() else 0})
+        # the errors' cross-covariances with the anchor's give the covariance of the
+        # relative error
         pa = _POS_ATT[0].ravel()
         cross = {"pos_att_cross_anchors": np.array(anchors),
-                 "pos_att_cross_filtered": np.stack([filtered_cross_covariance(
-                     filt.P_f, filt.P_p, filt.F_p, pa, a) for a in anchors]),
                  "pos_att_cross": np.stack([smoothed_cross_covariance(
                      filt.P_f, filt.P_p, filt.F_p, P_s, pa, a) for a in anchors])}
+        if fp_anchor is None:
+            cross["pos_att_cross_filtered"] = np.stack([filtered_cross_covariance(
+                filt.P_f, filt.P_p, filt.F_p, pa, a) for a in anchors])
+    cross.update(fixed_point)
     info = {
         "estimator": "joint",
         "sensors": sorted(sensors),

@@ -363,10 +363,23 @@ class Smoother:
     ----------
     enabled : output the smoothed track (the causal one stays in ``info``).
     without_gps : smooth runs without GPS too.
+    fixed_point : a model without GPS writes its causal track relative to its anchor pose
+        (its first, or the first whose record was not filled in) as a fixed-point smoother
+        estimates that pose from every measurement so far
+        (:mod:`odofuse.fusion.fixed_point`, decision 0029); False: relative to the anchor
+        as it was estimated at the anchor frame.
+    fixed_point_window_s : seconds after the anchor over which the fixed-point smoother
+        corrects it (> 0); later frames leave its estimate as it is then. None: every frame.
     """
 
     enabled: bool = True
     without_gps: bool = True
+    fixed_point: bool = True
+    fixed_point_window_s: float | None = 10.0
+
+    def __post_init__(self) -> None:
+        check(self, f"{_PREFIX}.smoother", fixed_point_window_s=optional(
+            all_of(finite(), above(0))))
 
 
 @dataclass(frozen=True)

@@ -255,7 +255,8 @@ def _output_covariances(fusion: dict, tracks: Mapping[ModelName, Trajectory],
             if anchor_gt is not None and not absolute:
                 anchor = int(np.argmin(np.abs(track.t_s - anchor_gt.t_s[0])))
             cross = None if anchor is None else res.anchor_cross_covariance(anchor, is_causal)
-            cov = output_covariance(level, track, X, pos_att, pos, anchor, cross)
+            anchor_cov = None if anchor is None else res.anchor_covariance(anchor, is_causal)
+            cov = output_covariance(level, track, X, pos_att, pos, anchor, cross, anchor_cov)
             if cov is not None:
                 out[name] = cov
     return out
