@@ -144,6 +144,28 @@ def test_anchored_covariance_matches_monte_carlo() -> None:
     assert not np.allclose(loose, got, rtol=0.2)
 
 
+def test_anchored_covariance_takes_the_anchor_covariance_of_each_frame() -> None:
+    """A per-frame anchor covariance (the anchor as a fixed-point smoother re-estimates it)
+    is frame k's ``P_a``: each frame's covariance is the one-anchor formula with it."""
+    rng = np.random.default_rng(5)
+    n = 4
+    R = so3_exp(rng.normal(0.0, 0.3, (n, 3)))
+    p = rng.normal(0.0, 10.0, (n, 3))
+    t = np.array([1.1, -0.3, 0.7])
+    A = rng.standard_normal((n, 6, 6)) * 0.05
+    P = A @ np.swapaxes(A, 1, 2)
+    X = rng.standard_normal((n, 6, 6)) * 1e-3
+    B = rng.standard_normal((n, 6, 6)) * 0.05
+    P_a = B @ np.swapaxes(B, 1, 2)
+    C = anchored_covariance(P, X, R, p, t, anchor=0, anchor_cov_pos_att=P_a)
+    for k in range(1, n):
+        one = P.copy()
+        one[0] = P_a[k]
+        np.testing.assert_allclose(C[k], anchored_covariance(one, X, R, p, t, anchor=0)[k],
+                                   rtol=1e-12, atol=1e-15)
+    assert not np.allclose(C[1:], anchored_covariance(P, X, R, p, t, anchor=0)[1:])
+
+
 def _tracks() -> tuple[Trajectory, Trajectory, np.ndarray, np.ndarray]:
     t = np.arange(5) * 0.1
     T_level_imu = make_T(rot_z(np.linspace(0, 0.4, 5)), np.c_[np.arange(5.0), np.zeros((5, 2))])

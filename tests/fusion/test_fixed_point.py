@@ -11,6 +11,7 @@ import pytest
 from odofuse.core.geometry import inv_T, make_T, so3_exp, so3_log
 from odofuse.core.imu import InitialState
 from odofuse.core.types import ImuSamples
+from odofuse.errors import ConfigError
 from odofuse.fusion import JointParams, run_joint
 from odofuse.fusion.fixed_point import FixedPointPose
 from odofuse.fusion.inputs import FusionInputs
@@ -152,3 +153,9 @@ def test_the_fixed_point_pose_is_immutable_and_checks_its_indexes() -> None:
     np.testing.assert_allclose(up.T_level_imu, make_T(np.eye(3), np.array([1.0, 0, 0])))
     with pytest.raises(ValueError, match="6 indexes"):
         FixedPointPose.start(np.zeros(3), np.eye(3), P, np.arange(5))
+
+
+@pytest.mark.parametrize("window", [0.0, -1.0, float("nan"), float("inf")])
+def test_a_bad_window_names_its_key(window) -> None:
+    with pytest.raises(ConfigError, match=r"fusion\.joint\.smoother\.fixed_point_window_s"):
+        Smoother(fixed_point_window_s=window)
