@@ -178,6 +178,8 @@ class EskfState:
         q[_P] = prm.pos_rw_m_per_sqrt_s**2 * dt
         q[_V] = prm.accel_noise_density_mps2_per_sqrt_hz**2 * dt
         q[_TH] = prm.gyro_noise_density_radps_per_sqrt_hz**2 * dt
+        if prm.gyro_yaw_noise_density_radps_per_sqrt_hz is not None:
+            q[_TH.stop - 1] = prm.gyro_yaw_noise_density_radps_per_sqrt_hz**2 * dt
         self.R = R1
         self.P = F @ self.P @ F.T + np.diag(q)
         if self.fixed_point is not None:

@@ -19,7 +19,10 @@ class EskfParams:
     accel_noise_density_mps2_per_sqrt_hz : accelerometer white-noise density
         (m/s^2/sqrt(Hz)), into the velocity.
     gyro_noise_density_radps_per_sqrt_hz : gyro white-noise density (rad/s/sqrt(Hz)), into
-        the attitude.
+        the attitude (its level-frame roll and pitch, and its yaw where
+        ``gyro_yaw_noise_density_radps_per_sqrt_hz`` is None).
+    gyro_yaw_noise_density_radps_per_sqrt_hz : the gyro's noise density about the level
+        frame's vertical, the yaw (rad/s/sqrt(Hz); None: ``gyro_noise_density``).
     accel_bias_rw_mps2_per_sqrt_s, gyro_bias_rw_radps_per_sqrt_s : bias random walks.
     pos_rw_m_per_sqrt_s : random walk of the position beside the IMU's motion (m/sqrt(s)).
     mount_rw_rad_per_sqrt_s : random walk of each mounting angle (an angle whose prior std
@@ -67,3 +70,4 @@ class EskfParams:
     vo_scale_rw_per_sqrt_s: float = 0.0
     vo_drift_sigma_rad_per_m: float = 0.0
     vo_drift_rw_rad_per_m_per_sqrt_s: float = 0.0
+    gyro_yaw_noise_density_radps_per_sqrt_hz: float | None = None

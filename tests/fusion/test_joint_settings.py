@@ -4,13 +4,16 @@ handed."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hydra.errors import ConfigCompositionException
 
 from odofuse.errors import ConfigError
 from odofuse.fusion import make_params
+from odofuse.fusion.eskf import ATT, EskfState
 from odofuse.fusion.joint import ImuNoise, JointParams, Nhc, VoUpdate, eskf_params
 from odofuse.fusion.joint.prior import with_gyro_priors
 from odofuse.pipeline.fusion_params import fusion_params, platform_settings
@@ -79,3 +82,23 @@ def test_state_is_handed_the_gyro_figures_of_its_sensor_set() -> None:
     imu_grade = with_gyro_priors(JointParams(imu=p.imu, vo=VoUpdate(gyro_priors="imu")))
     assert eskf_params(imu_grade, use_vo=True).gyro_noise_density_radps_per_sqrt_hz == 2e-4
     assert vo.pos_rw_m_per_sqrt_s == JointParams().motion.pos_rw_m_per_sqrt_s
+
+
+def test_the_yaw_gyro_noise_with_vo_enters_the_yaw_process_noise_only() -> None:
+    """``vo.gyro_yaw_noise_density_radps_per_sqrt_hz``: the level-frame yaw takes it, roll and
+    pitch keep ``vo.gyro_noise_density_radps_per_sqrt_hz``; without VO, and with
+    ``gyro_priors=imu``, it is not used; a negative one names its key."""
+    p = JointParams(vo=VoUpdate(gyro_noise_density_radps_per_sqrt_hz=1e-3,
+                                gyro_yaw_noise_density_radps_per_sqrt_hz=4e-4))
+    assert eskf_params(p, use_vo=True).gyro_yaw_noise_density_radps_per_sqrt_hz == 4e-4
+    assert eskf_params(p, use_vo=False).gyro_yaw_noise_density_radps_per_sqrt_hz is None
+    imu_grade = with_gyro_priors(dataclasses.replace(
+        p, vo=dataclasses.replace(p.vo, gyro_priors="imu")))
+    assert eskf_params(imu_grade, use_vo=True).gyro_yaw_noise_density_radps_per_sqrt_hz is None
+    state = EskfState(np.zeros(3), np.zeros(3), np.eye(3), np.zeros(17),
+                      eskf_params(p, use_vo=True), use_vo=True)
+    f, w = np.array([0.0, 0.0, 9.81]), np.zeros(3)
+    state.propagate_imu(f, f, w, w, 0.1)
+    np.testing.assert_allclose(np.diag(state.P)[ATT], [1e-7, 1e-7, 1.6e-8], rtol=1e-12)
+    with pytest.raises(ConfigError, match="gyro_yaw_noise_density_radps_per_sqrt_hz"):
+        VoUpdate(gyro_yaw_noise_density_radps_per_sqrt_hz=-1e-4)

@@ -23,6 +23,7 @@ def with_gyro_priors(params: JointParams) -> JointParams:
     vo = dataclasses.replace(
         params.vo,
         gyro_noise_density_radps_per_sqrt_hz=params.imu.gyro_noise_density_radps_per_sqrt_hz,
+        gyro_yaw_noise_density_radps_per_sqrt_hz=None,
         init_gyro_bias_sigma_radps=params.imu.init_gyro_bias_sigma_radps)
     return dataclasses.replace(params, vo=vo)
 
@@ -45,6 +46,8 @@ def eskf_params(params: JointParams, use_vo: bool, measures_distance: bool = Fal
         gyro_bias_rw_radps_per_sqrt_s=imu.gyro_bias_rw_radps_per_sqrt_s,
         pos_rw_m_per_sqrt_s=motion.pos_rw_m_per_sqrt_s,
         mount_rw_rad_per_sqrt_s=nhc.mount_rw_rad_per_sqrt_s,
+        gyro_yaw_noise_density_radps_per_sqrt_hz=(
+            params.vo.gyro_yaw_noise_density_radps_per_sqrt_hz if use_vo else None),
         gyro_end_weight=params.vo.gyro_end_weight if use_vo else imu.gyro_end_weight,
         accel_end_weight=imu.accel_end_weight,
         cv_accel_noise_density_mps2_per_sqrt_hz=motion.cv_accel_noise_density_mps2_per_sqrt_hz,

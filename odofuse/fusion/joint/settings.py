@@ -121,7 +121,12 @@ class VoUpdate:
         fixed (decision 0004).
     gyro_end_weight : the gyro's end-sample weight when VO is fused (decision 0005).
     gyro_noise_density_radps_per_sqrt_hz : the gyro's white-noise density when VO is fused
-        (rad/s/sqrt(Hz); ``sigma^2 dt``; decision 0005).
+        (rad/s/sqrt(Hz); ``sigma^2 dt``; decision 0005), about the level frame's horizontal
+        axes (roll and pitch), and about its vertical where ``gyro_yaw_noise_...`` is None.
+    gyro_yaw_noise_density_radps_per_sqrt_hz : the gyro's noise density about the level
+        frame's vertical (the yaw) when VO is fused (rad/s/sqrt(Hz));
+        ``experiments/gyro_sample_error.py`` measures it on the OXTS drives. None (the
+        default): ``gyro_noise_density_radps_per_sqrt_hz``.
     gyro_priors : ``"vo"``: with VO the gyro's noise density and bias prior are this part's;
         ``"imu"``: the same as without VO (``fusion.joint.imu``), the IMU's own grade.
     noise : the covariance of a VO step: ``"calibrated"`` from the vision sigma
@@ -162,6 +167,7 @@ class VoUpdate:
     init_gyro_bias_sigma_radps: float = 0.001
     gyro_end_weight: float = 1.0
     gyro_noise_density_radps_per_sqrt_hz: float = 0.001
+    gyro_yaw_noise_density_radps_per_sqrt_hz: float | None = None
     gyro_priors: Literal["vo", "imu"] = "vo"
     noise: Literal["calibrated", "per_frame", "moment"] = "calibrated"
     noise_scale: float = 1.0
@@ -183,6 +189,7 @@ class VoUpdate:
                 "drift_rw_rad_per_m_per_sqrt_s")
         check(self, f"{_PREFIX}.vo", gyro_priors=one_of("vo", "imu"),
               noise=one_of("calibrated", "per_frame", "moment"), noise_scale=above(0),
+              gyro_yaw_noise_density_radps_per_sqrt_hz=optional(_NONNEG_FINITE),
               align_rollpitch_sigma_rad=above(0))
 
 
