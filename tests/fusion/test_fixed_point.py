@@ -126,6 +126,18 @@ def test_the_anchor_is_corrected_over_its_window_only() -> None:
                                atol=1e-12)
 
 
+def test_without_the_smoother_the_output_is_the_anchored_causal_track() -> None:
+    inputs = _tilted_inputs(0, n=120)
+    params = dataclasses.replace(NO_ALIGN, smoother=Smoother(enabled=False))
+    res = run_joint(inputs, params, VI)
+    assert res.info["smoothed"] is False
+    np.testing.assert_array_equal(res.trajectory.T_world_body,
+                                  res.info["T_level_imu_filtered"])
+    assert res.anchor_cross_covariance(0).shape == (120, 6, 6)
+    np.testing.assert_array_equal(res.anchor_covariance(0),
+                                  res.info["pos_att_anchor_cov_filtered"])
+
+
 def test_with_gps_the_causal_track_is_the_filter_state() -> None:
     drive = synth.circle_drive(n=120)
     inputs = synth.inputs(drive, np.random.default_rng(0))

@@ -208,6 +208,8 @@ def run_joint(
         # far: T_a|a (T_a|k)^-1 T_k|k, which is T_a|a at the anchor
         a = fp_anchor
         filtered_T[a:] = anchored_pose(filtered_T[a:], fp_T[a:], filtered_T[a])
+        if not smooth:
+            T = filtered_T.copy()  # the output is the causal track
         fixed_point = {"fixed_point_anchor": a, "T_level_imu_anchor_filtered": fp_T,
                        "pos_att_anchor_cov_filtered": fp_cov,
                        "pos_att_cross_filtered": fp_cross[None],
