@@ -205,7 +205,7 @@ class EskfState:
         """Anchor a fixed-point smoother on the current pose
         (:class:`~odofuse.fusion.fixed_point.FixedPointPose`): from now on every propagation
         and update also corrects the estimate of this pose."""
-        idx = np.r_[np.arange(self.n)[_P], np.arange(self.n)[_TH]]
+        idx = np.r_[_P.start:_P.stop, _TH.start:_TH.stop]
         self.fixed_point = FixedPointPose.start(self.p, self.R, self.P, idx)
         return self.fixed_point
 

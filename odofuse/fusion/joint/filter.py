@@ -13,7 +13,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from odofuse.core.geometry import make_T
+from odofuse.core.geometry import inv_T, make_T
 from odofuse.core.imu.state import ImuBias
 from odofuse.core.noise import chi2_quantile
 from odofuse.errors import FusionError
@@ -90,7 +90,7 @@ def anchored_pose(T_level_imu: np.ndarray, T_anchor_now: np.ndarray,
     it was estimated at the anchor frame: ``T_anchor_then (T_anchor_now)^-1 T_level_imu``,
     with ``T_anchor_now`` the fixed-point estimate at the same frame
     (:attr:`JointEpoch.T_level_imu_anchor`). At the anchor frame it is the pose itself."""
-    return np.asarray(T_anchor_then, float) @ np.linalg.inv(T_anchor_now) @ T_level_imu
+    return np.asarray(T_anchor_then, float) @ inv_T(T_anchor_now) @ T_level_imu
 
 
 class JointFilter:
