@@ -18,6 +18,7 @@ gps:
 
 sigma:
   about: mean  # the thesis's sigma: the std of each error, about its mean
+  vision_horizon_s: 0.0  # and VO's over one frame
 
 experiment:
   name: thesis

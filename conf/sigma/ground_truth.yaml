@@ -3,3 +3,7 @@
 # error counts), mean about the error's mean (the thesis's std, experiment=thesis).
 source: ground_truth
 about: zero
+# VO's increments over this many seconds, each error divided by sqrt(steps): the per-frame
+# sigma of the white noise that grows as VO's error does over the horizon (its heading drift
+# and scale error included). 0: one frame, the thesis's (experiment=thesis). Decision 0030.
+vision_horizon_s: 2.0

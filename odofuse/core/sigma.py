@@ -29,6 +29,14 @@ values and means (the part a std leaves out) are in ``detail``. For small angles
 rotation-vector components are the roll/pitch/yaw increment errors, so the orientation sigma
 compares with the thesis's Euler-angle figures (thesis: vision 0.0427, IMU 0.012435).
 
+A relative sensor's increments can be taken over a horizon instead of one step
+(``horizon_s``: the increment from each pose to the one ``k`` steps later, its error divided
+by ``sqrt(k)``). A white per-step error gives the same sigma at every horizon; an error
+with a steady part (VO's heading drift, its scale) grows faster than ``sqrt(k)``, and the
+figure over the horizon is the white noise whose random walk has the sensor's error at the
+horizon: what a filter that takes the sensor for white noise must be told for its
+integrated motion to be judged right (decision 0030).
+
 ``"manufacturer"`` -- a datasheet figure (:mod:`odofuse.core.sigma_datasheet`).
 """
 
@@ -36,10 +44,11 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from odofuse.core.geometry import interpolate_poses, relative_T, so3_log
+from odofuse.core.geometry import interpolate_poses, inv_T, relative_T, so3_log
 from odofuse.core.timing import associate
 from odofuse.core.types import Trajectory
 from odofuse.errors import ConfigError, FusionError
@@ -48,10 +57,12 @@ __all__ = [
     "SensorSigma",
     "ABOUT",
     "check_about",
+    "check_horizon_s",
     "match_times",
     "tracks_vs_truth",
     "calibrate_on_drives",
     "step_errors",
+    "horizon_steps",
     "sigma_from_ground_truth",
     "calibrate",
 ]
@@ -156,27 +167,55 @@ def match_times(
     return est.slice(i), gt_sub
 
 
+def horizon_steps(t_s: np.ndarray, horizon_s: float) -> int:
+    """The number of steps of a track with timestamps ``t_s`` (s, (N,)) that lasts
+    ``horizon_s`` (s, >= 0): ``round(horizon_s / median step)``, at least 1 and at most
+    ``N - 2`` (so that two increments are left); 1 for ``horizon_s`` 0."""
+    check_horizon_s(horizon_s)
+    t = np.asarray(t_s, dtype=float)
+    if horizon_s == 0 or len(t) < 4:
+        return 1
+    dt = float(np.median(np.diff(t)))
+    k = int(round(horizon_s / dt)) if dt > 0 else 1
+    return max(1, min(k, len(t) - 2))
+
+
+def _increments(T: np.ndarray, k: int) -> np.ndarray:
+    """(N - k, 4, 4) motions over ``k`` steps, ``inv(T_i) T_{i+k}``, of stacked poses."""
+    return relative_T(T) if k == 1 else inv_T(T[:-k]) @ T[k:]
+
+
 def step_errors(
-    est: Trajectory, gt: Trajectory, kind: str, tol_s: float = 1e-6
+    est: Trajectory, gt: Trajectory, kind: str, tol_s: float = 1e-6, steps: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Errors whose std is the sigma (module docstring).
 
+    ``steps`` (relative sensors, >= 1): the increments are taken over that many steps, every
+    start pose in turn, and their errors divided by ``sqrt(steps)``: the per-step error of a
+    white noise that grows as the sensor's error does over ``steps`` steps.
+
     Returns
     -------
-    position_err_m : (M, 3); ``M = N - 1`` for ``relative``, ``N`` for ``absolute``.
+    position_err_m : (M, 3); ``M = N - steps`` for ``relative``, ``N`` for ``absolute``.
     orientation_err_rad : (M, 3) rotation vectors of the error.
     """
     if kind not in _KINDS:
         raise ConfigError(f"sigma.kind: unknown value {kind!r}; allowed: {', '.join(_KINDS)}")
     _check_pair(est, gt, tol_s)
+    k = int(steps)
+    if k < 1:
+        raise FusionError(f"sigma: steps must be >= 1, got {steps}")
     if kind == "relative":
-        if len(est) < 2:
-            raise FusionError("sigma: a relative sensor needs at least two poses")
-        d_est, d_gt = relative_T(est.T_world_body), relative_T(gt.T_world_body)
+        if len(est) < k + 1:
+            raise FusionError(f"sigma: a relative sensor over {k} steps needs at least {k + 1} "
+                              f"poses, got {len(est)}")
+        d_est, d_gt = _increments(est.T_world_body, k), _increments(gt.T_world_body, k)
     else:
         d_est, d_gt = est.T_world_body, gt.T_world_body
     e_p = d_est[:, :3, 3] - d_gt[:, :3, 3]
     e_r = so3_log(np.swapaxes(d_gt[:, :3, :3], -1, -2) @ d_est[:, :3, :3])
+    if kind == "relative" and k > 1:
+        e_p, e_r = e_p / np.sqrt(k), e_r / np.sqrt(k)
     return e_p, e_r
 
 
@@ -189,6 +228,19 @@ def _pooled(err: np.ndarray, about: str) -> tuple[float, np.ndarray, np.ndarray]
     return float(np.sqrt(np.mean(std**2))), std, err.mean(axis=0)
 
 
+def check_horizon_s(horizon_s: Any) -> float:
+    """``horizon_s`` as a float if it is a finite number >= 0 (s), else a
+    :class:`ConfigError` naming ``sigma.vision_horizon_s``."""
+    try:
+        value = float(horizon_s)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if isinstance(horizon_s, bool) or not (np.isfinite(value) and value >= 0):
+        raise ConfigError(f"sigma.vision_horizon_s: must be a finite number of seconds >= 0, "
+                          f"got {horizon_s!r}")
+    return value
+
+
 def check_about(about: str) -> str:
     """``about`` if it is one of :data:`ABOUT`, else a :class:`ConfigError` naming
     ``sigma.about``."""
@@ -198,12 +250,13 @@ def check_about(about: str) -> str:
 
 
 def _sigma_from_errors(
-    e_p: np.ndarray, e_r: np.ndarray | None, kind: str, what: str, about: str
+    e_p: np.ndarray, e_r: np.ndarray | None, kind: str, what: str, about: str,
+    steps_note: str = "",
 ) -> SensorSigma:
     spread = "RMS" if check_about(about) == "zero" else "std"
     pos, pos_std, pos_mean = _pooled(e_p, about)
-    detail = (f"{kind} errors vs ground truth over {what}, {len(e_p)} samples; per-axis "
-              f"position {spread} {np.round(pos_std, 5).tolist()} m, mean "
+    detail = (f"{kind} errors vs ground truth over {what}, {steps_note}{len(e_p)} samples; "
+              f"per-axis position {spread} {np.round(pos_std, 5).tolist()} m, mean "
               f"{np.round(pos_mean, 5).tolist()} m")
     rot = None
     if e_r is not None:
@@ -230,6 +283,7 @@ def sigma_from_ground_truth(
     axes: tuple[int, ...] | None = None,
     tol_s: float = 1e-6,
     about: str = "zero",
+    horizon_s: float = 0.0,
 ) -> SensorSigma:
     """Thesis sigma: the spread of the error of a sensor run alone against ground truth.
 
@@ -242,15 +296,25 @@ def sigma_from_ground_truth(
     axes : position axes pooled; None: :data:`DEFAULT_AXES` of ``kind`` (all three for a
         relative sensor, east and north for an absolute one).
     about : ``"zero"`` (RMS, default) or ``"mean"`` (the thesis's std; :data:`ABOUT`).
+    horizon_s : a relative sensor's increments are taken over the steps that last this long
+        (s; :func:`horizon_steps`, :func:`step_errors`), so that the sigma is the white noise
+        whose random walk grows as the sensor's error does over the horizon; 0 (default):
+        one step, the thesis's.
 
     Returns
     -------
     :class:`SensorSigma` with ``source="ground_truth"``.
     """
-    e_p, e_r = step_errors(est, gt, kind, tol_s)
+    k = horizon_steps(est.t_s, horizon_s) if kind == "relative" else 1
+    e_p, e_r = step_errors(est, gt, kind, tol_s, steps=k)
     with_rot = kind == "relative" if orientation is None else orientation
     return _sigma_from_errors(e_p[:, list(_axes(kind, axes))], e_r if with_rot else None,
-                              kind, f"{est.world}->{est.body}", about)
+                              kind, f"{est.world}->{est.body}", about, _steps_note(k, horizon_s))
+
+
+def _steps_note(k: int, horizon_s: float) -> str:
+    """What ``detail`` says of increments over ``k`` steps (nothing for one step)."""
+    return "" if k == 1 else f"increments over {k} steps ({horizon_s:g} s) / sqrt({k}), "
 
 
 def _axes(kind: str, axes: tuple[int, ...] | None) -> tuple[int, ...]:
@@ -266,6 +330,7 @@ def calibrate(
     orientation: bool | None = None,
     axes: tuple[int, ...] | None = None,
     about: str = "zero",
+    horizon_s: float = 0.0,
 ) -> SensorSigma:
     """Sigma pooled over several ``(estimate, ground truth)`` pairs (calibration drives).
 
@@ -278,7 +343,8 @@ def calibrate(
     names : the drives' names, recorded in ``detail``.
     evaluated : name of the drive the sigma will be used on; :class:`ConfigError` if it is
         among ``names`` (ground-truth leakage).
-    about : as :func:`sigma_from_ground_truth`.
+    about, horizon_s : as :func:`sigma_from_ground_truth` (the horizon's steps are counted on
+        each pair's own timestamps).
 
     Returns
     -------
@@ -292,11 +358,13 @@ def calibrate(
         raise ConfigError(
             f"sigma.calibration: {evaluated!r} is both calibrated on and evaluated "
             "(ground-truth leakage); calibrate on other drives")
-    errs = [step_errors(est, gt, kind) for est, gt in pairs]
+    ks = [horizon_steps(est.t_s, horizon_s) if kind == "relative" else 1 for est, _ in pairs]
+    errs = [step_errors(est, gt, kind, steps=k) for (est, gt), k in zip(pairs, ks, strict=True)]
     e_p = np.concatenate([e[0] for e in errs])[:, list(_axes(kind, axes))]
     with_rot = kind == "relative" if orientation is None else orientation
     e_r = np.concatenate([e[1] for e in errs]) if with_rot else None
-    return _sigma_from_errors(e_p, e_r, kind, ", ".join(labels), about)
+    return _sigma_from_errors(e_p, e_r, kind, ", ".join(labels), about,
+                              _steps_note(max(ks), horizon_s))
 
 
 def tracks_vs_truth(
@@ -357,12 +425,14 @@ def _gps_vs_truth(track: Trajectory, truth: Trajectory) -> tuple[Trajectory, Tra
 def calibrate_on_drives(
     tracks: Mapping[str, Mapping[str, tuple[Trajectory, Trajectory, str]]], evaluated: str,
     keep: Iterable[str] | None = None, about: str = "zero",
+    horizons_s: Mapping[str, float] | None = None,
 ) -> dict[str, SensorSigma]:
     """Sigmas calibrated on other drives: ``{drive: {sensor: (track, truth, kind)}}``.
 
     Pools each sensor's errors over the drives (:func:`calibrate`, which refuses the
     evaluated drive itself as leakage); ``keep`` limits the sensors returned; ``about`` as
-    :func:`sigma_from_ground_truth`.
+    :func:`sigma_from_ground_truth`; ``horizons_s``: the horizon of each sensor named
+    (:func:`sigma_from_ground_truth`; 0 for the others).
     """
     pairs: dict[str, list[tuple[Trajectory, Trajectory]]] = {}
     kinds: dict[str, str] = {}
@@ -371,7 +441,9 @@ def calibrate_on_drives(
             pairs.setdefault(sensor, []).append((est, ref))
             kinds[sensor] = kind
     keep = None if keep is None else set(keep)
-    return {s: calibrate(p, kinds[s], names=list(tracks), evaluated=evaluated, about=about)
+    horizons = dict(horizons_s or {})
+    return {s: calibrate(p, kinds[s], names=list(tracks), evaluated=evaluated, about=about,
+                         horizon_s=horizons.get(s, 0.0))
             for s, p in pairs.items() if keep is None or s in keep}
 
 

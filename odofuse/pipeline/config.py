@@ -35,11 +35,15 @@ class SigmaConf:
     per-axis RMS sigma; orientation figures are per-step standard deviations (rad).
     ``about`` (``source=ground_truth``): a measured error's spread is taken about ``zero``
     (its RMS, the default) or about its ``mean`` (the thesis's std;
-    :data:`odofuse.core.sigma.ABOUT`).
+    :data:`odofuse.core.sigma.ABOUT`). ``vision_horizon_s`` (``source=ground_truth``): VO's
+    increments are taken over this many seconds, so that its per-frame sigma is the white
+    noise that grows as VO's error does over that time (0: one frame, the thesis's;
+    :func:`odofuse.core.sigma.sigma_from_ground_truth`, decision 0030).
     """
 
     source: str = "ground_truth"
     about: str = "zero"
+    vision_horizon_s: float = 0.0
     vision_position_m: float = 0.05
     vision_position_unit: str = "RMS"
     vision_orientation_rad: float = 0.002

@@ -134,7 +134,7 @@ def _where(ds: Mapping[str, Any]) -> str:
 def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
               wanted: Iterable[str]) -> list[str]:
     """All checks of a run that will compute; returns the active steps in run order."""
-    from odofuse.core.sigma import check_about
+    from odofuse.core.sigma import check_about, check_horizon_s
     from odofuse.data.loaders import check_selection
     from odofuse.fusion.models import SENSORS, fused_models
 
@@ -152,7 +152,9 @@ def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
             raise ConfigError(f"fusion.estimator={estimator}: the speed sensor is fused by the "
                               "joint estimator only; use fusion=joint or a sensor set "
                               "without speed")
-    check_about((cfg.get("sigma") or {}).get("about", "zero"))
+    sigma_cfg = cfg.get("sigma") or {}
+    check_about(sigma_cfg.get("about", "zero"))
+    check_horizon_s(sigma_cfg.get("vision_horizon_s", 0.0))
     ds = cfg["dataset"]
     check_selection(ds["first"], ds["last"], ds["step"])
     active = dag.active(sensors, wanted)

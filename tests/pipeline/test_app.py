@@ -241,6 +241,25 @@ def test_calibration_on_other_drives_records_no_leakage(shared_cache: Path,
                                                    "calibration.sequences=[0]"]), tmp_path / "x")
 
 
+def test_the_vision_sigma_is_taken_over_its_horizon(shared_cache: Path,
+                                                     tmp_path: Path) -> None:
+    """``sigma.vision_horizon_s`` (2 s by default) reaches the vision sigma only: the
+    detail names the frames, the IMU's and the GPS's figures are those of one frame."""
+    runs = {}
+    for h in (0, 2):
+        out = tmp_path / f"h{h}"
+        run_and_write(compose_plain(shared_cache, [f"sigma.vision_horizon_s={h}"]), out)
+        runs[h] = json.loads((out / "metrics.json").read_text())["sigmas"]
+    assert "over 20 steps (2 s)" in runs[2]["vision"]["detail"]
+    assert "steps" not in runs[0]["vision"]["detail"]
+    assert runs[2]["vision"]["orientation_rad"] != runs[0]["vision"]["orientation_rad"]
+    for sensor in ("imu", "gps"):
+        assert runs[2][sensor] == runs[0][sensor]
+    thesis = compose_plain(shared_cache, ["experiment=thesis"])
+    assert thesis["sigma"]["vision_horizon_s"] == 0.0
+    assert compose_plain(shared_cache)["sigma"]["vision_horizon_s"] == 2.0
+
+
 def test_sweep_report_mode_recomputes_nothing(tmp_path: Path) -> None:
     sweep = tmp_path / "sweep"
     res = _cli(["-m", *TINY, "sensors=imu,imu_gps", f"hydra.sweep.dir={sweep}"], tmp_path)

@@ -10,6 +10,7 @@ import numpy as np
 from odofuse.core.sigma import (
     SensorSigma,
     calibrate_on_drives,
+    check_horizon_s,
     sigma_from_ground_truth,
     tracks_vs_truth,
 )
@@ -52,9 +53,10 @@ def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
 
     With ``sigma=ground_truth`` each sensor is run alone and the std of its error against
     ground truth is taken (thesis 3.4/4.3/5.1): per-step increment errors for VO and IMU
-    dead reckoning, absolute errors for GPS. ``others`` holds the upstream artefacts of the
-    drives named by ``calibration.sequences`` (a declared input of the DAG): calibrating on
-    them leaks no ground truth of the evaluated drive.
+    dead reckoning (VO's over ``sigma.vision_horizon_s``), absolute errors for GPS.
+    ``others`` holds the upstream artefacts of the drives named by ``calibration.sequences``
+    (a declared input of the DAG): calibrating on them leaks no ground truth of the
+    evaluated drive.
 
     Fixes used as recorded (``gps.simulate=false``) take their GPS sigma, first to last,
     from: their stated covariance or ``gps.sigma_m`` (:func:`_recorded_sigma`), then the
@@ -75,13 +77,16 @@ def calibration_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None
     if source != "ground_truth":
         raise ConfigError(f"sigma.source: {source!r} is not ground_truth or manufacturer")
     about = cfg["sigma"].get("about", "zero")
+    horizons_s = {"vision": check_horizon_s(cfg["sigma"].get("vision_horizon_s", 0.0))}
     if others:
         tracks = {name: _tracks_vs_truth(a["dataset"], a.get("vo"), a.get("imu"), a.get("gps"))
                   for name, a in others.items()}
-        sigmas = _stated_gps_sigma(calibrate_on_drives(tracks, dataset.name,
-                                                       keep=sensors | {"gps"}, about=about), gps)
+        sigmas = _stated_gps_sigma(calibrate_on_drives(
+            tracks, dataset.name, keep=sensors | {"gps"}, about=about,
+            horizons_s=horizons_s), gps)
         return Calibration(sigmas, "ground_truth", tuple(others), leakage=False)
-    sigmas = {s: sigma_from_ground_truth(est, ref, kind, about=about)
+    sigmas = {s: sigma_from_ground_truth(est, ref, kind, about=about,
+                                         horizon_s=horizons_s.get(s, 0.0))
               for s, (est, ref, kind) in _tracks_vs_truth(dataset, vo, imu, gps).items()}
     sigmas = _stated_gps_sigma(sigmas, gps)
     note = "calibrated on the evaluated drive (thesis practice)"
