@@ -154,7 +154,11 @@ def preflight(dag: Dag, cfg: Mapping[str, Any], sensors: Iterable[str],
                               "without speed")
     sigma_cfg = cfg.get("sigma") or {}
     check_about(sigma_cfg.get("about", "zero"))
-    check_horizon_s(sigma_cfg.get("vision_horizon_s", 0.0))
+    if check_horizon_s(sigma_cfg.get("vision_horizon_s", 0.0)) and \
+            sigma_cfg.get("source", "ground_truth") != "ground_truth":
+        raise ConfigError(f"sigma.vision_horizon_s: read by sigma=ground_truth only (a measured "
+                          f"VO sigma); sigma={sigma_cfg.get('source')} states its figures per "
+                          "frame")
     ds = cfg["dataset"]
     check_selection(ds["first"], ds["last"], ds["step"])
     active = dag.active(sensors, wanted)

@@ -139,6 +139,7 @@ def test_vision_on_an_oxts_only_drive_fails_before_any_step(tiny_raw: Path,
     ("gps.error_model=pink", "gps.error_model"),
     ("sigma.about=median", "sigma.about"),
     ("sigma.vision_horizon_s=-2", "sigma.vision_horizon_s"),
+    ("sigma=manufacturer sigma.vision_horizon_s=2", "sigma.vision_horizon_s"),
     ("gps.correlation_time_s=0", "gps.correlation_time_s"),
     ("gps.multipath_rate_hz=-0.1", "gps.multipath_rate_hz"),
     ("dataset.synthetic.imu.grade=mems9000", "dataset.synthetic.imu.grade"),
@@ -149,7 +150,7 @@ def test_vision_on_an_oxts_only_drive_fails_before_any_step(tiny_raw: Path,
 def test_bad_setting_fails_before_the_first_step(tmp_path: Path, override: str,
                                                  key: str) -> None:
     calls: list[str] = []
-    plain = compose_plain(tmp_path / "out", ["sensors=imu_gps", override])
+    plain = compose_plain(tmp_path / "out", ["sensors=imu_gps", *override.split()])
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         run_and_write(plain, tmp_path / "run", on_call=calls.append)
     assert calls == [] and _no_cache_entries(tmp_path / "out" / "cache")
