@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from odofuse.core.geometry import interpolate_poses, inv_T, relative_T, so3_log
+from odofuse.core.geometry import interpolate_poses, relative_T, so3_log
 from odofuse.core.timing import associate
 from odofuse.core.types import Trajectory
 from odofuse.errors import ConfigError, FusionError
@@ -180,11 +180,6 @@ def horizon_steps(t_s: np.ndarray, horizon_s: float) -> int:
     return max(1, min(k, len(t) - 2))
 
 
-def _increments(T: np.ndarray, k: int) -> np.ndarray:
-    """(N - k, 4, 4) motions over ``k`` steps, ``inv(T_i) T_{i+k}``, of stacked poses."""
-    return relative_T(T) if k == 1 else inv_T(T[:-k]) @ T[k:]
-
-
 def step_errors(
     est: Trajectory, gt: Trajectory, kind: str, tol_s: float = 1e-6, steps: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -209,7 +204,7 @@ def step_errors(
         if len(est) < k + 1:
             raise FusionError(f"sigma: a relative sensor over {k} steps needs at least {k + 1} "
                               f"poses, got {len(est)}")
-        d_est, d_gt = _increments(est.T_world_body, k), _increments(gt.T_world_body, k)
+        d_est, d_gt = relative_T(est.T_world_body, k), relative_T(gt.T_world_body, k)
     else:
         d_est, d_gt = est.T_world_body, gt.T_world_body
     e_p = d_est[:, :3, 3] - d_gt[:, :3, 3]
