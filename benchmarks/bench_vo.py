@@ -19,7 +19,9 @@ is the better estimate of the time on an idle core), the position RMSE against g
 devkit's t_err (% over 100-800 m segments, NaN on drives shorter than 100 m), and the ATE
 after an SE(3) alignment; then the ratio of each preset's CPU time to the thesis recipe's in
 the same run, and a per-stage CPU breakdown of the default and of SIFT+SGBM
-(``--stages-preset``) on KITTI 06.
+(``--stages-preset``) on KITTI 06. The closing verdict, the default against SIFT+SGBM per
+drive, takes the RMSE as the pipeline scores it: against the real truth only where the
+logger filled in records (KITTI 06's first 12), marked "(real)".
 
 With two or more synthetic worlds it also prints each preset's mean and median over them
 (one 300-frame drive's RMSE and drift are dominated by the slowly varying part of the
@@ -160,17 +162,20 @@ def world_summary(rows: dict[str, dict[str, dict[str, float]]]) -> list[str]:
 
 def default_against_sift(rows: dict[str, dict[str, dict[str, float]]]) -> list[str]:
     """Lines with the default's RMSE and t_err over SIFT+SGBM's on each drive that ran both,
-    and on how many drives the default is no worse in both."""
+    and on how many drives the default is no worse in both. The RMSE is the one the pipeline
+    scores (:func:`real_truth`'s where the logger filled in records, marked "real")."""
     out, wins, n = [], 0, 0
     for drive, by in rows.items():
         if DEFAULT not in by or SIFT not in by:
             continue
         d, s = by[DEFAULT], by[SIFT]
-        ok = d["rmse"] <= s["rmse"] and not d["t_err"] > s["t_err"]  # t_err NaN below 100 m
+        key = "rmse_real" if "rmse_real" in d and "rmse_real" in s else "rmse"
+        ok = d[key] <= s[key] and not d["t_err"] > s["t_err"]  # t_err NaN below 100 m
         wins, n = wins + ok, n + 1
         t_ratio = d["t_err"] / s["t_err"]
         t_txt = "     -" if np.isnan(t_ratio) else f"{t_ratio:6.2f}x"
-        out.append(f"  {drive:<18} RMSE {d['rmse'] / s['rmse']:6.2f}x  t_err {t_txt}  "
+        real = " (real)" if key == "rmse_real" else "       "
+        out.append(f"  {drive:<18} RMSE {d[key] / s[key]:6.2f}x{real}  t_err {t_txt}  "
                    f"{'no worse' if ok else 'WORSE'}")
     if not n:
         return []

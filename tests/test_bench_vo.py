@@ -58,8 +58,12 @@ def test_default_against_sift_counts_the_drives_where_it_is_no_worse(
         "c": {d: {"rmse": 0.2, "t_err": math.nan}, s: {"rmse": 0.2, "t_err": math.nan}},
         "d": {d: {"rmse": 0.2, "t_err": 0.7}, s: {"rmse": 0.3, "t_err": 0.6}},
         "e": {d: {"rmse": 0.2, "t_err": 0.7}},
+        # filled-in truth: the RMSE against the real truth decides, as the pipeline scores
+        "f": {d: {"rmse": 0.3, "rmse_real": 0.19, "t_err": math.nan},
+              s: {"rmse": 0.2, "rmse_real": 0.20, "t_err": math.nan}},
     }
     lines = bench.default_against_sift(rows)
-    assert "on 2 of 4 drives" in lines[0]
-    assert [ln.split()[0] for ln in lines[1:]] == ["a", "b", "c", "d"]
-    assert [ln.split()[-1] for ln in lines[1:]] == ["worse", "WORSE", "worse", "WORSE"]
+    assert "on 3 of 5 drives" in lines[0]
+    assert [ln.split()[0] for ln in lines[1:]] == ["a", "b", "c", "d", "f"]
+    assert [ln.split()[-1] for ln in lines[1:]] == ["worse", "WORSE", "worse", "WORSE", "worse"]
+    assert "(real)" in lines[-1] and "(real)" not in lines[1]
