@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from odofuse.core.types import GpsFixes, ImuSamples, SpeedSamples, StereoCalib, Trajectory
-from odofuse.errors import MissingDataError
+from odofuse.errors import MissingDataError, OdofuseError
 
 __all__ = ["StereoFrames", "Sequence", "OxtsExtra"]
 
@@ -114,6 +114,10 @@ class Sequence:
     truth_level : the true ``T_level_imu`` (gravity-aligned world, origin at the first
         frame's IMU) where the dataset's truth gives one without GPS fixes (EuRoC), else
         None (with GPS it comes from the fixes and ``oxts``).
+    imu_grade : the class of the IMU that recorded ``imu``, a name of
+        :data:`odofuse.core.noise.IMU_GRADES` (KITTI's OXTS RT3003: ``"oxts_rt3003"``), or
+        None where the dataset does not say; the joint filter takes the gyro's yaw bias
+        prior from it (``fusion.joint.vo.init_gyro_yaw_bias_sigma_radps``).
     """
 
     name: str
@@ -131,6 +135,14 @@ class Sequence:
     truth_has_orientation: bool = True
     platform: str = "car"
     truth_level: Trajectory | None = None
+    imu_grade: str | None = None
+
+    def __post_init__(self) -> None:
+        from odofuse.core.noise import IMU_GRADES
+
+        if self.imu_grade is not None and self.imu_grade not in IMU_GRADES:
+            raise OdofuseError(f"{self.name}: imu_grade {self.imu_grade!r} is not one of "
+                               + ", ".join(IMU_GRADES))
 
     def __len__(self) -> int:
         return len(self.t_s)

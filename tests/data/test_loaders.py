@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 from pathlib import Path
 
@@ -19,7 +20,7 @@ from odofuse.data.loaders import (
     synthetic_key,
 )
 from odofuse.data.sequence import Sequence
-from odofuse.errors import DataFormatError, MissingDataError
+from odofuse.errors import DataFormatError, MissingDataError, OdofuseError
 from odofuse.io import kitti
 from odofuse.vision.image_io import write_gray_png
 from tests.data.conftest import TINY, TINY_SEED
@@ -79,6 +80,8 @@ def test_odometry_06_with_raw(kitti_root: Path) -> None:
     assert gps_len == pytest.approx(seq.ground_truth.path_length_m(), rel=0.04)
     plain = load_kitti_odometry(kitti_root / "odometry", "06")
     assert seq.fingerprint != plain.fingerprint
+    # KITTI's IMU is an OXTS RT3003; without the raw records there is no IMU to name
+    assert seq.imu_grade == "oxts_rt3003" and plain.imu_grade is None
     # records 0-11 of drive 0020 were filled in by the logger (modes -1), the rest are real
     np.testing.assert_array_equal(seq.oxts.filled, np.arange(51) < 12)
     np.testing.assert_array_equal(seq.oxts.filled, np.any(rec[:51, 27:30] < 0, axis=1))
@@ -165,6 +168,7 @@ def test_raw_2011_09_26_drives(kitti_root: Path, drive: str) -> None:
     else:
         assert seq.frames is None
     assert seq.calib.image_size_px == (1242, 375)
+    assert seq.imu_grade == "oxts_rt3003"
     v = np.linalg.norm(seq.oxts.v_enu_mps, axis=1)
     dist = np.linalg.norm(np.diff(seq.gps.p_enu_m, axis=0), axis=1).sum()
     assert dist == pytest.approx(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(seq.t_s)), rel=0.05,
@@ -193,6 +197,8 @@ def test_synthetic_loads_as_raw(tiny_seq: Sequence, tiny_cache: Path) -> None:
     assert tiny_seq.calib.baseline_m == pytest.approx(TINY.camera.baseline_m)
     again = load_kitti_raw(_drive(tiny_cache), TINY.geo.date, TINY.geo.drive)
     assert again.fingerprint == tiny_seq.fingerprint
+    # a "custom" IMU has no grade; read as KITTI raw data, the drive is taken for KITTI's
+    assert tiny_seq.imu_grade is None and again.imu_grade == "oxts_rt3003"
     np.testing.assert_allclose(tiny_seq.t_s, np.arange(TINY.route.n_frames) / TINY.route.rate_hz,
                                atol=1e-9)
 
@@ -310,3 +316,12 @@ def test_truth_is_at_the_camera_timestamps(tiny_cache: Path, tmp_path: Path) -> 
     np.testing.assert_allclose(after.ground_truth.T_world_body[others],
                                before.ground_truth.T_world_body[others], atol=1e-9)
     assert np.linalg.norm(p1[4] - p0[4]) > 1e-3  # the tiny drive moves: the shift shows
+
+
+def test_a_synthetic_drive_names_its_imu_grade(tmp_path: Path) -> None:
+    """The drive's IMU class is its ``Sequence.imu_grade``; a name outside the grades fails."""
+    few = TINY.with_parts(route={"n_frames": 4}, imu={"grade": "tactical_mems"})
+    seq = load_synthetic(tmp_path, few, TINY_SEED)
+    assert seq.imu_grade == "tactical_mems"
+    with pytest.raises(OdofuseError, match="imu_grade 'mems'"):
+        dataclasses.replace(seq, imu_grade="mems")

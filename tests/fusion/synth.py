@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from odofuse.core.geometry import inv_T, make_T, relative_T, rot_z
+from odofuse.core.geometry import inv_T, make_T, relative_T, rot_z, so3_exp
 from odofuse.core.imu import InitialState
 from odofuse.core.sigma import SensorSigma
 from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
@@ -89,3 +89,13 @@ def inputs(drive: Drive, rng: np.random.Generator, *, vo: bool = True, gps_sigma
                         imu=drive.imu, imu_track=track, vo_T_prev_curr=vo_T,
                         vo_failed=None if not vo else np.zeros(len(drive.truth) - 1, bool),
                         T_cam0_imu=T_CAM0_IMU if vo else None, gps=gps)
+
+
+def drifting_vo(truth: Trajectory, drift_rad_per_m: float) -> np.ndarray:
+    """cam0 VO steps of the true motion whose rotation turns ``drift_rad_per_m`` too far
+    about the IMU's z axis per metre travelled (a steady heading drift)."""
+    T_ii = relative_T(truth.T_world_body)
+    step_m = np.linalg.norm(T_ii[:, :3, 3], axis=1)
+    for k, d in enumerate(step_m):
+        T_ii[k, :3, :3] = T_ii[k, :3, :3] @ so3_exp(np.array([0.0, 0.0, drift_rad_per_m * d]))
+    return T_CAM0_IMU @ T_ii @ inv_T(T_CAM0_IMU)

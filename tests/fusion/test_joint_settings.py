@@ -16,7 +16,7 @@ from odofuse.fusion import make_params
 from odofuse.fusion.eskf import ATT, EskfState
 from odofuse.fusion.joint import ImuNoise, JointParams, Nhc, VoUpdate, eskf_params
 from odofuse.fusion.joint.prior import with_gyro_priors
-from odofuse.pipeline.fusion_params import fusion_params, platform_settings
+from odofuse.pipeline.fusion_params import fusion_params, imu_grade_settings, platform_settings
 from tests.pipeline.conftest import compose_plain
 
 
@@ -102,3 +102,31 @@ def test_the_yaw_gyro_noise_with_vo_enters_the_yaw_process_noise_only() -> None:
     np.testing.assert_allclose(np.diag(state.P)[ATT], [1e-7, 1e-7, 1.6e-8], rtol=1e-12)
     with pytest.raises(ConfigError, match="gyro_yaw_noise_density_radps_per_sqrt_hz"):
         VoUpdate(gyro_yaw_noise_density_radps_per_sqrt_hz=-1e-4)
+
+
+def test_the_imu_grade_gives_the_gyros_yaw_bias_prior() -> None:
+    """A dataset's IMU grade sets the joint filter's yaw bias prior where the run sets none
+    (KITTI's OXTS RT3003: 2 deg/h); a figure the run sets, and a dataset without a grade,
+    keep the settings; ``vo.gyro_priors=imu`` records the IMU's own figure."""
+    params = fusion_params({"estimator": "joint", "joint": {}})
+    oxts, rec = imu_grade_settings(params, "oxts_rt3003")
+    yaw = oxts.settings.vo.init_gyro_yaw_bias_sigma_radps
+    assert yaw == pytest.approx(np.radians(2.0) / 3600.0)
+    assert rec == {"imu_grade": "oxts_rt3003", "gyro_yaw_bias_sigma_radps": yaw,
+                   "source": "IMU grade oxts_rt3003"}
+    tactical, _ = imu_grade_settings(params, "tactical_mems")
+    assert tactical.settings.vo.init_gyro_yaw_bias_sigma_radps == pytest.approx(
+        np.radians(np.hypot(36.0, 5.1)) / 3600.0)
+    none, rec_none = imu_grade_settings(params, None)
+    assert none.settings == JointParams()
+    assert rec_none["gyro_yaw_bias_sigma_radps"] == JointParams().vo.init_gyro_bias_sigma_radps
+    set_by_run = fusion_params({"estimator": "joint",
+                                "joint": {"vo": {"init_gyro_yaw_bias_sigma_radps": 3e-4}}})
+    kept, rec_kept = imu_grade_settings(set_by_run, "oxts_rt3003")
+    assert kept.settings.vo.init_gyro_yaw_bias_sigma_radps == 3e-4
+    assert rec_kept["source"] == "fusion.joint.vo.init_gyro_yaw_bias_sigma_radps"
+    imu = fusion_params({"estimator": "joint", "joint": {"vo": {"gyro_priors": "imu"}}})
+    _, rec_imu = imu_grade_settings(imu, "oxts_rt3003")
+    assert rec_imu["gyro_yaw_bias_sigma_radps"] == JointParams().imu.init_gyro_bias_sigma_radps
+    cascade = fusion_params({"estimator": "cascade", "cascade": {}})
+    assert imu_grade_settings(cascade, "oxts_rt3003")[0] == cascade

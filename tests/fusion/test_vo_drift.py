@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from odofuse.core.geometry import inv_T, make_T, relative_T, so3_exp, so3_log
+from odofuse.core.geometry import make_T, so3_exp, so3_log
 from odofuse.errors import ConfigError
 from odofuse.fusion import JointParams, run_joint
 from odofuse.fusion.eskf import VO_DRIFT, EskfParams, EskfState
@@ -45,23 +45,13 @@ def test_drift_jacobian_matches_finite_differences(seed: int) -> None:
     np.testing.assert_allclose(H[3:, VO_DRIFT], step_m * np.eye(3), atol=5e-3 * step_m**2)
 
 
-def _drifting_vo(truth, drift_rad_per_m: float) -> np.ndarray:
-    """cam0 VO steps of the true motion whose rotation turns ``drift_rad_per_m`` too far
-    about the IMU's z axis per metre travelled (a steady heading drift)."""
-    T_ii = relative_T(truth.T_world_body)
-    step_m = np.linalg.norm(T_ii[:, :3, 3], axis=1)
-    for k, d in enumerate(step_m):
-        T_ii[k, :3, :3] = T_ii[k, :3, :3] @ so3_exp(np.array([0.0, 0.0, drift_rad_per_m * d]))
-    return synth.T_CAM0_IMU @ T_ii @ inv_T(synth.T_CAM0_IMU)
-
-
 def _run(drive, vo_drift: float, gyro_bias_radps: float, state_sigma: float,
          gyro_prior_radps: float):
     imu = dataclasses.replace(drive.imu, gyro_radps=drive.imu.gyro_radps
                               + np.array([0.0, 0.0, gyro_bias_radps]))
     inp = dataclasses.replace(
         synth.inputs(drive, np.random.default_rng(0), vo_sigma_m=0.01, vo_sigma_rad=1e-4),
-        vo_T_prev_curr=_drifting_vo(drive.truth, vo_drift), imu=imu)
+        vo_T_prev_curr=synth.drifting_vo(drive.truth, vo_drift), imu=imu)
     params = JointParams(vo=VoUpdate(drift_sigma_rad_per_m=state_sigma,
                                      init_gyro_bias_sigma_radps=gyro_prior_radps))
     res = run_joint(inp, params, VISION_IMU)

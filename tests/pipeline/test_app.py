@@ -260,6 +260,26 @@ def test_the_vision_sigma_is_taken_over_its_horizon(shared_cache: Path,
     assert compose_plain(shared_cache)["sigma"]["vision_horizon_s"] == 2.0
 
 
+def test_the_imu_grade_reaches_the_gyros_yaw_bias_prior(shared_cache: Path,
+                                                         tmp_path: Path) -> None:
+    """The drive's IMU grade is in ``metrics.json`` with the yaw bias prior it gave the
+    vision+IMU filter (decision 0031); a drive without a grade keeps the filter's own figure."""
+    info = {}
+    for grade in ("custom", "oxts_rt3003"):
+        out = tmp_path / grade
+        run_and_write(compose_plain(shared_cache, [
+            "sensors=vision_imu", f"dataset.synthetic.imu.grade={grade}"]), out)
+        info[grade] = json.loads((out / "metrics.json").read_text())["info"]
+    assert info["custom"]["imu_grade"] is None
+    assert info["custom"]["gyro_yaw_bias_prior"] == {
+        "imu_grade": None, "gyro_yaw_bias_sigma_radps": 0.001,
+        "source": "fusion.joint.vo.init_gyro_bias_sigma_radps"}
+    oxts = info["oxts_rt3003"]["gyro_yaw_bias_prior"]
+    assert info["oxts_rt3003"]["imu_grade"] == "oxts_rt3003"
+    assert oxts["source"] == "IMU grade oxts_rt3003"
+    assert oxts["gyro_yaw_bias_sigma_radps"] == pytest.approx(np.radians(2.0) / 3600.0)
+
+
 def test_sweep_report_mode_recomputes_nothing(tmp_path: Path) -> None:
     sweep = tmp_path / "sweep"
     res = _cli(["-m", *TINY, "sensors=imu,imu_gps", f"hydra.sweep.dir={sweep}"], tmp_path)

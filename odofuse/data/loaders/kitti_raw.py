@@ -11,6 +11,7 @@ from odofuse.core.geodesy import oxts_to_T_level_imu
 from odofuse.core.geometry import interpolate_poses, inv_T
 from odofuse.core.types import SpeedSamples, StereoCalib, Trajectory
 from odofuse.data.loaders.common import (
+    KITTI_IMU_GRADE,
     Fingerprint,
     oxts_sensors,
     rebase,
@@ -90,7 +91,7 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
     return Sequence(name=f"kitti_raw/{date}_drive_{drive}", t_s=t_s, frames=frames, calib=calib,
                     imu=imu, gps=gps, ground_truth=gt, oxts=extra, fingerprint=fp.hexdigest(),
                     source=f"{drive_dir} frames {idx[0]}..{idx[-1]} step {step}", speed=speed,
-                    t0_unix_s=float(t_ns[idx[0]]) * 1e-9)
+                    t0_unix_s=float(t_ns[idx[0]]) * 1e-9, imu_grade=KITTI_IMU_GRADE)
 
 
 def _truth_at_camera_times(rec: np.ndarray, oxts_t_ns: np.ndarray,

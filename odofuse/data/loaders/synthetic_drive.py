@@ -92,7 +92,10 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
     drive_dir = target / geo.date / f"{geo.date}_drive_{geo.drive}_sync"
     idx = first + step * np.arange(len(seq.t_s))  # the selection load_kitti_raw checked
     seq = _camera_time_truth(seq, drive_dir / CAMERA_POSES_FILE, idx)
-    return dataclasses.replace(seq, name=f"synthetic/seed{seed}", source=f"{target}")
+    # the drive's own IMU class (a "custom" IMU has none)
+    grade = None if params.imu.grade == "custom" else params.imu.grade
+    return dataclasses.replace(seq, name=f"synthetic/seed{seed}", source=f"{target}",
+                               imu_grade=grade)
 
 
 def _touch(folder: Path) -> None:

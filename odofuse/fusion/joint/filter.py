@@ -27,7 +27,12 @@ from odofuse.fusion.eskf import (
     boxminus,
     boxplus,
 )
-from odofuse.fusion.joint.prior import eskf_params, initial_sigmas, with_gyro_priors
+from odofuse.fusion.joint.prior import (
+    eskf_params,
+    gyro_bias_cov,
+    initial_sigmas,
+    with_gyro_priors,
+)
 from odofuse.fusion.joint.settings import JointParams, Zupt
 from odofuse.fusion.smoother import rts_smoother
 from odofuse.fusion.vo_frames import vo_noise_imu
@@ -147,6 +152,9 @@ class JointFilter:
                             initial_sigmas(init, params, gps_sigma_m, use_vo, imu_bias),
                             eskf_params(params, use_vo, use_gps or use_speed), use_vo,
                             use_speed)
+        bias_cov = gyro_bias_cov(init, params, use_vo, imu_bias)
+        if bias_cov is not None:
+            self.kf.P[GYRO_BIAS, GYRO_BIAS] = bias_cov
         if imu_bias is not None and use_imu:
             self.kf.ba, self.kf.bg = imu_bias.accel_mps2.copy(), imu_bias.gyro_radps.copy()
         self.record = record

@@ -1,5 +1,7 @@
 """What the joint filter hands its state: the noise figures for the sensor set
-(:func:`eskf_params`) and the initial error stds (:func:`initial_sigmas`)."""
+(:func:`eskf_params`), the initial error stds (:func:`initial_sigmas`) and, with VO, the
+gyro bias's initial covariance with its own figure about the vertical
+(:func:`gyro_bias_cov`)."""
 
 from __future__ import annotations
 
@@ -12,7 +14,7 @@ from odofuse.core.imu.state import ImuBias
 from odofuse.fusion.eskf import EskfParams
 from odofuse.fusion.joint.settings import JointParams
 
-__all__ = ["eskf_params", "initial_sigmas", "with_gyro_priors"]
+__all__ = ["eskf_params", "gyro_bias_cov", "initial_sigmas", "with_gyro_priors"]
 
 
 def with_gyro_priors(params: JointParams) -> JointParams:
@@ -24,7 +26,8 @@ def with_gyro_priors(params: JointParams) -> JointParams:
         params.vo,
         gyro_noise_density_radps_per_sqrt_hz=params.imu.gyro_noise_density_radps_per_sqrt_hz,
         gyro_yaw_noise_density_radps_per_sqrt_hz=None,
-        init_gyro_bias_sigma_radps=params.imu.init_gyro_bias_sigma_radps)
+        init_gyro_bias_sigma_radps=params.imu.init_gyro_bias_sigma_radps,
+        init_gyro_yaw_bias_sigma_radps=None)
     return dataclasses.replace(params, vo=vo)
 
 
@@ -107,3 +110,27 @@ def initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,
                            [rp, rp, yaw], np.full(3, ba0), np.full(3, bg0),
                            [params.nhc.init_mount_pitch_sigma_rad,
                             params.nhc.init_mount_yaw_sigma_rad]])
+
+
+def gyro_bias_cov(init: Any, params: JointParams, use_vo: bool,
+                  imu_bias: ImuBias | None = None) -> np.ndarray | None:
+    """(3, 3) initial covariance of the gyro bias (IMU frame, (rad/s)^2) where its std
+    about the level frame's vertical differs from the horizontal one, else None (the
+    diagonal of :func:`initial_sigmas` holds).
+
+    With VO and ``params.vo.init_gyro_yaw_bias_sigma_radps`` set, the bias std is
+    :func:`initial_sigmas`' about the level frame's horizontal axes and that figure about
+    its vertical (each floored by the rest measurement's std, as there), turned into the
+    IMU frame by the initial attitude ``init.R_level_imu``: ``R^T diag(h^2, h^2, v^2) R``.
+    """
+    yaw = params.vo.init_gyro_yaw_bias_sigma_radps
+    if not use_vo or yaw is None:
+        return None
+    horizontal = max(params.imu.init_gyro_bias_sigma_radps,
+                     params.vo.init_gyro_bias_sigma_radps)
+    vertical = max(params.imu.init_gyro_bias_sigma_radps, float(yaw))
+    if imu_bias is not None:
+        horizontal = max(horizontal, imu_bias.gyro_sigma_radps)
+        vertical = max(vertical, imu_bias.gyro_sigma_radps)
+    R = np.asarray(init.R_level_imu, float)
+    return R.T @ np.diag([horizontal**2, horizontal**2, vertical**2]) @ R

@@ -118,7 +118,16 @@ class VoUpdate:
     ----------
     init_accel_bias_sigma_mps2, init_gyro_bias_sigma_radps : initial bias stds (at least)
         when VO is fused, whose relative poses make the biases observable; 0 keeps them
-        fixed (decision 0004).
+        fixed (decision 0004). The gyro's is about the level frame's horizontal axes, and
+        about its vertical where the IMU's grade is unknown.
+    init_gyro_yaw_bias_sigma_radps : the gyro's initial bias std about the level frame's
+        vertical when VO is fused (rad/s). Roll and pitch are seen through gravity as well;
+        about the vertical a gyro bias and a VO heading drift are the same difference, and
+        only the IMU's grade tells them apart (decision 0031). None (the default): the
+        pipeline takes the turn-on and in-run bias of the dataset's IMU grade
+        (``Sequence.imu_grade``; KITTI's OXTS RT3003: 2 deg/h;
+        :func:`odofuse.pipeline.fusion_params.grade_gyro_bias_sigma_radps`), and
+        ``init_gyro_bias_sigma_radps`` holds where the dataset names no grade.
     gyro_end_weight : the gyro's end-sample weight when VO is fused (decision 0005).
     gyro_noise_density_radps_per_sqrt_hz : the gyro's white-noise density when VO is fused
         (rad/s/sqrt(Hz); ``sigma^2 dt``; decision 0005), about the level frame's horizontal
@@ -165,6 +174,7 @@ class VoUpdate:
 
     init_accel_bias_sigma_mps2: float = 0.05
     init_gyro_bias_sigma_radps: float = 0.001
+    init_gyro_yaw_bias_sigma_radps: float | None = None
     gyro_end_weight: float = 1.0
     gyro_noise_density_radps_per_sqrt_hz: float = 0.001
     gyro_yaw_noise_density_radps_per_sqrt_hz: float | None = None
@@ -190,6 +200,7 @@ class VoUpdate:
         check(self, f"{_PREFIX}.vo", gyro_priors=one_of("vo", "imu"),
               noise=one_of("calibrated", "per_frame", "moment"), noise_scale=above(0),
               gyro_yaw_noise_density_radps_per_sqrt_hz=optional(_NONNEG_FINITE),
+              init_gyro_yaw_bias_sigma_radps=optional(_NONNEG_FINITE),
               align_rollpitch_sigma_rad=above(0))
 
 

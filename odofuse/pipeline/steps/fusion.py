@@ -17,7 +17,11 @@ from odofuse.data.sequence import Sequence
 from odofuse.errors import MissingDataError
 from odofuse.fusion.models import fused_models
 from odofuse.pipeline.artefacts import Calibration, GpsTrack, ImuTrack, VoTrack
-from odofuse.pipeline.fusion_params import fusion_params, platform_settings
+from odofuse.pipeline.fusion_params import (
+    fusion_params,
+    imu_grade_settings,
+    platform_settings,
+)
 from odofuse.pipeline.runner import StepContext
 from odofuse.pipeline.steps._common import STREAM, log
 
@@ -64,6 +68,7 @@ def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
     from odofuse.fusion import run_fusion
 
     params, constraints = platform_settings(fusion_params(cfg["fusion"]), dataset.platform)
+    params, gyro_prior = imu_grade_settings(params, dataset.imu_grade)
     sensors = list(cfg["sensors"]["use"])
     models = fused_models(sensors)
     if not models:
@@ -89,6 +94,8 @@ def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
         if pos_rw is not None:
             res.info["pos_rw_estimate"] = pos_rw
         res.info["car_constraints"] = constraints
+        if model.uses("vision") and model.uses("imu"):
+            res.info["gyro_yaw_bias_prior"] = gyro_prior
         out[str(model)] = res
     return out
 

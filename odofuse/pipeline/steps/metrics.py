@@ -125,6 +125,10 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                      "platform": dataset.platform,
                      "car_constraints": next((r.info.get("car_constraints")
                                               for r in fusion.values()), None),
+                     "imu_grade": dataset.imu_grade,
+                     "gyro_yaw_bias_prior": next((r.info["gyro_yaw_bias_prior"]
+                                                  for r in fusion.values()
+                                                  if "gyro_yaw_bias_prior" in r.info), None),
                      **_truth_record(dataset, gt),
                      "evo": {} if gt is None else evo_commands(
                          infer_vertical_axis(gt), mp.rpe_delta_frames,
