@@ -55,6 +55,7 @@ from odofuse.core.types import StereoCalib
 from odofuse.errors import FusionError
 from odofuse.fusion.eskf import POS
 from odofuse.fusion.joint import JointEpoch, JointFilter, JointParams, anchored_pose, make_filter
+from odofuse.fusion.joint.prior import with_imu_grade
 from odofuse.fusion.vo_frames import vo_in_imu
 
 __all__ = ["OnlineFusion", "OnlinePose", "BAD_SAMPLE_POLICIES", "MAX_IMU_GAP_S"]
@@ -129,6 +130,10 @@ class OnlineFusion:
     imu_bias : the IMU's initial biases (``odofuse.core.imu.ImuBias``, e.g.
         ``DeadReckoning.bias()`` of a rest at the start), the filter's starting biases with
         at least their stds; None: zero.
+    imu_grade : the IMU's class, a name of ``odofuse.core.noise.IMU_GRADES`` (KITTI's
+        ``"oxts_rt3003"``): with VO, the gyro's bias prior about the vertical is the grade's
+        where ``params`` sets none, as the batch run takes it from ``Sequence.imu_grade``
+        (``odofuse.fusion.joint.prior.with_imu_grade``, decision 0031); None: unknown.
 
     Attributes
     ----------
@@ -143,7 +148,7 @@ class OnlineFusion:
                  sensors: Iterable[str] = ("imu", "gps"), calib: StereoCalib | None = None,
                  vo: Any = None, depth: Any = None, tol_s: float = 0.02,
                  on_bad_sample: str = "error", max_imu_gap_s: float = MAX_IMU_GAP_S,
-                 imu_bias: ImuBias | None = None) -> None:
+                 imu_bias: ImuBias | None = None, imu_grade: str | None = None) -> None:
         sensors = frozenset(sensors)
         bad = sensors - {"imu", "vision", "gps"}
         if bad:
@@ -153,7 +158,7 @@ class OnlineFusion:
                               f"{list(BAD_SAMPLE_POLICIES)}, got {on_bad_sample!r}")
         if not float(max_imu_gap_s) > 0:
             raise FusionError(f"OnlineFusion: max_imu_gap_s must be > 0, got {max_imu_gap_s}")
-        self.params = params or JointParams()
+        self.params = with_imu_grade(params or JointParams(), imu_grade)
         self.sensors = sensors
         self.use_vo = "vision" in sensors
         if self.use_vo and (calib is None or calib.T_cam0_imu is None):

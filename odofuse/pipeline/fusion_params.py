@@ -19,9 +19,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field, make_dataclass
-from typing import TYPE_CHECKING, Any, Optional
-
-import numpy as np
+from typing import Any, Optional
 
 from odofuse.errors import ConfigError
 from odofuse.fusion import ESTIMATORS
@@ -29,12 +27,8 @@ from odofuse.fusion.cascade import CascadeParams
 from odofuse.fusion.joint import JointParams
 from odofuse.pipeline.schema import schema_of, to_params
 
-if TYPE_CHECKING:
-    from odofuse.core.noise import ImuGrade
-
 __all__ = ["FusionParams", "fusion_params", "fusion_schemas", "fusion_key_config",
-           "grade_gyro_bias_sigma_radps", "imu_grade_settings", "platform_settings",
-           "SHORTCUTS"]
+           "imu_grade_settings", "platform_settings", "SHORTCUTS"]
 
 SHORTCUTS = ("particles", "resampling", "ess_threshold")
 """Keys every fusion option accepts; only the cascade (particle filters) reads them."""
@@ -139,22 +133,15 @@ def platform_settings(params: FusionParams, platform: str
                                             or s.nhc.init_mount_yaw_sigma_rad > 0)}
 
 
-def grade_gyro_bias_sigma_radps(grade: ImuGrade) -> float:
-    """The 1-sigma gyro bias (rad/s) a filter starts from on an IMU of ``grade``: its
-    turn-on residual and in-run bias instability together, ``hypot(turn_on, instability)``
-    (KITTI's OXTS RT3003: 2 deg/h, 9.7e-6 rad/s)."""
-    return float(np.hypot(grade.gyro_turn_on_bias_radps, grade.gyro_bias_instability_radps))
-
-
 def imu_grade_settings(params: FusionParams, imu_grade: str | None
                        ) -> tuple[FusionParams, dict[str, Any]]:
     """The fusion settings for the dataset's IMU (``Sequence.imu_grade``), and the record of
     the gyro's yaw bias prior with VO. Where ``fusion.joint.vo.init_gyro_yaw_bias_sigma_radps``
-    is None, the joint filter takes the grade's bias std (:func:`grade_gyro_bias_sigma_radps`);
-    without a grade it stays
+    is None, the joint filter takes the grade's bias std
+    (:func:`odofuse.fusion.joint.prior.with_imu_grade`); without a grade it stays
     None (the filter's horizontal figure, ``vo.init_gyro_bias_sigma_radps``). A figure the
     run sets is kept. The other estimators have no such prior."""
-    from odofuse.core.noise import IMU_GRADES
+    from odofuse.fusion.joint.prior import with_imu_grade
 
     s = params.settings
     if not isinstance(s, JointParams):
@@ -163,15 +150,12 @@ def imu_grade_settings(params: FusionParams, imu_grade: str | None
         return params, {"imu_grade": imu_grade,
                         "gyro_yaw_bias_sigma_radps": s.imu.init_gyro_bias_sigma_radps,
                         "source": "fusion.joint.imu (fusion.joint.vo.gyro_priors=imu)"}
-    yaw = s.vo.init_gyro_yaw_bias_sigma_radps
     source = "fusion.joint.vo.init_gyro_yaw_bias_sigma_radps"
-    if yaw is None and imu_grade is not None:
-        yaw = grade_gyro_bias_sigma_radps(IMU_GRADES[imu_grade])
-        source = f"IMU grade {imu_grade}"
-        s = dataclasses.replace(s, vo=dataclasses.replace(
-            s.vo, init_gyro_yaw_bias_sigma_radps=yaw))
+    if s.vo.init_gyro_yaw_bias_sigma_radps is None and imu_grade is not None:
+        s, source = with_imu_grade(s, imu_grade), f"IMU grade {imu_grade}"
         params = dataclasses.replace(params, settings=s)
-    elif yaw is None:
+    yaw = s.vo.init_gyro_yaw_bias_sigma_radps
+    if yaw is None:
         yaw, source = s.vo.init_gyro_bias_sigma_radps, "fusion.joint.vo.init_gyro_bias_sigma_radps"
     return params, {"imu_grade": imu_grade, "gyro_yaw_bias_sigma_radps": float(yaw),
                     "source": source}

@@ -15,7 +15,7 @@ from odofuse.errors import ConfigError
 from odofuse.fusion import JointParams, run_joint
 from odofuse.fusion.eskf import GYRO_BIAS
 from odofuse.fusion.joint import JointFilter, VoUpdate
-from odofuse.fusion.joint.prior import gyro_bias_cov, with_gyro_priors
+from odofuse.fusion.joint.prior import gyro_bias_cov, with_gyro_priors, with_imu_grade
 from tests.fusion import synth
 
 VISION_IMU = frozenset({"imu", "vision"})
@@ -116,3 +116,15 @@ def test_a_bad_figure_names_its_key() -> None:
         VoUpdate(init_gyro_yaw_bias_sigma_radps=-1e-5)
     with pytest.raises(ConfigError, match="init_gyro_yaw_bias_sigma_radps"):
         VoUpdate(init_gyro_yaw_bias_sigma_radps=float("nan"))
+
+
+def test_with_imu_grade_fills_only_an_unset_figure() -> None:
+    """A grade fills the unset yaw figure with its turn-on and in-run bias; a figure that is
+    set, and no grade, leave the settings as they are."""
+    graded = with_imu_grade(JointParams(), "tactical_mems")
+    assert graded.vo.init_gyro_yaw_bias_sigma_radps == pytest.approx(
+        np.radians(np.hypot(36.0, 5.1)) / 3600.0)
+    assert with_imu_grade(JointParams(), None) == JointParams()
+    assert with_imu_grade(_params(3e-4), "oxts_rt3003") == _params(3e-4)
+    with pytest.raises(ConfigError, match="imu_grade"):
+        with_imu_grade(JointParams(), "mems")

@@ -9,15 +9,16 @@ import pytest
 
 from odofuse.core.imu import ImuBias
 from odofuse.core.types import GpsFixes, StereoCalib
-from odofuse.errors import FusionError
+from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion import JointParams, align_gps, run_joint
 from odofuse.fusion.joint import GpsUpdate, ImuNoise, initial_alignment
+from odofuse.fusion.joint.prior import with_imu_grade
 from odofuse.online import OnlineFusion
 from tests.fusion import synth
 from tests.fusion.drive0020 import drive0020_inputs
 
 
-def _online_track(inputs, sensors, params=None) -> np.ndarray:
+def _online_track(inputs, sensors, params=None, imu_grade=None) -> np.ndarray:
     """Feed ``inputs`` frame by frame (GPS fix, IMU sample, then VO) to OnlineFusion, from
     the initial state the batch run starts from (:func:`initial_alignment`: with VO and a
     ``vo.align_window_s``, its roll and pitch read the first frames, which an online run has
@@ -28,7 +29,7 @@ def _online_track(inputs, sensors, params=None) -> np.ndarray:
         calib = StereoCalib(np.eye(3) * 700.0 + np.diag([0, 0, -699.0]), 0.54, (100, 100),
                             inputs.T_cam0_imu)
     online = OnlineFusion(init, inputs.sigmas, params, sensors, calib=calib,
-                          imu_bias=inputs.imu_bias)
+                          imu_bias=inputs.imu_bias, imu_grade=imu_grade)
     z = align_gps(inputs.t_s, inputs.gps) if "gps" in sensors else None
     out = []
     for k, t in enumerate(inputs.t_s):
@@ -79,6 +80,26 @@ def test_online_starts_from_the_imu_biases_as_batch() -> None:
     online = _online_track(inputs, sensors)
     np.testing.assert_allclose(online, batch.info["T_level_imu_filtered"], atol=1e-9, rtol=0)
     np.testing.assert_allclose(batch.info["gyro_bias_radps"][0], bias.gyro_radps, atol=1e-5)
+
+
+def test_online_takes_the_gyros_yaw_bias_prior_from_the_imu_grade() -> None:
+    """``imu_grade`` gives the online filter the yaw bias prior the batch run takes from
+    ``Sequence.imu_grade``: the tracks are equal, and differ from those without a grade
+    where VO drifts; an unknown grade names the argument."""
+    drive = synth.circle_drive(n=150)
+    inputs = dataclasses.replace(
+        synth.inputs(drive, np.random.default_rng(5), vo_sigma_m=0.01, vo_sigma_rad=1e-3),
+        vo_T_prev_curr=synth.drifting_vo(drive.truth, 1e-4))
+    sensors = {"vision", "imu"}
+    graded = with_imu_grade(JointParams(), "oxts_rt3003")
+    batch = run_joint(inputs, graded, frozenset(sensors))
+    online = _online_track(inputs, sensors, imu_grade="oxts_rt3003")
+    np.testing.assert_allclose(online, batch.info["T_level_imu_filtered"], atol=1e-9, rtol=0)
+    plain = run_joint(inputs, JointParams(), frozenset(sensors))
+    assert not np.allclose(plain.info["T_level_imu_filtered"][-1], online[-1], atol=1e-4)
+    init = synth.true_init(drive)
+    with pytest.raises(ConfigError, match="imu_grade: 'navigation'"):
+        OnlineFusion(init, inputs.sigmas, sensors={"imu", "gps"}, imu_grade="navigation")
 
 
 @pytest.mark.kitti

@@ -11,10 +11,13 @@ from typing import Any
 import numpy as np
 
 from odofuse.core.imu.state import ImuBias
+from odofuse.core.noise import IMU_GRADES, ImuGrade
+from odofuse.errors import ConfigError
 from odofuse.fusion.eskf import EskfParams
 from odofuse.fusion.joint.settings import JointParams
 
-__all__ = ["eskf_params", "gyro_bias_cov", "initial_sigmas", "with_gyro_priors"]
+__all__ = ["eskf_params", "grade_gyro_bias_sigma_radps", "gyro_bias_cov", "initial_sigmas",
+           "with_gyro_priors", "with_imu_grade"]
 
 
 def with_gyro_priors(params: JointParams) -> JointParams:
@@ -29,6 +32,34 @@ def with_gyro_priors(params: JointParams) -> JointParams:
         init_gyro_bias_sigma_radps=params.imu.init_gyro_bias_sigma_radps,
         init_gyro_yaw_bias_sigma_radps=None)
     return dataclasses.replace(params, vo=vo)
+
+
+def grade_gyro_bias_sigma_radps(grade: ImuGrade) -> float:
+    """The 1-sigma gyro bias (rad/s) a filter starts from on an IMU of ``grade``: its
+    turn-on residual and in-run bias instability together, ``hypot(turn_on, instability)``
+    (KITTI's OXTS RT3003: 2 deg/h, 9.7e-6 rad/s)."""
+    return float(np.hypot(grade.gyro_turn_on_bias_radps, grade.gyro_bias_instability_radps))
+
+
+def with_imu_grade(params: JointParams, imu_grade: str | None) -> JointParams:
+    """``params`` with the gyro's yaw bias prior of an IMU of ``imu_grade`` (a name of
+    :data:`odofuse.core.noise.IMU_GRADES`) where ``vo.init_gyro_yaw_bias_sigma_radps`` is
+    None (decision 0031); ``params`` as they are where it is set, or without a grade.
+
+    Raises
+    ------
+    ConfigError
+        ``imu_grade`` is not a grade.
+    """
+    if imu_grade is None:
+        return params
+    if imu_grade not in IMU_GRADES:
+        raise ConfigError(f"imu_grade: {imu_grade!r} is not one of " + ", ".join(IMU_GRADES))
+    if params.vo.init_gyro_yaw_bias_sigma_radps is not None:
+        return params
+    sigma = grade_gyro_bias_sigma_radps(IMU_GRADES[imu_grade])
+    return dataclasses.replace(params, vo=dataclasses.replace(
+        params.vo, init_gyro_yaw_bias_sigma_radps=sigma))
 
 
 def eskf_params(params: JointParams, use_vo: bool, measures_distance: bool = False

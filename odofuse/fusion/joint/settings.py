@@ -126,7 +126,7 @@ class VoUpdate:
         only the IMU's grade tells them apart (decision 0031). None (the default): the
         pipeline takes the turn-on and in-run bias of the dataset's IMU grade
         (``Sequence.imu_grade``; KITTI's OXTS RT3003: 2 deg/h;
-        :func:`odofuse.pipeline.fusion_params.grade_gyro_bias_sigma_radps`), and
+        :func:`odofuse.fusion.joint.prior.with_imu_grade`), and
         ``init_gyro_bias_sigma_radps`` holds where the dataset names no grade.
     gyro_end_weight : the gyro's end-sample weight when VO is fused (decision 0005).
     gyro_noise_density_radps_per_sqrt_hz : the gyro's white-noise density when VO is fused
