@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     vo_p, depth_p = vision_settings(plain)
     online = OnlineFusion(inputs.init, inputs.sigmas, prm.settings,
                           {"vision", "imu", "gps"}, calib=ds.require_calib(), vo=vo_p,
-                          depth=depth_p)
+                          depth=depth_p, imu_grade=ds.imu_grade)
     z = align_gps(inputs.t_s, inputs.gps)
     frames = ds.require_frames()
     filled = inputs.imu_filled if inputs.imu_filled is not None else np.zeros(inputs.n, bool)
@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
     # the filter alone: the same epochs fed the batch VO's relative poses
     filt = OnlineFusion(inputs.init, inputs.sigmas, prm.settings, {"vision", "imu", "gps"},
-                        calib=ds.require_calib())
+                        calib=ds.require_calib(), imu_grade=ds.imu_grade)
     t1 = time.perf_counter()
     for k, t in enumerate(inputs.t_s):
         if np.all(np.isfinite(z[k])):
