@@ -135,12 +135,25 @@ def compose(overrides: list[str], cache: Path, out_dir: Path) -> dict[str, Any]:
     return {str(k): v for k, v in plain.items()}
 
 
-def run_models(overrides: list[str], cache: Path, out_dir: Path) -> dict[str, dict[str, Any]]:
-    """``metrics.json``'s ``models`` of one run (the DAG up to ``metrics``)."""
+def run_models(overrides: list[str], cache: Path, out_dir: Path, info: dict | None = None
+               ) -> dict[str, dict[str, Any]]:
+    """``metrics.json``'s ``models`` of one run (the DAG up to ``metrics``); ``info``, where
+    given, is filled with the run's ``info``."""
     from odofuse.pipeline.app import execute
 
     arts, _ = execute(compose(overrides, cache, out_dir), ("metrics",))
+    if info is not None:
+        info.update(arts["metrics"]["info"])
     return {m: dict(v) for m, v in arts["metrics"]["models"].items()}
+
+
+def imu_line(info: Mapping[str, Any]) -> str:
+    """The run's IMU grade and the gyro's yaw bias prior with VO (decision 0031), or ""."""
+    prior = info.get("gyro_yaw_bias_prior")
+    if not prior:
+        return ""
+    return (f"IMU grade: {info.get('imu_grade') or 'not named'}; the gyro's yaw bias prior "
+            f"with VO: {prior['gyro_yaw_bias_sigma_radps']:.2g} rad/s ({prior['source']})")
 
 
 def with_sensors(words: list[str], sensors: str) -> list[str]:
@@ -155,7 +168,8 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
     t0 = time.perf_counter()
     short = quick and drive.name in LONG_DRIVES
     words = drive.words(data) + ([QUICK_LONG] if short else []) + extra
-    models = run_models(words, cache, out_dir)
+    info: dict[str, Any] = {}
+    models = run_models(words, cache, out_dir, info)
     note = ""
     if "vision_imu_gps" in models and "imu_gps" not in models:
         companion = run_models(with_sensors(words, "imu_gps"), cache, out_dir)
@@ -171,7 +185,7 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
             "checks": fc.checks(models), "checks_causal": fc.checks(models, causal=True),
             "targets": fc.target_checks(drive.name, models),
             "coverage": fc.coverage_checks(models),
-            "nees": fc.nees_verdicts(models), "note": note,
+            "nees": fc.nees_verdicts(models), "note": note, "imu": imu_line(info),
             "seconds": time.perf_counter() - t0}
 
 
@@ -183,7 +197,9 @@ def report(results: Mapping[str, Mapping[str, Any]], extra: list[str], quick: bo
                      f"frames 0-599 only ({QUICK_LONG})")
     for name, res in results.items():
         parts.append(f"## {name}: {res['what']} ({res['seconds']:.0f} s)\n\n"
-                     f"`{' '.join(res['overrides'])}`\n\n{drive_table(res['models'])}"
+                     f"`{' '.join(res['overrides'])}`\n\n"
+                     + (f"{res['imu']}\n\n" if res.get("imu") else "")
+                     + drive_table(res["models"])
                      + (f"\n\nnote: {res['note']}" if res["note"] else ""))
     parts.append("## checks (smoothed rows)\n\n" + fc.checks_table(results))
     parts.append("## checks (causal rows)\n\n" + fc.checks_table(results, "checks_causal"))

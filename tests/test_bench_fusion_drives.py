@@ -148,6 +148,10 @@ def test_a_tiny_synthetic_drive_gets_every_model_and_its_table(
                           TINY_SYNTHETIC, quick=False)
     assert set(bench.MODELS) <= set(res["models"])
     assert res["note"] == ""  # both runs drew the same GPS fixes
+    # the default drive's custom IMU names no grade: the filter's own figure, said so
+    assert res["imu"] == ("IMU grade: not named; the gyro's yaw bias prior with VO: 0.001 "
+                          "rad/s (fusion.joint.vo.init_gyro_bias_sigma_radps)")
+    assert res["imu"] in bench.report({"synthetic": res}, [], quick=False)
     for m in bench.MODELS:
         assert fc.figure(res["models"], m, "ate_rmse_m") > 0, m
         assert fc.figure(res["models"], m, "heading_end_error_deg") >= 0, m
