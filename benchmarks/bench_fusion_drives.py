@@ -135,16 +135,14 @@ def compose(overrides: list[str], cache: Path, out_dir: Path) -> dict[str, Any]:
     return {str(k): v for k, v in plain.items()}
 
 
-def run_models(overrides: list[str], cache: Path, out_dir: Path, info: dict | None = None
-               ) -> dict[str, dict[str, Any]]:
-    """``metrics.json``'s ``models`` of one run (the DAG up to ``metrics``); ``info``, where
-    given, is filled with the run's ``info``."""
+def run_models(overrides: list[str], cache: Path, out_dir: Path
+               ) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
+    """``metrics.json``'s ``models`` and ``info`` of one run (the DAG up to ``metrics``)."""
     from odofuse.pipeline.app import execute
 
     arts, _ = execute(compose(overrides, cache, out_dir), ("metrics",))
-    if info is not None:
-        info.update(arts["metrics"]["info"])
-    return {m: dict(v) for m, v in arts["metrics"]["models"].items()}
+    metrics = arts["metrics"]
+    return {m: dict(v) for m, v in metrics["models"].items()}, dict(metrics["info"])
 
 
 def imu_line(info: Mapping[str, Any]) -> str:
@@ -168,11 +166,10 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
     t0 = time.perf_counter()
     short = quick and drive.name in LONG_DRIVES
     words = drive.words(data) + ([QUICK_LONG] if short else []) + extra
-    info: dict[str, Any] = {}
-    models = run_models(words, cache, out_dir, info)
+    models, info = run_models(words, cache, out_dir)
     note = ""
     if "vision_imu_gps" in models and "imu_gps" not in models:
-        companion = run_models(with_sensors(words, "imu_gps"), cache, out_dir)
+        companion, _ = run_models(with_sensors(words, "imu_gps"), cache, out_dir)
         for m in ("imu_gps", "imu_gps.causal"):
             if m in companion:
                 models[m] = companion[m]

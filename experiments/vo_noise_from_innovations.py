@@ -74,7 +74,7 @@ def scored(words: list[str], cache: Path, out: Path) -> str:
     """Vision+IMU's figures, smoothed and causal, of one pipeline run."""
     import bench_fusion_drives as bench
 
-    models = bench.run_models(bench.with_sensors(words, "vision_imu"), cache, out)
+    models, _ = bench.run_models(bench.with_sensors(words, "vision_imu"), cache, out)
     cells = []
     for m in ("vision_imu", "vision_imu.causal"):
         f = [bench.figure(models, m, k) for k in ("ate_rmse_m", "heading_end_error_deg",

@@ -129,18 +129,28 @@ def initial_sigmas(init: Any, params: JointParams, gps_sigma_m: float | None,
         # defines the output frame. A wide prior would only let linearisation errors of
         # the VO updates rotate it (the known EKF-VIO inconsistency).
         yaw = min(yaw, prior.no_gps_yaw_sigma_rad)
-    ba0, bg0 = params.imu.init_accel_bias_sigma_mps2, params.imu.init_gyro_bias_sigma_radps
-    if use_vo:
-        # VO's relative poses make both biases observable within seconds (VIO).
-        ba0 = max(ba0, params.vo.init_accel_bias_sigma_mps2)
-        bg0 = max(bg0, params.vo.init_gyro_bias_sigma_radps)
-    if imu_bias is not None:
-        ba0 = max(ba0, imu_bias.accel_sigma_mps2)
-        bg0 = max(bg0, imu_bias.gyro_sigma_radps)
+    ba0, bg0 = _bias_sigmas(params, use_vo, imu_bias)
     return np.concatenate([np.full(3, pos0), np.full(3, prior.vel_sigma_mps),
                            [rp, rp, yaw], np.full(3, ba0), np.full(3, bg0),
                            [params.nhc.init_mount_pitch_sigma_rad,
                             params.nhc.init_mount_yaw_sigma_rad]])
+
+
+def _bias_sigmas(params: JointParams, use_vo: bool, imu_bias: ImuBias | None,
+                 gyro_radps: float | None = None) -> tuple[float, float]:
+    """The initial accelerometer and gyro bias stds (m/s^2, rad/s): the IMU's, with VO at
+    least ``params.vo``'s (``gyro_radps`` in place of its gyro figure where given), each at
+    least the rest measurement's std."""
+    ba0, bg0 = params.imu.init_accel_bias_sigma_mps2, params.imu.init_gyro_bias_sigma_radps
+    if use_vo:
+        # VO's relative poses make both biases observable within seconds (VIO).
+        ba0 = max(ba0, params.vo.init_accel_bias_sigma_mps2)
+        bg0 = max(bg0, params.vo.init_gyro_bias_sigma_radps if gyro_radps is None
+                  else gyro_radps)
+    if imu_bias is not None:
+        ba0 = max(ba0, imu_bias.accel_sigma_mps2)
+        bg0 = max(bg0, imu_bias.gyro_sigma_radps)
+    return ba0, bg0
 
 
 def gyro_bias_cov(init: Any, params: JointParams, use_vo: bool,
@@ -157,11 +167,7 @@ def gyro_bias_cov(init: Any, params: JointParams, use_vo: bool,
     yaw = params.vo.init_gyro_yaw_bias_sigma_radps
     if not use_vo or yaw is None:
         return None
-    horizontal = max(params.imu.init_gyro_bias_sigma_radps,
-                     params.vo.init_gyro_bias_sigma_radps)
-    vertical = max(params.imu.init_gyro_bias_sigma_radps, float(yaw))
-    if imu_bias is not None:
-        horizontal = max(horizontal, imu_bias.gyro_sigma_radps)
-        vertical = max(vertical, imu_bias.gyro_sigma_radps)
+    horizontal = _bias_sigmas(params, use_vo, imu_bias)[1]
+    vertical = _bias_sigmas(params, use_vo, imu_bias, gyro_radps=float(yaw))[1]
     R = np.asarray(init.R_level_imu, float)
     return R.T @ np.diag([horizontal**2, horizontal**2, vertical**2]) @ R
