@@ -207,7 +207,7 @@ def apply_imu_faults(imu: ImuSamples, faults: ImuFaults, rng: np.random.Generato
         jitter = np.clip(rng.normal(0.0, faults.timestamp_jitter_s, size=len(t)),
                          -0.45 * dt_min, 0.45 * dt_min)
         t = t + jitter
-    return ImuSamples(t, accel, gyro)
+    return ImuSamples(t, accel, gyro, imu.records_per_sample)
 
 
 def vision_fault_frames(t_s: np.ndarray, faults: VisionFaults) -> np.ndarray:

@@ -110,7 +110,8 @@ def to_car_frame(imu: ImuSamples, mounting: Mounting) -> ImuSamples:
     if mounting.is_identity:
         return imu
     R = mounting.R_car_imu
-    return ImuSamples(imu.t_s, imu.accel_mps2 @ R.T, imu.gyro_radps @ R.T)
+    return ImuSamples(imu.t_s, imu.accel_mps2 @ R.T, imu.gyro_radps @ R.T,
+                      imu.records_per_sample)
 
 
 def _cumtrapz(t: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -181,7 +182,8 @@ def fit_imu_attitude(
     it = 0
     while it < 10:
         it += 1
-        R, v, d = integrate_imu(t, f_raw - b_a, w, R0, np.zeros(3), np.zeros(3), g)
+        R, v, d = integrate_imu(t, f_raw - b_a, w, R0, np.zeros(3), np.zeros(3), g,
+                                records_per_sample=imu.records_per_sample)
         D = _cumtrapz(t, _cumtrapz(t, R))
         dk = np.stack([np.interp(t_fix, t, d[:, i]) for i in range(2)], axis=1)
         Dk = np.stack([[np.interp(t_fix, t, D[:, i, j]) for j in range(2)] for i in range(2)])
@@ -208,7 +210,8 @@ def fit_imu_attitude(
         v0 = np.array([x[1], x[4], 0.0])
         if max(np.abs(d_tilt).max(), abs(x[6]), np.abs(x[7:9]).max() / g) < 1e-7:
             break
-    R, v, _ = integrate_imu(t, f_raw - b_a, w, R0, v0, np.zeros(3), g)
+    R, v, _ = integrate_imu(t, f_raw - b_a, w, R0, v0, np.zeros(3), g,
+                            records_per_sample=imu.records_per_sample)
     return ImuAttitudeFit(R, v, b_a, n, it)
 
 
@@ -245,7 +248,8 @@ def estimate_mounting(
     i0 = 0
     while i0 < len(t_all) - 1:
         i1 = int(np.searchsorted(t_all, t_all[i0] + window_s + 1e-9, side="right"))
-        part = ImuSamples(t_all[i0:i1], imu.accel_mps2[i0:i1], imu.gyro_radps[i0:i1])
+        part = ImuSamples(t_all[i0:i1], imu.accel_mps2[i0:i1], imu.gyro_radps[i0:i1],
+                          imu.records_per_sample)
         try:
             fit = fit_imu_attitude(part, gps, R0, b_a, gyro_bias_radps, sigma_m, window_s,
                                    gravity_mps2)

@@ -12,7 +12,9 @@ Between samples ``k`` and ``k+1`` (``dt_k = t_{k+1} - t_k``, the real time step,
 0.1 s):
 
 * attitude: ``R_{k+1} = R_k exp(0.5 (w_k + w_{k+1}) dt_k - b_g dt_k)`` (body rates, SO(3)
-  exponential, trapezoid on the rates);
+  exponential, trapezoid on the rates). The trapezoid is one logged record's: samples that
+  average n records (``ImuSamples.records_per_sample``) weigh the end sample ``1 - 0.5 / n``,
+  so the attitude lags the rates by half a record at every ``dataset.step``;
 * acceleration in the level frame: ``a_k = R_k (f_k - b_a) - g e_up`` (the attitude rotates
   the specific force, then gravity is removed in the level frame);
 * velocity: ``v_{k+1} = v_k + 0.5 (a_k + a_{k+1}) dt_k`` (thesis);
@@ -45,6 +47,7 @@ def integrate_imu(
     p_level_m0: np.ndarray,
     gravity_mps2: float = 9.81,
     integration: str = "trapezoid",
+    records_per_sample: int = 1,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Strapdown integration of bias-corrected samples (module docstring).
 
@@ -53,6 +56,7 @@ def integrate_imu(
     t_s : (N,) seconds. accel_mps2 : (N, 3) specific force, IMU frame, biases removed.
     gyro_radps : (N, 3) body rates, biases removed.
     R_level_imu0, v_level_mps0, p_level_m0 : state at ``t_s[0]``.
+    records_per_sample : how many logged records each sample averages (module docstring).
 
     Returns
     -------
@@ -64,7 +68,8 @@ def integrate_imu(
     f = np.asarray(accel_mps2, dtype=float)
     w = np.asarray(gyro_radps, dtype=float)
     dt = np.diff(t)
-    dR = so3_exp(0.5 * (w[:-1] + w[1:]) * dt[:, None])
+    w_end = 1.0 - 0.5 / max(int(records_per_sample), 1)
+    dR = so3_exp(((1.0 - w_end) * w[:-1] + w_end * w[1:]) * dt[:, None])
     R = np.empty((len(t), 3, 3))
     R[0] = R_level_imu0
     for k in range(len(dt)):

@@ -91,11 +91,17 @@ class ImuSamples:
     Attributes
     ----------
     t_s : (N,) seconds. accel_mps2 : (N, 3) specific force. gyro_radps : (N, 3) angular rate.
+    records_per_sample : how many logged IMU records each sample averages (1: each sample
+        is one record). A reader that keeps the records between the frames
+        (:func:`odofuse.data.loaders.frame_imu.frame_records`: ``dataset.step`` > 1, a bag's
+        100 Hz IMU on a camera's clock) says how many; the joint filter's gyro end-sample
+        weight is one record's (``fusion.joint.imu.gyro_end_weight``).
     """
 
     t_s: np.ndarray
     accel_mps2: np.ndarray
     gyro_radps: np.ndarray
+    records_per_sample: int = 1
 
     def __post_init__(self) -> None:
         a = _f64(self.accel_mps2, (3,), "ImuSamples.accel_mps2")
@@ -104,6 +110,11 @@ class ImuSamples:
         if len(a) != len(g):
             raise OdofuseError("ImuSamples: accel and gyro lengths differ")
         _check_time(t, "ImuSamples", len(a))
+        if isinstance(self.records_per_sample, bool) or not isinstance(
+                self.records_per_sample, int | np.integer) or self.records_per_sample < 1:
+            raise OdofuseError("ImuSamples.records_per_sample: expected an integer >= 1, got "
+                               f"{self.records_per_sample!r}")
+        object.__setattr__(self, "records_per_sample", int(self.records_per_sample))
         for name, arr in (("accel_mps2", a), ("gyro_radps", g)):
             if not np.all(np.isfinite(arr)):
                 raise OdofuseError(f"ImuSamples.{name}: non-finite values")

@@ -15,6 +15,7 @@ from odofuse.core.geometry import (
     rot_from_rpy,
     rpy_from_rot,
     so3_exp,
+    so3_log,
     wrap_angle,
 )
 from odofuse.core.gnss import GpsParams, simulate_gps
@@ -150,6 +151,27 @@ def test_constant_rate_attitude_is_exact() -> None:
                                 np.zeros(3), gravity_mps2=0.0)
         expected = R0 @ so3_exp(np.outer(t - t[0], w))
         assert np.abs(R - expected).max() < 1e-9
+
+
+def test_samples_of_n_records_keep_the_record_level_trapezoid() -> None:
+    # a yaw rate ramping at 0.05 rad/s^2, logged as the mean over the 0.1 s before each
+    # record (KITTI's synced OXTS rates); a frame every 3 records carries the mean of its 3
+    from odofuse.data.loaders.frame_imu import interval_means
+
+    t = np.round(np.arange(0.0, 6.0 + 1e-9, 0.1), 9)
+    w = np.zeros((len(t), 3))
+    w[:, 2] = 0.05 * (t - 0.05)
+    zeros = np.zeros((len(t), 3))
+    R1, _, _ = integrate_imu(t, zeros, w, np.eye(3), np.zeros(3), np.zeros(3), 0.0)
+    idx = np.arange(0, len(t), 3)
+    w3 = interval_means(w, idx)
+    R3, _, _ = integrate_imu(t[idx], zeros[idx], w3, np.eye(3), np.zeros(3), np.zeros(3), 0.0,
+                             records_per_sample=3)
+    lagged, _, _ = integrate_imu(t[idx], zeros[idx], w3, np.eye(3), np.zeros(3), np.zeros(3),
+                                 0.0)
+    yaw = [float(so3_log(R[1].T @ R[-1])[2]) for R in (R1[idx], R3, lagged)]
+    assert yaw[1] == pytest.approx(yaw[0], rel=1e-9)  # both lag the rates by 0.05 s
+    assert yaw[0] - yaw[2] == pytest.approx(0.05 * 0.1 * 5.7, rel=1e-6)  # 0.15 s, not 0.05
 
 
 def test_constant_acceleration_integrates_to_the_parabola() -> None:

@@ -295,6 +295,56 @@ def test_bad_selection(tiny_cache: Path) -> None:
         load_kitti_raw(root, TINY.geo.date, TINY.geo.drive, first=20)
 
 
+def test_step_gives_each_frame_the_imu_of_its_whole_interval(tiny_cache: Path,
+                                                             tmp_path: Path) -> None:
+    """dataset.step drops camera frames, not the IMU's measurements between them: a frame's
+    rate is the mean of the OXTS records since the previous frame (interval means, as the
+    synced rates are), its acceleration the mean of the records around it (instantaneous
+    samples); its fix is its own record's."""
+    root = _drive(tiny_cache)
+    full = load_kitti_raw(root, TINY.geo.date, TINY.geo.drive)
+    sub = load_kitti_raw(root, TINY.geo.date, TINY.geo.drive, first=1, last=13, step=3)
+    idx = np.arange(1, 14, 3)
+    np.testing.assert_allclose(sub.t_s, full.t_s[idx] - full.t_s[1], atol=1e-12)
+    for k in range(1, len(idx)):
+        span = slice(idx[k - 1] + 1, idx[k] + 1)
+        np.testing.assert_allclose(sub.imu.gyro_radps[k], full.imu.gyro_radps[span].mean(0))
+    for k in range(1, len(idx) - 1):
+        around = slice(idx[k] - 1, idx[k] + 2)  # [idx - 1.5, idx + 1.5] in records
+        np.testing.assert_allclose(sub.imu.accel_mps2[k], full.imu.accel_mps2[around].mean(0))
+    for k in (0, -1):  # the ends have no interval before (rates) or around (accelerations)
+        np.testing.assert_array_equal(sub.imu.accel_mps2[k], full.imu.accel_mps2[idx[k]])
+    np.testing.assert_array_equal(sub.imu.gyro_radps[0], full.imu.gyro_radps[1])
+    np.testing.assert_array_equal(sub.gps.lla_deg_deg_m, full.gps.lla_deg_deg_m[idx])
+    np.testing.assert_array_equal(sub.oxts.rpy_rad, full.oxts.rpy_rad[idx])
+    assert (sub.imu.records_per_sample, full.imu.records_per_sample) == (3, 1)
+    # the records between the frames are read, so they are part of the content
+    copy = _copy(tiny_cache, tmp_path)
+    f = copy / TINY.geo.date / f"{TINY.geo.date}_drive_{TINY.geo.drive}_sync" / "oxts" / (
+        "data") / f"{2:010d}.txt"
+    values = f.read_text().split()
+    values[19] = repr(float(values[19]) + 0.03)  # wz of a record between frames 0 and 1
+    f.write_text(" ".join(values) + "\n")
+    edited = load_kitti_raw(copy, TINY.geo.date, TINY.geo.drive, first=1, last=13, step=3)
+    assert edited.fingerprint != sub.fingerprint
+    assert edited.imu.gyro_radps[1, 2] == pytest.approx(sub.imu.gyro_radps[1, 2] + 0.01)
+
+
+@pytest.mark.kitti
+def test_odometry_step_averages_the_real_raw_records_between_frames(kitti_root: Path) -> None:
+    # records 0-11 of drive 0020 were filled in by the logger; they enter no mean
+    sub = load_kitti_odometry(kitti_root / "odometry", "06", last=20, step=5,
+                              raw_root=kitti_root / "raw")
+    rec = kitti.read_oxts(kitti_root / "raw/2011_09_30/2011_09_30_drive_0020_sync/oxts")
+    np.testing.assert_array_equal(sub.imu.gyro_radps[:2], rec[[0, 5], 17:20])
+    np.testing.assert_array_equal(sub.imu.gyro_radps[2], rec[10, 17:20])  # 6-10: all filled
+    np.testing.assert_allclose(sub.imu.gyro_radps[3], rec[12:16, 17:20].mean(0))
+    # accelerations: the records around the frame, halfway to its neighbours (12.5..17.5)
+    np.testing.assert_allclose(sub.imu.accel_mps2[3], rec[13:18, 11:14].mean(0))
+    np.testing.assert_array_equal(sub.imu.accel_mps2[4], rec[20, 11:14])  # the last frame
+    np.testing.assert_array_equal(sub.gps.lla_deg_deg_m, rec[[0, 5, 10, 15, 20], 0:3])
+
+
 def test_truth_is_at_the_camera_timestamps(tiny_cache: Path, tmp_path: Path) -> None:
     # KITTI's synced OXTS record is the nearest 100 Hz one, up to 5 ms off the image: the
     # truth of an image is the OXTS motion interpolated to the image's own timestamp

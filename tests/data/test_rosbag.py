@@ -47,6 +47,7 @@ def _same(bag: Sequence, ref: Sequence, atol: float = 1e-12) -> None:
         (ref.ground_truth.world, ref.ground_truth.body)
     np.testing.assert_allclose(bag.oxts.rpy_rad, ref.oxts.rpy_rad, rtol=0, atol=atol)
     np.testing.assert_array_equal(bag.oxts.filled_mask(), ref.oxts.filled_mask())
+    assert bag.imu.records_per_sample == ref.imu.records_per_sample
 
 
 @pytest.mark.parametrize("storage", STORAGES)
@@ -71,7 +72,8 @@ def test_bag_of_the_synthetic_drive_reads_back_as_the_drive(bags: dict[str, Path
 def test_frame_selection_and_fingerprint(bags: dict[str, Path], tiny_root: Path) -> None:
     a = load_rosbag(bags["mcap"], KITTI2BAG_TOPICS, first=2, last=10, step=2)
     ref = load_kitti_raw(tiny_root, TINY.geo.date, TINY.geo.drive, 2, 10, 2)
-    _same(a, ref)
+    _same(a, ref)  # the IMU messages between the frames too (frame_records)
+    assert a.imu.records_per_sample == 2
     again = load_rosbag(bags["mcap"], KITTI2BAG_TOPICS, first=2, last=10, step=2)
     assert a.fingerprint == again.fingerprint
     assert a.fingerprint != load_rosbag(bags["mcap"], KITTI2BAG_TOPICS).fingerprint

@@ -114,7 +114,8 @@ def align_in_motion(
 
     def solve(R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         _, _, d = integrate_imu(imu.t_s, imu.accel_mps2 - b_a, imu.gyro_radps - b_g, R,
-                                np.zeros(3), np.zeros(3), g, params.integration)
+                                np.zeros(3), np.zeros(3), g, params.integration,
+                                imu.records_per_sample)
         dk = np.stack([np.interp(t_sel, imu.t_s, d[:, i]) for i in range(3)], axis=1)
         y = z - dk
         A = np.zeros((2 * n + 3, 7))

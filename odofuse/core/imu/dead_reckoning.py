@@ -98,7 +98,8 @@ def hold_filled_samples(imu: ImuSamples, filled: np.ndarray) -> ImuSamples:
     first_real = int(np.argmax(~filled))
     src = np.where(prev < 0, first_real, prev)
     return ImuSamples(t_s=imu.t_s, accel_mps2=imu.accel_mps2[src].copy(),
-                      gyro_radps=imu.gyro_radps[src].copy())
+                      gyro_radps=imu.gyro_radps[src].copy(),
+                      records_per_sample=imu.records_per_sample)
 
 
 def _rest_and_bias(

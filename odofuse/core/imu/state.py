@@ -112,7 +112,7 @@ def integrate_from(
         imu.accel_mps2 - np.asarray(accel_bias_mps2, dtype=float),
         imu.gyro_radps - np.asarray(gyro_bias_radps, dtype=float),
         init.R_level_imu, init.v_level_mps, init.p_level_m,
-        params.gravity_mps2, params.integration,
+        params.gravity_mps2, params.integration, imu.records_per_sample,
     )
 
 

@@ -89,7 +89,8 @@ def stereo_paths(left_dir: Path, right_dir: Path, width: int) -> tuple[list[Path
     return left, right
 
 
-def oxts_sensors(rec: np.ndarray, t_s: np.ndarray) -> tuple[ImuSamples, GpsFixes, OxtsExtra]:
+def oxts_sensors(rec: np.ndarray, t_s: np.ndarray, records_per_sample: int = 1
+                 ) -> tuple[ImuSamples, GpsFixes, OxtsExtra]:
     """IMU (ax ay az, wx wy wz), GPS and the extra OXTS fields from (N, 30) records.
 
     GPS ``p_enu_m`` is east/north/up about the first record in the devkit's Mercator level
@@ -98,7 +99,8 @@ def oxts_sensors(rec: np.ndarray, t_s: np.ndarray) -> tuple[ImuSamples, GpsFixes
     :func:`odofuse.core.geodesy.lla_to_enu`, differs from it by ~0.2 % in scale at KITTI's
     latitude because the devkit uses a sphere of radius 6378137 m.)
     """
-    imu = ImuSamples(t_s=t_s, accel_mps2=rec[:, 11:14], gyro_radps=rec[:, 17:20])
+    imu = ImuSamples(t_s=t_s, accel_mps2=rec[:, 11:14], gyro_radps=rec[:, 17:20],
+                     records_per_sample=records_per_sample)
     lla = rec[:, 0:3]
     gps = GpsFixes(t_s=t_s, lla_deg_deg_m=lla, p_enu_m=lla_to_level_m(lla, lla[0]))
     # posmode, velmode, orimode = -1: the logger filled the record in (no packet arrived)

@@ -18,6 +18,7 @@ from odofuse.data.loaders.common import (
     stereo_paths,
 )
 from odofuse.data.loaders.contents import ODOMETRY_TO_RAW, odometry_base
+from odofuse.data.loaders.frame_imu import frame_records
 from odofuse.data.sequence import Sequence
 from odofuse.errors import DataFormatError, MissingDataError
 from odofuse.io import kitti
@@ -42,7 +43,9 @@ def load_kitti_odometry(root: Path, sequence: str, first: int = 0, last: int | N
     raw_root : KITTI raw root (``<date>/<date>_drive_<drive>_sync/oxts``, ``<date>/calib_*``).
         With it the sequence gets IMU, GPS (RTK-grade OXTS position, ENU about the first
         selected fix), OXTS extras and ``calib.T_cam0_imu``; OXTS record = raw start frame of
-        :data:`ODOMETRY_TO_RAW` + odometry frame index.
+        :data:`ODOMETRY_TO_RAW` + odometry frame index; with ``step`` > 1 a frame's IMU
+        sample averages the records between the frames
+        (:func:`~odofuse.data.loaders.frame_imu.frame_records`).
 
     Returns
     -------
@@ -77,7 +80,7 @@ def load_kitti_odometry(root: Path, sequence: str, first: int = 0, last: int | N
     T_cam0_imu = imu = gps = extra = None
     if raw_root is not None:
         T_cam0_imu, rec = _raw_for_odometry(Path(raw_root), sequence, idx, fp)
-        imu, gps, extra = oxts_sensors(rec, t_s)
+        imu, gps, extra = oxts_sensors(rec, t_s, step)
     calib = kitti.stereo_calib_from_projections(P["P0"], P["P1"], png_size_px(left[0]),
                                                 T_cam0_imu)
     fp.data({"loader": "kitti_odometry", "sequence": sequence, "frames": idx.tolist(),
@@ -106,6 +109,9 @@ def _raw_for_odometry(raw_root: Path, sequence: str, idx: np.ndarray,
                                f"{oxts_dir} has {len(rec)} (range {r.start}..{r.end})")
     calib = kitti.read_raw_calib(date_dir)
     fp.files(sorted(date_dir.glob("calib_*.txt")))
-    fp.files([oxts_dir / "data" / f"{r.start + i:010d}.txt" for i in idx])
-    return calib.T_cam0_imu, rec[r.start + idx]
+    # every record up to the last frame: with step > 1 those between the frames give the
+    # frames' IMU samples (frame_records)
+    fp.files([oxts_dir / "data" / f"{r.start + i:010d}.txt"
+              for i in range(int(idx[0]), int(idx[-1]) + 1)])
+    return calib.T_cam0_imu, frame_records(rec, r.start + idx)
 

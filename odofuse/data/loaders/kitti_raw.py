@@ -19,6 +19,7 @@ from odofuse.data.loaders.common import (
     stereo_frames,
     stereo_paths,
 )
+from odofuse.data.loaders.frame_imu import frame_records
 from odofuse.data.sequence import Sequence
 from odofuse.errors import DataFormatError
 from odofuse.io import kitti
@@ -40,7 +41,9 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
     ``frames`` is None, ``t_s`` comes from the OXTS timestamps, ``calib`` is read when the
     calibration files exist (else None, or without ``T_cam0_imu``), and the ground truth is
     ``T_level_imu`` (world ``"level"``, body ``"imu"``) of :func:`oxts_to_T_level_imu` over
-    the selected records. IMU and GPS share ``t_s`` (one record per frame, 10 Hz). A
+    the selected records. IMU and GPS share ``t_s`` (one record per frame, 10 Hz); with
+    ``step`` > 1 a frame's IMU sample averages the records between the frames
+    (:func:`~odofuse.data.loaders.frame_imu.frame_records`), its GPS fix is its own record's. A
     ``speed/speed.txt`` (vehicle speed, :mod:`odofuse.io.speed_files`: the synthetic drive
     writes one) is read into ``speed``.
     """
@@ -70,7 +73,9 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
     if frames is not None:
         fp.files(list(frames.left_paths) + list(frames.right_paths))
     fp.files(sorted(date_dir.glob("calib_*.txt")) + [oxts_dir / "timestamps.txt"])
-    fp.files([oxts_dir / "data" / f"{i:010d}.txt" for i in idx])
+    # every record up to the last frame: with step > 1 those between the frames give the
+    # frames' IMU samples (frame_records)
+    fp.files([oxts_dir / "data" / f"{i:010d}.txt" for i in range(idx[0], idx[-1] + 1)])
     fp.data({"loader": "kitti_raw", "date": date, "drive": drive, "frames": idx.tolist()})
     t_s = (t_ns[idx] - t_ns[idx[0]]).astype(float) * 1e-9
     if frames is not None:
@@ -78,13 +83,13 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
         assert calib is not None and calib.T_cam0_imu is not None
         T_c_i = calib.T_cam0_imu
         T_level_imu = _truth_at_camera_times(rec, oxts_t_ns, t_ns[idx])
-        rec = rec[idx]
+        rec = frame_records(rec, idx)
         gt = Trajectory(t_s, T_c_i @ rebase(T_level_imu) @ inv_T(T_c_i), "cam0_first", "cam0")
     else:
-        rec = rec[idx]
+        rec = frame_records(rec, idx)
         T_level_imu = oxts_to_T_level_imu(rec[:, 0:3], rec[:, 3:6])
         gt = Trajectory(t_s, T_level_imu, "level", "imu")
-    imu, gps, extra = oxts_sensors(rec, t_s)
+    imu, gps, extra = oxts_sensors(rec, t_s, step)
     speed = _wheel_speed(drive_dir, t_ns, idx)
     if speed is not None:
         fp.file(drive_dir / SPEED_FILE)

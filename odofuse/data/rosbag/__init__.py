@@ -7,8 +7,12 @@ A :class:`Sequence` holds one timestamp per frame, the layout of KITTI raw's syn
   right paired by :func:`odofuse.core.timing.associate`), else the IMU's, else the GNSS's;
 - the IMU samples, GNSS fixes and speeds are put on the frame clock by
   :func:`~odofuse.core.timing.associate` (nearest header stamp within half the median
-  frame interval, one-to-one): a 100 Hz IMU is decimated to the camera rate, and a frame
-  without an IMU sample (when the IMU is read) is left out;
+  frame interval, one-to-one), and a frame without an IMU sample (when the IMU is read) is
+  left out; each frame's rates are then the mean of the messages since the previous
+  frame's, its accelerations the mean of those around it, halfway to the next frame's, as
+  for KITTI's OXTS records (:func:`odofuse.data.loaders.frame_imu.frame_records`): a 100 Hz
+  IMU is averaged over each camera interval, and ``step`` > 1 keeps the messages between
+  the frames;
 - the truth (``PoseStamped``/``Odometry``, the pose of the IMU in an ENU world frame) is
   interpolated to the frame times; with cameras it becomes ``T_cam0first_cam0`` through
   ``T_cam0_imu``, without it is ``T_level_imu`` with its origin at the first frame. Where

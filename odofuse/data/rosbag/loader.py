@@ -49,6 +49,7 @@ def load_rosbag(path: Path, topics: Mapping[str, Any], kalibr: Mapping[str, Any]
         in a warning (:data:`odofuse.io.rosbag_read.BAD_SAMPLE_POLICIES`).
     """
     from odofuse.data.loaders.common import select_frames
+    from odofuse.data.loaders.frame_imu import centred_means, interval_means
 
     path = Path(path)
     kalibr = {k: kalibr.get(k) for k in ("camchain", "imu")} if kalibr else {}
@@ -94,8 +95,12 @@ def load_rosbag(path: Path, topics: Mapping[str, Any], kalibr: Mapping[str, Any]
         imu_frame = ""
         samples = None
         if imu is not None:
+            # as KITTI's reader: each frame's rate is the mean of the messages since the
+            # previous frame's, its acceleration the mean of those around it (frame_records)
             j = i_imu[idx]
-            samples = ImuSamples(t_s, imu[1][j], imu[2][j])
+            samples = ImuSamples(t_s, centred_means(imu[1], j), interval_means(imu[2], j),
+                                 max(1, int(np.rint(np.median(np.diff(j))))) if len(j) > 1
+                                 else 1)
             imu_frame = _first_frame_id(reader, present["imu"], path)
         calib = rect = None
         if "left" in present and "right" in present:

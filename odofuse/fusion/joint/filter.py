@@ -121,6 +121,9 @@ class JointFilter:
     imu_bias : the initial IMU biases (:class:`~odofuse.core.imu.ImuBias`), the ones IMU
         alone subtracts; None: zero
         (:func:`~odofuse.fusion.joint.prior.initial_sigmas` gives their stds).
+    imu_records_per_sample : how many logged records each IMU sample averages
+        (``ImuSamples.records_per_sample``): the gyro's end-sample weight is one record's
+        (:func:`~odofuse.fusion.joint.prior.eskf_params`).
     """
 
     _t_streak: float | None  # when the current run of rejected GPS fixes began
@@ -129,7 +132,8 @@ class JointFilter:
                  use_gps: bool, gps_sigma_m: float | None = None,
                  vo_sigma_pos_m: float | None = None, vo_sigma_rot_rad: float | None = None,
                  vo_noise: np.ndarray | None = None, record: bool = False,
-                 use_speed: bool = False, imu_bias: ImuBias | None = None) -> None:
+                 use_speed: bool = False, imu_bias: ImuBias | None = None,
+                 imu_records_per_sample: int = 1) -> None:
         if use_speed and not use_imu:
             raise FusionError("JointFilter: use_speed needs use_imu (the forward speed is "
                               "along the IMU's x axis)")
@@ -150,7 +154,8 @@ class JointFilter:
             [1.0, 1.0, params.gps.vertical_factor])
         self.kf = EskfState(init.p_level_m, init.v_level_mps, init.R_level_imu,
                             initial_sigmas(init, params, gps_sigma_m, use_vo, imu_bias),
-                            eskf_params(params, use_vo, use_gps or use_speed), use_vo,
+                            eskf_params(params, use_vo, use_gps or use_speed,
+                                        imu_records_per_sample), use_vo,
                             use_speed)
         bias_cov = gyro_bias_cov(init, params, use_vo, imu_bias)
         if bias_cov is not None:
@@ -368,7 +373,7 @@ def make_filter(init: Any, params: JointParams, *, use_imu: bool, use_vo: bool, 
                 gps_sigma: Any = None, vo_sigma: Any = None,
                 T_cam0_imu: np.ndarray | None = None, record: bool = False,
                 who: str = "run_joint", use_speed: bool = False,
-                imu_bias: ImuBias | None = None) -> JointFilter:
+                imu_bias: ImuBias | None = None, imu_records_per_sample: int = 1) -> JointFilter:
     """A :class:`JointFilter` from the sensors' ``SensorSigma`` (batch and online share it).
 
     Parameters
@@ -378,6 +383,8 @@ def make_filter(init: Any, params: JointParams, *, use_imu: bool, use_vo: bool, 
         ``use_gps`` / ``use_vo``. T_cam0_imu : (4, 4) IMU to cam0, needed with ``use_vo``.
     who : the caller, named in errors. use_speed : fuse forward speed
         (:class:`JointFilter`). imu_bias : the initial IMU biases (:class:`JointFilter`).
+    imu_records_per_sample : how many logged records each IMU sample averages
+        (``ImuSamples.records_per_sample``; :func:`~odofuse.fusion.joint.prior.eskf_params`).
     """
     gps_m = (_positive_sigma(gps_sigma, "gps", "position_m", "GPS updates", who)
              if use_gps else None)
@@ -391,5 +398,5 @@ def make_filter(init: Any, params: JointParams, *, use_imu: bool, use_vo: bool, 
     return JointFilter(init, params, use_imu=use_imu, use_vo=use_vo, use_gps=use_gps,
                        gps_sigma_m=gps_m, vo_sigma_pos_m=vo_pos, vo_sigma_rot_rad=vo_rot,
                        vo_noise=vo_noise, record=record, use_speed=use_speed,
-                       imu_bias=imu_bias)
+                       imu_bias=imu_bias, imu_records_per_sample=imu_records_per_sample)
 

@@ -62,14 +62,21 @@ def with_imu_grade(params: JointParams, imu_grade: str | None) -> JointParams:
         params.vo, init_gyro_yaw_bias_sigma_radps=sigma))
 
 
-def eskf_params(params: JointParams, use_vo: bool, measures_distance: bool = False
-                ) -> EskfParams:
+def eskf_params(params: JointParams, use_vo: bool, measures_distance: bool = False,
+                records_per_sample: int = 1) -> EskfParams:
     """The state's noise figures and constraint sigmas from ``params``: with VO the gyro's
     end-sample weight and noise density are ``params.vo``'s (its per-frame error is weighed
     against VO's rotation). VO's scale state (``vo.scale_sigma``) only where the model fuses
     a sensor that ``measures_distance`` (GPS, a speed sensor); without one only the
-    accelerometer sees VO's scale, and the state there mostly takes up other errors."""
+    accelerometer sees VO's scale, and the state there mostly takes up other errors.
+
+    The gyro's end-sample weight ``w`` is one logged record's: a sample whose rates are the
+    mean of ``records_per_sample`` = n records (:class:`~odofuse.core.types.ImuSamples`)
+    gets ``1 - (1 - w) / n``, which keeps the lag of the record-level rule, ``(1 - w)``
+    records, the same in seconds (1.0, VO's, stays the end sample)."""
     imu, motion, nhc = params.imu, params.motion, params.nhc
+    w_gyro = params.vo.gyro_end_weight if use_vo else imu.gyro_end_weight
+    w_gyro = 1.0 - (1.0 - w_gyro) / max(int(records_per_sample), 1)
     return EskfParams(
         gravity_mps2=imu.gravity_mps2,
         accel_noise_density_mps2_per_sqrt_hz=imu.accel_noise_density_mps2_per_sqrt_hz,
@@ -82,7 +89,7 @@ def eskf_params(params: JointParams, use_vo: bool, measures_distance: bool = Fal
         mount_rw_rad_per_sqrt_s=nhc.mount_rw_rad_per_sqrt_s,
         gyro_yaw_noise_density_radps_per_sqrt_hz=(
             params.vo.gyro_yaw_noise_density_radps_per_sqrt_hz if use_vo else None),
-        gyro_end_weight=params.vo.gyro_end_weight if use_vo else imu.gyro_end_weight,
+        gyro_end_weight=w_gyro,
         accel_end_weight=imu.accel_end_weight,
         cv_accel_noise_density_mps2_per_sqrt_hz=motion.cv_accel_noise_density_mps2_per_sqrt_hz,
         cv_gyro_noise_density_radps_per_sqrt_hz=motion.cv_gyro_noise_density_radps_per_sqrt_hz,

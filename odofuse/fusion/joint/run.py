@@ -80,7 +80,9 @@ def filter_for(inputs: FusionInputs, params: JointParams, sensors: frozenset[str
                        use_gps=use_gps, gps_sigma=inputs.sigma("gps") if use_gps else None,
                        vo_sigma=inputs.sigma("vision") if use_vo else None,
                        T_cam0_imu=inputs.T_cam0_imu, record=record,
-                       use_speed="speed" in sensors, imu_bias=inputs.imu_bias)
+                       use_speed="speed" in sensors, imu_bias=inputs.imu_bias,
+                       imu_records_per_sample=1 if inputs.imu is None
+                       else inputs.imu.records_per_sample)
 
 
 def _per_frame_vo_noise(inputs: FusionInputs,

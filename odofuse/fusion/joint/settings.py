@@ -63,7 +63,9 @@ class ImuNoise:
     init_accel_bias_sigma_mps2, init_gyro_bias_sigma_radps : initial bias stds without VO;
         0 keeps the biases fixed, as suits a bias-compensated IMU (decision 0004).
     gyro_end_weight, accel_end_weight : weight of the sample at the end of a frame interval
-        (0.5 = trapezoid, 1.0 = end sample), the gyro's without VO (decision 0005).
+        (0.5 = trapezoid, 1.0 = end sample), the gyro's without VO (decision 0005). The
+        gyro's is one logged record's: a sample averaging n records
+        (``ImuSamples.records_per_sample``, ``dataset.step`` n) gets ``1 - (1 - w) / n``.
     skip_gapfilled : ignore gap-filled inertial records: constant velocity over them
         (decision 0012).
     """
