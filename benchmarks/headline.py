@@ -13,6 +13,10 @@ table goes into ``README.md`` between ``<!-- headline:begin -->`` and
 (``--data``, default ``../shared/data/kitti``). All runs share one cache (``--cache-dir``),
 so a second pass reads every step from it. Only seeded, deterministic figures are listed
 (no timings), so ``--check`` fails when a code change moves one.
+
+The README's worked example (between ``<!-- example:begin -->`` and ``<!-- example:end -->``)
+is the ``synthetic`` reference's figures as ``python -m odofuse sensors=vision_imu_gps``
+prints them (4 significant digits), rendered and checked the same way.
 """
 
 from __future__ import annotations
@@ -27,8 +31,14 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
 README = REPO / "README.md"
 BEGIN, END = "<!-- headline:begin -->", "<!-- headline:end -->"
+EXAMPLE = ("<!-- example:begin -->", "<!-- example:end -->")
+EXAMPLE_MODELS = ("imu", "vision", "vision_imu", "gps", "vision_imu_gps", "vision_imu.causal",
+                  "vision_imu_gps.causal")
+EXAMPLE_KEYS = ("ate_rmse_m", "ate_se3_rmse_m", "rpe_trans_rmse_m", "kitti_t_err_pct",
+                "drift_pct")
 KITTI06 = ("dataset=kitti_odometry dataset.root=$R/odometry dataset.sequence=06 "
            "dataset.raw_root=$R/raw dataset.last=50")
 RAW0020 = ("dataset=kitti_raw dataset.root=$R/raw dataset.date=2011_09_30 dataset.drive=0020 "
@@ -177,16 +187,31 @@ def table(docs: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def current_table(text: str) -> str:
+def example_table(doc: dict[str, Any]) -> str:
+    """The worked example: the synthetic reference's columns as the run prints them."""
+    from odofuse.report._render import fmt_num
+
+    lines = ["| model | " + " | ".join(EXAMPLE_KEYS) + " |",
+             "|---|" + "---:|" * len(EXAMPLE_KEYS)]
+    for model in EXAMPLE_MODELS:
+        if model in doc["models"]:
+            cells = (fmt_num(doc["models"][model].get(k)) for k in EXAMPLE_KEYS)
+            lines.append(f"| {model} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def current_table(text: str, markers: tuple[str, str] = (BEGIN, END)) -> str:
     """The table between the markers of ``text``."""
-    if BEGIN not in text or END not in text:
-        raise SystemExit(f"headline: README.md lacks the markers {BEGIN} / {END}")
-    return text.split(BEGIN, 1)[1].split(END, 1)[0].strip("\n")
+    begin, end = markers
+    if begin not in text or end not in text:
+        raise SystemExit(f"headline: README.md lacks the markers {begin} / {end}")
+    return text.split(begin, 1)[1].split(end, 1)[0].strip("\n")
 
 
-def replace_table(text: str, new: str) -> str:
-    head, rest = text.split(BEGIN, 1)
-    return f"{head}{BEGIN}\n{new}\n{END}{rest.split(END, 1)[1]}"
+def replace_table(text: str, new: str, markers: tuple[str, str] = (BEGIN, END)) -> str:
+    begin, end = markers
+    head, rest = text.split(begin, 1)
+    return f"{head}{begin}\n{new}\n{end}{rest.split(end, 1)[1]}"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -212,17 +237,23 @@ def main(argv: list[str] | None = None) -> int:
             docs[ref.name] = json.loads(path.read_text())
         else:
             print(f"headline: no run of {ref.name} under {out}: row left out", file=sys.stderr)
-    new = table(docs)
+    blocks = [((BEGIN, END), table(docs))]
+    if "synthetic" in docs:
+        blocks.append((EXAMPLE, example_table(docs["synthetic"])))
     text = README.read_text()
     if args.check:
-        if current_table(text) != new:
-            print("headline: README.md's table differs from the runs:\n" + new)
+        differ = [new for markers, new in blocks if current_table(text, markers) != new]
+        for new in differ:
+            print("headline: README.md differs from the runs:\n" + new)
+        if differ:
             return 1
-        print("headline: README.md's table matches the runs")
+        print("headline: README.md's tables match the runs")
         return 0
-    current_table(text)
-    README.write_text(replace_table(text, new))
-    print(new)
+    for markers, new in blocks:
+        current_table(text, markers)
+        text = replace_table(text, new, markers)
+    README.write_text(text)
+    print("\n\n".join(new for _, new in blocks))
     return 0
 
 

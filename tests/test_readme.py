@@ -235,3 +235,27 @@ def test_readme_headline_table_rows_carry_their_command() -> None:
     for row in rows[2:]:
         what, figures, command = (c.strip() for c in row.strip("|").split(" | "))
         assert what and re.search(r"\d", figures) and command in known, row
+
+
+def test_readme_worked_example_is_the_headline_scripts_table() -> None:
+    """The worked example sits between its markers and is what ``benchmarks/headline.py``
+    renders from a metrics document with those figures (``--check`` compares them with a
+    run of the synthetic reference)."""
+    sys.path.insert(0, str(REPO / "benchmarks"))
+    try:
+        import headline
+    finally:
+        sys.path.remove(str(REPO / "benchmarks"))
+    block = headline.current_table(README.read_text(), headline.EXAMPLE)
+    rows = block.splitlines()
+    assert rows[0] == "| model | " + " | ".join(headline.EXAMPLE_KEYS) + " |"
+    models = {}
+    for row in rows[2:]:
+        name, *cells = (c.strip() for c in row.strip("|").split(" | "))
+        models[name] = dict(zip(headline.EXAMPLE_KEYS, map(float, cells), strict=True))
+    assert list(models) == list(headline.EXAMPLE_MODELS)
+    assert headline.example_table({"models": models}) == block
+    synthetic = next(r for r in headline.REFERENCES if r.name == "synthetic")
+    text = README.read_text()
+    intro = text[:text.index(headline.EXAMPLE[0])].rsplit("\n\n", 2)[-2]
+    assert f"`{headline.shown_command(synthetic)}`" in intro
