@@ -58,12 +58,16 @@ def causal_errors(root: Path, date: str, drive: str, seed: int, cache: Path
 
 def summarise(runs: list[tuple[np.ndarray, np.ndarray]]) -> list[str]:
     """The table lines of :data:`BINS` and the coverage lines over ``runs``."""
+    from fusion_checks import COVERAGE_RANGE
+
+    from odofuse.core.consistency import CHI2_3DOF_3SIGMA_COVERAGE, MAHALANOBIS2_3SIGMA, nees
+
+    lo_ok, hi_ok = COVERAGE_RANGE
     lines = ["| frames | samples | NEES (3) | per axis (1 each) | sigma RMS m | error RMS m |",
              "|---|---:|---:|---|---|---|"]
-    nees = [np.einsum("ni,ni->n", e, np.linalg.solve(c, e[..., None])[..., 0])
-            for e, c in runs]
+    d2 = [nees(e, c) for e, c in runs]
     for lo, hi in zip(BINS[:-1], BINS[1:]):
-        sel = [(e[lo:hi], c[lo:hi], n[lo:hi]) for (e, c), n in zip(runs, nees) if len(e) > lo]
+        sel = [(e[lo:hi], c[lo:hi], n[lo:hi]) for (e, c), n in zip(runs, d2) if len(e) > lo]
         if not sel:
             continue
         e = np.concatenate([s[0] for s in sel])
@@ -75,13 +79,13 @@ def summarise(runs: list[tuple[np.ndarray, np.ndarray]]) -> list[str]:
         err = " / ".join(f"{x:.3f}" for x in np.sqrt(np.mean(e**2, axis=0)))
         lines.append(f"| {lo}-{min(hi, max(len(r[0]) for r in runs)) - 1} | {len(n)} | "
                      f"{n.mean():.2f} | {axes} | {sig} | {err} |")
-    inside = np.array([float(np.mean(n <= 9.0)) for n in nees])
-    pooled = float(np.mean(np.concatenate(nees) <= 9.0))
-    in_band = float(np.mean((inside >= 0.95) & (inside <= 0.999)))
-    lines += ["", f"{len(runs)} runs; pooled 3-sigma coverage {pooled:.3f} (0.971 if "
-              f"consistent); runs at 1.000: {np.mean(inside >= 1.0):.2f}; runs in "
-              f"[0.95, 0.999]: {in_band:.2f}; mean NEES over all frames "
-              f"{np.concatenate(nees).mean():.2f} (3)"]
+    inside = np.array([float(np.mean(n <= MAHALANOBIS2_3SIGMA)) for n in d2])
+    pooled = float(np.mean(np.concatenate(d2) <= MAHALANOBIS2_3SIGMA))
+    in_band = float(np.mean((inside >= lo_ok) & (inside <= hi_ok)))
+    lines += ["", f"{len(runs)} runs; pooled 3-sigma coverage {pooled:.3f} "
+              f"({CHI2_3DOF_3SIGMA_COVERAGE:.3f} if consistent); runs at 1.000: "
+              f"{np.mean(inside >= 1.0):.2f}; runs in [{lo_ok}, {hi_ok}]: {in_band:.2f}; "
+              f"mean NEES over all frames {np.concatenate(d2).mean():.2f} (3)"]
     return lines
 
 
@@ -98,8 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     from joblib import Parallel, delayed
 
     def records(d: tuple[str, str]) -> int:
-        return len(list((args.root / d[0] / f"{d[0]}_drive_{d[1]}_sync" / "oxts" / "data")
-                        .iterdir()))
+        return bench_drives.oxts_records(args.root, *d)
 
     drives = [d for d in bench_drives.find_drives(args.root)
               if records(d) < args.max_records][:args.drives]

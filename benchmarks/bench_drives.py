@@ -54,6 +54,11 @@ def find_drives(root: Path) -> list[tuple[str, str]]:
     return [tuple(d.split("/")) for d in list_raw_drives(root)]
 
 
+def oxts_records(root: Path, date: str, drive: str) -> int:
+    """How many OXTS record files the drive has (``<date>_drive_<drive>_sync/oxts/data``)."""
+    return len(list((root / date / f"{date}_drive_{drive}_sync" / "oxts" / "data").iterdir()))
+
+
 def compose(root: Path, date: str, drive: str, cache_dir: Path, out_dir: Path,
             extra: list[str]) -> dict:
     """The resolved plain config of one drive's IMU+GPS run."""
@@ -192,8 +197,7 @@ def main(argv: list[str] | None = None) -> int:
         cache = args.cache_dir or Path(tmp) / "cache"
         t0 = time.perf_counter()
         # longest drives first: better load balance over the workers
-        order = sorted(drives, key=lambda d: -len(list(
-            (args.root / d[0] / f"{d[0]}_drive_{d[1]}_sync" / "oxts" / "data").iterdir())))
+        order = sorted(drives, key=lambda d: -oxts_records(args.root, *d))
         rows = Parallel(n_jobs=args.jobs)(
             delayed(run_drive)(args.root, date, drive, cache, Path(tmp), args.extra)
             for date, drive in order)

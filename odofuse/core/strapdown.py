@@ -30,12 +30,20 @@ import numpy as np
 from odofuse.core.checks import require
 from odofuse.core.geometry import so3_exp
 
-__all__ = ["INTEGRATIONS", "integrate_imu"]
+__all__ = ["INTEGRATIONS", "integrate_imu", "record_end_weight"]
 
 INTEGRATIONS: tuple[str, ...] = ("trapezoid", "thesis")
 """The position schemes of ``imu.integration`` (module docstring)."""
 
 _E_UP = np.array([0.0, 0.0, 1.0])
+
+
+def record_end_weight(end_weight: float, records_per_sample: int) -> float:
+    """The end-sample weight over a sample that averages ``records_per_sample`` = n logged
+    records, for a rule of ``end_weight`` = w over one record: ``1 - (1 - w) / n``. The
+    rates then lag by ``1 - w`` records in seconds whatever n is (w = 1, the end sample,
+    stays 1). Used by the strapdown's trapezoid (w = 0.5) and the joint filter's gyro."""
+    return 1.0 - (1.0 - float(end_weight)) / max(int(records_per_sample), 1)
 
 
 def integrate_imu(
@@ -68,7 +76,7 @@ def integrate_imu(
     f = np.asarray(accel_mps2, dtype=float)
     w = np.asarray(gyro_radps, dtype=float)
     dt = np.diff(t)
-    w_end = 1.0 - 0.5 / max(int(records_per_sample), 1)
+    w_end = record_end_weight(0.5, records_per_sample)
     dR = so3_exp(((1.0 - w_end) * w[:-1] + w_end * w[1:]) * dt[:, None])
     R = np.empty((len(t), 3, 3))
     R[0] = R_level_imu0

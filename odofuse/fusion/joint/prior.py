@@ -12,6 +12,7 @@ import numpy as np
 
 from odofuse.core.imu.state import ImuBias
 from odofuse.core.noise import IMU_GRADES, ImuGrade
+from odofuse.core.strapdown import record_end_weight
 from odofuse.errors import ConfigError
 from odofuse.fusion.eskf import EskfParams
 from odofuse.fusion.joint.settings import JointParams
@@ -72,11 +73,12 @@ def eskf_params(params: JointParams, use_vo: bool, measures_distance: bool = Fal
 
     The gyro's end-sample weight ``w`` is one logged record's: a sample whose rates are the
     mean of ``records_per_sample`` = n records (:class:`~odofuse.core.types.ImuSamples`)
-    gets ``1 - (1 - w) / n``, which keeps the lag of the record-level rule, ``(1 - w)``
-    records, the same in seconds (1.0, VO's, stays the end sample)."""
+    gets :func:`~odofuse.core.strapdown.record_end_weight`, ``1 - (1 - w) / n``, which keeps
+    the lag of the record-level rule, ``(1 - w)`` records, the same in seconds (1.0, VO's,
+    stays the end sample)."""
     imu, motion, nhc = params.imu, params.motion, params.nhc
-    w_gyro = params.vo.gyro_end_weight if use_vo else imu.gyro_end_weight
-    w_gyro = 1.0 - (1.0 - w_gyro) / max(int(records_per_sample), 1)
+    w_gyro = record_end_weight(params.vo.gyro_end_weight if use_vo else imu.gyro_end_weight,
+                               records_per_sample)
     return EskfParams(
         gravity_mps2=imu.gravity_mps2,
         accel_noise_density_mps2_per_sqrt_hz=imu.accel_noise_density_mps2_per_sqrt_hz,
