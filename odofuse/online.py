@@ -111,7 +111,10 @@ class OnlineFusion:
         VO and the IMU starts from its roll and pitch aligned over the first
         ``fusion.joint.vo.align_window_s`` of VO (``odofuse.fusion.joint.initial_alignment``);
         an online run starts from the state it is given (align the first frames with
-        ``odofuse.fusion.vo_alignment.align_with_vo`` before the filter starts).
+        ``odofuse.fusion.vo_alignment.align_with_vo`` before the filter starts). The batch
+        run's causal track of a model with GPS starts from ``FusionInputs.init_causal``,
+        made from the first ``imu.align_window_s`` of the fixes after the first that shows
+        a course (decision 0033).
     sigmas : ``{"vision" | "gps": SensorSigma-like}`` (``position_m``, ``orientation_rad``)
         for the sensors fused.
     params : the joint filter's settings (defaults if None).

@@ -129,6 +129,8 @@ def joint_gps_loglik(inputs: FusionInputs, params: JointParams,
         raise FusionError("GPS sigma search: the sensors fused hold no GPS")
     causal = dataclasses.replace(
         params, smoother=dataclasses.replace(params.smoother, enabled=False))
+    # the forward pass from ``inputs.init``, the one a smoothed run's GPS likelihood is of
+    inputs = dataclasses.replace(inputs, init_causal=None)
 
     def loglik(sigma_m: float) -> float:
         trial = dataclasses.replace(inputs, sigmas={**inputs.sigmas,

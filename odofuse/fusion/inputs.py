@@ -81,6 +81,10 @@ class FusionInputs:
         cam0 axes (``odofuse.vision.vo.VoResult.cov_prev_curr``; NaN where unknown), or None.
     imu_bias : the IMU biases the dead reckoning subtracted (``imu.bias=rest``: measured over
         the drive's initial rest), the estimators' initial biases; None: zero.
+    init_causal : the initial state the causal track of a model that fuses GPS starts from
+        (the joint filter's forward pass, :func:`odofuse.fusion.joint.run_joint`): one made
+        from the first ``imu.align_window_s`` of the fixes after the first that shows a
+        course (decision 0033), where :attr:`init` saw more of them; None: :attr:`init`.
     """
 
     t_s: np.ndarray
@@ -96,6 +100,7 @@ class FusionInputs:
     speed: SpeedSamples | None = None
     vo_cov_prev_curr: np.ndarray | None = None
     imu_bias: ImuBias | None = None
+    init_causal: InitialState | None = None
 
     def __post_init__(self) -> None:
         t = _arr(self.t_s, (None,), "t_s")
@@ -135,9 +140,10 @@ class FusionInputs:
             if key not in ("vision", "imu", "gps"):
                 raise FusionError(f"FusionInputs.sigmas: unknown key {key!r} "
                                   "(expected 'vision', 'imu', 'gps')")
-        for name in ("p_level_m", "v_level_mps", "R_level_imu"):
-            if not hasattr(self.init, name):
-                raise FusionError(f"FusionInputs.init: missing attribute {name!r}")
+        for field_name, init in (("init", self.init), ("init_causal", self.init_causal)):
+            for name in ("p_level_m", "v_level_mps", "R_level_imu"):
+                if init is not None and not hasattr(init, name):
+                    raise FusionError(f"FusionInputs.{field_name}: missing attribute {name!r}")
 
     @property
     def n(self) -> int:

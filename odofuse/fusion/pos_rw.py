@@ -79,6 +79,8 @@ def pos_rw_loglik(inputs: FusionInputs, params: JointParams,
         raise FusionError("position random walk search: the sensors fused hold no GPS")
     causal = dataclasses.replace(
         params, smoother=dataclasses.replace(params.smoother, enabled=False))
+    # the forward pass from ``inputs.init``, the one a smoothed run's GPS likelihood is of
+    inputs = dataclasses.replace(inputs, init_causal=None)
 
     def loglik(pos_rw: float) -> float:
         return float(run_joint(inputs, with_pos_rw(causal, pos_rw), sensors).info["gps_loglik"])

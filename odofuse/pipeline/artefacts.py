@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from odofuse.core.imu import DeadReckoning
+from odofuse.core.imu import DeadReckoning, InitialState
 from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.vision.vo import VoResult
 
@@ -50,13 +50,17 @@ class ImuTrack:
     ``imu.align_window_s`` of the fixes; ``dead_reckoning_gps`` the one the models that fuse
     GPS start from (every fix; None: the same). ``filled``: (N,) bool, samples of records
     the logger filled in (held at the nearest real reading in ``samples``; estimators treat
-    them as no measurement), or None.
+    them as no measurement), or None. ``init_causal``: the initial state the causal track of
+    a model with GPS starts from, made from the first ``imu.align_window_s`` of the fixes
+    after the first that shows a course (``odofuse.core.imu.causal_start_fixes``, decision
+    0033); None: ``dead_reckoning``'s (the drive moves from its first fix on).
     """
 
     samples: ImuSamples
     dead_reckoning: DeadReckoning
     filled: np.ndarray | None = None
     dead_reckoning_gps: DeadReckoning | None = None
+    init_causal: InitialState | None = None
 
     def for_model(self, fuses_gps: bool) -> DeadReckoning:
         """The dead reckoning a model starts from: ``dead_reckoning_gps`` where it fuses GPS

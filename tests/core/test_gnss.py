@@ -23,6 +23,7 @@ from odofuse.core.gnss import (
     resolve_simulate,
     sigma_per_axis_m,
     simulate_gps,
+    slope_noise_gain,
 )
 from odofuse.core.types import GpsFixes
 from odofuse.errors import ConfigError
@@ -248,6 +249,20 @@ def test_course_over_ground_on_a_circle() -> None:
     assert np.abs(wrap_angle(yaw[inner] - heading[inner])).max() < 1e-9
     # the LS slope over a symmetric window on a circle is slightly below the speed
     np.testing.assert_allclose(np.hypot(v[inner, 0], v[inner, 1]), 10.0, rtol=0.01)
+
+
+def test_slope_noise_gain_is_the_velocity_fits_std() -> None:
+    """Over 2000 draws of unit white noise on 5 s of fixes at 10 Hz, the std of the fitted
+    velocity at each fix is ``slope_noise_gain`` (to 5 %): the windows cut short at either
+    end have the larger gain (0.36 against 0.13 1/s in the middle for a 4 s window)."""
+    t = np.arange(50) * 0.1
+    gain = slope_noise_gain(t, 2.0)
+    rng = np.random.default_rng(0)
+    v = np.array([course_over_ground(t, rng.standard_normal((50, 3)), 4.0, 0.0)[1][:, 0]
+                  for _ in range(2000)])
+    np.testing.assert_allclose(v.std(axis=0) / gain, 1.0, atol=0.05)
+    assert gain[0] > 2.5 * gain[25]
+    assert np.isinf(slope_noise_gain(np.array([0.0, 5.0]), 1.0)).all()
 
 
 def test_course_is_held_while_slow() -> None:

@@ -44,7 +44,7 @@ from odofuse.core.gnss.simulate import (
     recorded_gps,
     simulate_gps,
 )
-from odofuse.core.gnss.track import course_over_ground, gps_trajectory
+from odofuse.core.gnss.track import course_over_ground, gps_trajectory, slope_noise_gain
 
 __all__ = [
     "SERVICE_ACCURACY_M",
@@ -64,5 +64,6 @@ __all__ = [
     "gps_errors",
     "simulate_gps",
     "course_over_ground",
+    "slope_noise_gain",
     "gps_trajectory",
 ]

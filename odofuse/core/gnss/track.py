@@ -7,7 +7,7 @@ import numpy as np
 from odofuse.core.geometry import make_T, rot_z
 from odofuse.core.types import GpsFixes, Trajectory
 
-__all__ = ["course_over_ground", "gps_trajectory"]
+__all__ = ["course_over_ground", "gps_trajectory", "slope_noise_gain"]
 
 
 def _local_slopes(t_s: np.ndarray, y: np.ndarray, half_window_s: float) -> np.ndarray:
@@ -32,6 +32,31 @@ def _local_slopes(t_s: np.ndarray, y: np.ndarray, half_window_s: float) -> np.nd
         slope = (n * s_ty - s_t * s_y) / den
     slope[(n[:, 0] < 2) | (den[:, 0] <= 1e-12)] = np.nan
     return slope
+
+
+def slope_noise_gain(t_s: np.ndarray, half_window_s: float) -> np.ndarray:
+    """(N,) std of :func:`course_over_ground`'s velocity per unit position noise (1/s): the
+    least-squares slope over the fixes inside ``|t - t_k| <= half_window_s`` has std
+    ``sigma * gain_k`` for white position noise of std ``sigma``, ``gain_k =
+    sqrt(n / (n sum t^2 - (sum t)^2))`` over its window (a window cut short at an end of the
+    track has fewer fixes over a shorter span, so a larger gain); inf where the window holds
+    fewer than two fixes."""
+    t = np.asarray(t_s, dtype=float)
+    if len(t) == 0:
+        return np.zeros(0)
+    t = t - t[0]
+    tol = 1e-9 * max(1.0, float(t[-1]))
+    lo = np.searchsorted(t, t - half_window_s - tol, side="left")
+    hi = np.searchsorted(t, t + half_window_s + tol, side="right")
+    c1 = np.concatenate([[0.0], np.cumsum(t)])
+    c2 = np.concatenate([[0.0], np.cumsum(t * t)])
+    n = (hi - lo).astype(float)
+    s_t, s_tt = c1[hi] - c1[lo], c2[hi] - c2[lo]
+    den = n * s_tt - s_t**2
+    out = np.full(len(t), np.inf)
+    ok = (n >= 2) & (den > 1e-12)
+    out[ok] = np.sqrt(n[ok] / den[ok])
+    return out
 
 
 def course_over_ground(

@@ -29,11 +29,17 @@ Modules
 from odofuse.core.imu.alignment import align_in_motion, initial_fixes, initial_state
 from odofuse.core.imu.dead_reckoning import (
     DeadReckoning,
+    causal_start_fixes,
     hold_filled_samples,
     imu_mounting,
     run_dead_reckoning,
 )
-from odofuse.core.imu.gps_motion import gps_heading, gps_noise_m, gps_speed_over
+from odofuse.core.imu.gps_motion import (
+    gps_course_start_s,
+    gps_heading,
+    gps_noise_m,
+    gps_speed_over,
+)
 from odofuse.core.imu.params import ImuParams
 from odofuse.core.imu.rest import (
     detect_rest_interval,
@@ -56,6 +62,7 @@ __all__ = [
     "gps_speed_over",
     "level_attitude",
     "gps_noise_m",
+    "gps_course_start_s",
     "gps_heading",
     "align_in_motion",
     "estimate_bias",
@@ -63,5 +70,6 @@ __all__ = [
     "integrate_imu",
     "dead_reckon",
     "run_dead_reckoning",
+    "causal_start_fixes",
     "imu_mounting",
 ]

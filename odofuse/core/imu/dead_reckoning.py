@@ -11,7 +11,12 @@ import numpy as np
 
 from odofuse.core.geometry import make_T, rot_z
 from odofuse.core.imu.alignment import initial_fixes, initial_state
-from odofuse.core.imu.gps_motion import gps_heading, gps_noise_m, gps_speed_over
+from odofuse.core.imu.gps_motion import (
+    gps_course_start_s,
+    gps_heading,
+    gps_noise_m,
+    gps_speed_over,
+)
 from odofuse.core.imu.params import ImuParams
 from odofuse.core.imu.rest import (
     bias_noise,
@@ -26,7 +31,8 @@ from odofuse.core.noise import chi2_quantile
 from odofuse.core.types import GpsFixes, ImuSamples, Trajectory
 from odofuse.errors import FusionError, MissingDataError
 
-__all__ = ["DeadReckoning", "hold_filled_samples", "run_dead_reckoning", "imu_mounting"]
+__all__ = ["DeadReckoning", "causal_start_fixes", "hold_filled_samples", "run_dead_reckoning",
+           "imu_mounting"]
 
 
 @dataclass(frozen=True)
@@ -141,6 +147,20 @@ def _rest_and_bias(
     return rest, bias, f"{how}; rest biases tested against their noise: " + ", ".join(said)
 
 
+def causal_start_fixes(imu: ImuSamples, gps: GpsFixes, params: ImuParams) -> GpsFixes:
+    """The fixes a causal track's initial state is made from: those up to
+    ``params.align_window_s`` after the first fix whose course over ground means something
+    (:func:`~odofuse.core.imu.gps_course_start_s`; a car that stands or creeps at the start
+    shows no heading before it), or the first ``params.align_window_s`` of them where none
+    does (:func:`~odofuse.core.imu.initial_fixes`)."""
+    after = gps.slice(gps.t_s >= imu.t_s[0] - 1e-9) if len(gps) else gps
+    t_course = gps_course_start_s(after, params)
+    if t_course is None:
+        return initial_fixes(imu, gps, params.align_window_s)
+    keep = gps.t_s <= t_course + params.align_window_s + 1e-9
+    return gps if bool(keep.all()) else gps.slice(keep)
+
+
 def run_dead_reckoning(
     imu: ImuSamples,
     params: ImuParams,
@@ -148,6 +168,7 @@ def run_dead_reckoning(
     ground_truth: Trajectory | None = None,
     v_enu_mps: np.ndarray | None = None,
     fuses_gps: bool = False,
+    after_course: bool = False,
 ) -> DeadReckoning:
     """The IMU step: rest detection, biases, initial state, dead reckoning.
 
@@ -158,11 +179,16 @@ def run_dead_reckoning(
     ``fuses_gps``: False (IMU alone, and the models without GPS) sees only the fixes of the
     first ``params.align_window_s`` seconds (:func:`~odofuse.core.imu.initial_fixes`); True,
     for the models that fuse GPS, every fix, with the alignment fitting
-    ``params.fused_align_window_s`` of them.
+    ``params.fused_align_window_s`` of them. ``after_course`` (with ``fuses_gps`` False):
+    the fixes of the first ``params.align_window_s`` seconds after the first that shows a
+    course (:func:`causal_start_fixes`; the causal track of a model with GPS starts from
+    it, decision 0033).
     """
     if gps is not None and len(gps):
         if fuses_gps:
             params = params.for_gps_models()
+        elif after_course:
+            gps = causal_start_fixes(imu, gps, params)
         else:
             gps = initial_fixes(imu, gps, params.align_window_s)
     rest, bias, bias_detail = _rest_and_bias(imu, params, gps)

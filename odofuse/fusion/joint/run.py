@@ -8,7 +8,8 @@ defaults are decision records in ``docs/decisions/``.
 from __future__ import annotations
 
 import time
-from typing import Any, cast
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -33,6 +34,9 @@ from odofuse.fusion.joint.settings import JointParams
 from odofuse.fusion.result import FusionResult
 from odofuse.fusion.vo_alignment import VoAlignment, align_with_vo
 
+if TYPE_CHECKING:
+    from odofuse.core.imu import InitialState
+
 _POS_ATT = np.ix_(*2 * (np.r_[POS.start:POS.stop, ATT.start:ATT.stop],))
 """Index of the (6, 6) ``[position, attitude]`` block of the error covariance."""
 
@@ -50,11 +54,12 @@ def _stamped(t_s: np.ndarray, t_fix_s: np.ndarray, tol_s: float = 1e-3) -> np.nd
 
 
 def initial_alignment(inputs: FusionInputs, params: JointParams,
-                      sensors: frozenset[str]) -> VoAlignment:
-    """The initial state :func:`filter_for` starts from: ``inputs.init`` with, for a model
-    that fuses VO and the IMU and ``fusion.joint.vo.align_window_s > 0``, its roll, pitch
-    and velocity from VO and the accelerometer (:func:`align_with_vo`)."""
-    none = VoAlignment(inputs.init, np.zeros(2), 0, 0.0)
+                      sensors: frozenset[str], init: InitialState | None = None) -> VoAlignment:
+    """The initial state :func:`filter_for` starts from: ``init`` (None: ``inputs.init``)
+    with, for a model that fuses VO and the IMU and ``fusion.joint.vo.align_window_s > 0``,
+    its roll, pitch and velocity from VO and the accelerometer (:func:`align_with_vo`)."""
+    start = inputs.init if init is None else init
+    none = VoAlignment(start, np.zeros(2), 0, 0.0)
     if not {"vision", "imu"} <= sensors or params.vo.align_window_s <= 0 \
             or inputs.imu is None or inputs.vo_T_prev_curr is None:
         return none
@@ -62,7 +67,7 @@ def initial_alignment(inputs: FusionInputs, params: JointParams,
     accel, gyro = inputs.imu.accel_mps2, inputs.imu.gyro_radps
     if bias is not None:
         accel, gyro = accel - bias.accel_mps2, gyro - bias.gyro_radps
-    return align_with_vo(inputs.init, inputs.t_s, accel, gyro, inputs.vo_T_imuprev_imucurr(),
+    return align_with_vo(start, inputs.t_s, accel, gyro, inputs.vo_T_imuprev_imucurr(),
                          inputs.vo_failed, params.vo.align_window_s, params.imu.gravity_mps2,
                          params.vo.gyro_end_weight, params.vo.align_rollpitch_sigma_rad)
 
@@ -93,6 +98,90 @@ def _per_frame_vo_noise(inputs: FusionInputs,
         return None
     C = inputs.vo_noise_imu_per_frame() * params.vo.noise_scale
     return [c if np.all(np.isfinite(c)) else None for c in C]
+
+
+@dataclass(frozen=True)
+class _Forward:
+    """What one forward pass of :func:`_forward` recorded per frame (N frames)."""
+
+    T: np.ndarray  # (N, 4, 4) T_level_imu
+    spread: np.ndarray  # (N,) sqrt(trace(P_pos)) (m)
+    cov: np.ndarray  # (N, 6, 6) [position, attitude] block of the error covariance
+    v: np.ndarray
+    ba: np.ndarray
+    bg: np.ndarray
+    mount: np.ndarray
+    bore: np.ndarray  # VO's boresight pitch and yaw (rad), with VO
+    vo_scale: np.ndarray  # VO's distance scale-factor error, with VO
+    drift: np.ndarray  # VO's rotation drift (rad/m, IMU frame), with VO
+    scale: np.ndarray  # the speed sensor's scale-factor error, with speed
+    gapfilled: np.ndarray  # (N,) bool: IMU samples skipped as gap-filled
+    gps_gapfilled: np.ndarray  # (N,) bool: fixes skipped with them
+    fp_T: np.ndarray  # the fixed-point estimate of the anchor's pose (NaN without)
+    fp_cov: np.ndarray  # its covariance
+    fp_cross: np.ndarray  # Cov(x_k, x_anchor)
+
+
+def _forward(filt: JointFilter, inputs: FusionInputs, params: JointParams,
+             fp_anchor: int | None) -> _Forward:
+    """Every frame of ``inputs`` through ``filt`` (the fixed point's anchor at frame
+    ``fp_anchor``, or none), and what each frame's state was after it."""
+    use_imu, use_vo, use_gps = filt.use_imu, filt.use_vo, filt.use_gps
+    vo_T = inputs.vo_T_imuprev_imucurr() if use_vo else None
+    vo_C = _per_frame_vo_noise(inputs, params) if use_vo else None
+    z_gps = align_gps(inputs.t_s, inputs.gps) if use_gps else None
+    c_gps = align_gps_cov(inputs.t_s, inputs.gps) if use_gps else None
+    z_speed = align_speed(inputs.t_s, inputs.speed) if filt.use_speed else None
+    f = inputs.imu.accel_mps2 if use_imu and inputs.imu is not None else None
+    w = inputs.imu.gyro_radps if use_imu and inputs.imu is not None else None
+    n = inputs.n
+    T = np.empty((n, 4, 4))
+    v_out, ba_out, bg_out = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    mount_out = np.empty((n, 2))
+    bore_out, vo_scale_out = np.zeros((n, 2)), np.zeros(n)
+    drift_out, scale_out = np.zeros((n, 3)), np.zeros(n)
+    spread = np.empty(n)
+    cov = np.empty((n, 6, 6))
+    detected = np.zeros(n, bool)
+    if use_imu:
+        assert inputs.imu is not None  # filter_for checked it
+        detected = gapfilled_imu_samples(inputs.imu)
+        if inputs.imu_filled is not None:
+            detected = detected | inputs.imu_filled
+    gapfilled = detected if params.imu.skip_gapfilled else np.zeros(n, bool)
+    # A GPS fix stamped with a gap-filled inertial record is part of the same filled
+    # record of an integrated GNSS/INS (KITTI OXTS): it measures nothing either.
+    gps_gapfilled = np.zeros(n, bool)
+    if use_gps and use_imu and params.gps.skip_gapfilled:
+        assert inputs.gps is not None  # use_gps: inputs.available() has it
+        gps_gapfilled = detected & _stamped(inputs.t_s, inputs.gps.t_s)
+    kf = filt.kf
+    fp_T = np.full((n, 4, 4), np.nan)
+    fp_cov = np.full((n, 6, 6), np.nan)
+    fp_cross = np.full((n, 6, 6), np.nan)
+    for k in range(n):
+        vo_k = None
+        # each array is there exactly when its sensor is fused
+        if vo_T is not None and k > 0 and not cast(np.ndarray, inputs.vo_failed)[k - 1]:
+            vo_k = vo_T[k - 1]
+        ep = filt.step(inputs.t_s[k], None if f is None else f[k], None if w is None else w[k],
+                       bool(gapfilled[k]), vo_k, None if z_gps is None else z_gps[k],
+                       bool(gps_gapfilled[k]),
+                       speed_mps=None if z_speed is None else float(z_speed[k]),
+                       vo_noise=None if vo_C is None or vo_k is None else vo_C[k - 1],
+                       gps_cov_m2=None if c_gps is None else c_gps[k], anchor=k == fp_anchor)
+        T[k] = ep.T_level_imu
+        v_out[k], ba_out[k], bg_out[k] = kf.v, kf.ba, kf.bg
+        mount_out[k] = kf.mount
+        bore_out[k], vo_scale_out[k], drift_out[k] = kf.vo_bore, kf.vo_scale[0], kf.vo_drift
+        scale_out[k] = kf.speed_scale[0]
+        spread[k] = ep.spread_m
+        cov[k] = kf.P[_POS_ATT]
+        if kf.fixed_point is not None:
+            fp_T[k] = ep.T_level_imu_anchor
+            fp_cov[k], fp_cross[k] = kf.fixed_point.P_aa, kf.fixed_point.cross_pos_att()
+    return _Forward(T, spread, cov, v_out, ba_out, bg_out, mount_out, bore_out, vo_scale_out,
+                    drift_out, scale_out, gapfilled, gps_gapfilled, fp_T, fp_cov, fp_cross)
 
 
 def run_joint(
@@ -131,6 +220,10 @@ def run_joint(
     over a noise figure calibrates that figure, ``fusion.joint.motion.pos_rw_m_per_sqrt_s``);
     with VO, ``vo_loglik``, the same of the VO innovations
     (``experiments/vo_noise_from_innovations.py``, decision 0025).
+    With GPS and ``inputs.init_causal``, the causal track is a second forward pass from
+    that state (``causal_init``: the seconds of fixes it was made from and how; decision
+    0033), and the smoother runs over the first pass, from ``inputs.init``; without a
+    smoother, the output is that second pass alone.
     """
     del rng
     params = params or JointParams()
@@ -140,70 +233,33 @@ def run_joint(
         raise FusionError(f"run_joint: sensors {sorted(missing)} requested but absent from inputs")
     t0 = time.perf_counter()
     smooth = params.smoother.enabled and ("gps" in sensors or params.smoother.without_gps)
-    aligned = initial_alignment(inputs, params, sensors)
+    # the causal track of a model with GPS starts from init_causal, a state made from the
+    # first fixes that show a course (decision 0033); the smoothed track, which sees every
+    # fix, from init
+    causal_start = "gps" in sensors and inputs.init_causal is not None \
+        and inputs.init_causal is not inputs.init
+    aligned = initial_alignment(inputs, params, sensors,
+                                inputs.init_causal if causal_start and not smooth else None)
     filt = filter_for(inputs, params, sensors, record=smooth, init=aligned.init)
-    use_imu, use_vo, use_gps = filt.use_imu, filt.use_vo, filt.use_gps
-    vo_T = inputs.vo_T_imuprev_imucurr() if use_vo else None
-    vo_C = _per_frame_vo_noise(inputs, params) if use_vo else None
-    z_gps = align_gps(inputs.t_s, inputs.gps) if use_gps else None
-    c_gps = align_gps_cov(inputs.t_s, inputs.gps) if use_gps else None
-    z_speed = align_speed(inputs.t_s, inputs.speed) if filt.use_speed else None
-    f = inputs.imu.accel_mps2 if use_imu and inputs.imu is not None else None
-    w = inputs.imu.gyro_radps if use_imu and inputs.imu is not None else None
-    n = inputs.n
-    T = np.empty((n, 4, 4))
-    v_out, ba_out, bg_out = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
-    mount_out = np.empty((n, 2))
-    bore_out = np.zeros((n, 2))  # VO's boresight pitch and yaw (rad), with VO
-    vo_scale_out = np.zeros(n)  # VO's distance scale-factor error, with VO
-    drift_out = np.zeros((n, 3))  # VO's rotation drift (rad/m, IMU frame), with VO
-    scale_out = np.zeros(n)  # the speed sensor's scale-factor error, with speed
-    spread = np.empty(n)
-    cov = np.empty((n, 6, 6))  # [position, attitude] covariance per frame
-    detected = np.zeros(n, bool)
-    if use_imu:
-        assert inputs.imu is not None  # filter_for checked it
-        detected = gapfilled_imu_samples(inputs.imu)
-        if inputs.imu_filled is not None:
-            detected = detected | inputs.imu_filled
-    gapfilled = detected if params.imu.skip_gapfilled else np.zeros(n, bool)
-    # A GPS fix stamped with a gap-filled inertial record is part of the same filled
-    # record of an integrated GNSS/INS (KITTI OXTS): it measures nothing either.
-    gps_gapfilled = np.zeros(n, bool)
-    if use_gps and use_imu and params.gps.skip_gapfilled:
-        assert inputs.gps is not None  # use_gps: inputs.available() has it
-        gps_gapfilled = detected & _stamped(inputs.t_s, inputs.gps.t_s)
-    kf = filt.kf
+    use_vo, use_gps = filt.use_vo, filt.use_gps
     # a track without GPS is scored relative to its anchor: its first pose, or the first
     # whose record the logger did not fill in
     real = None if inputs.imu_filled is None else ~np.asarray(inputs.imu_filled, bool)
     anchors = sorted({0, int(np.argmax(real)) if real is not None and real.any() else 0})
     fp_anchor = anchors[-1] if params.smoother.fixed_point and not use_gps else None
-    fp_T = np.full((n, 4, 4), np.nan)  # the fixed-point estimate of the anchor's pose
-    fp_cov = np.full((n, 6, 6), np.nan)  # its covariance
-    fp_cross = np.full((n, 6, 6), np.nan)  # Cov(x_k, x_anchor)
-    for k in range(n):
-        vo_k = None
-        # each array is there exactly when its sensor is fused
-        if vo_T is not None and k > 0 and not cast(np.ndarray, inputs.vo_failed)[k - 1]:
-            vo_k = vo_T[k - 1]
-        ep = filt.step(inputs.t_s[k], None if f is None else f[k], None if w is None else w[k],
-                       bool(gapfilled[k]), vo_k, None if z_gps is None else z_gps[k],
-                       bool(gps_gapfilled[k]),
-                       speed_mps=None if z_speed is None else float(z_speed[k]),
-                       vo_noise=None if vo_C is None or vo_k is None else vo_C[k - 1],
-                       gps_cov_m2=None if c_gps is None else c_gps[k], anchor=k == fp_anchor)
-        T[k] = ep.T_level_imu
-        v_out[k], ba_out[k], bg_out[k] = kf.v, kf.ba, kf.bg
-        mount_out[k] = kf.mount
-        bore_out[k], vo_scale_out[k], drift_out[k] = kf.vo_bore, kf.vo_scale[0], kf.vo_drift
-        scale_out[k] = kf.speed_scale[0]
-        spread[k] = ep.spread_m
-        cov[k] = kf.P[_POS_ATT]
-        if kf.fixed_point is not None:
-            fp_T[k] = ep.T_level_imu_anchor
-            fp_cov[k], fp_cross[k] = kf.fixed_point.P_aa, kf.fixed_point.cross_pos_att()
+    fwd = _forward(filt, inputs, params, fp_anchor)
+    T, spread, cov = fwd.T, fwd.spread, fwd.cov
+    v_out, ba_out, bg_out, mount_out = fwd.v, fwd.ba, fwd.bg, fwd.mount
+    bore_out, vo_scale_out, drift_out, scale_out = fwd.bore, fwd.vo_scale, fwd.drift, fwd.scale
+    gapfilled, gps_gapfilled = fwd.gapfilled, fwd.gps_gapfilled
+    fp_T, fp_cov, fp_cross = fwd.fp_T, fwd.fp_cov, fwd.fp_cross
     filtered_T, filtered_spread, filtered_cov = T.copy(), spread.copy(), cov.copy()
+    causal_aligned = aligned if causal_start else None
+    if causal_start and smooth:
+        causal_aligned = initial_alignment(inputs, params, sensors, inputs.init_causal)
+        c = _forward(filter_for(inputs, params, sensors, init=causal_aligned.init), inputs,
+                     params, None)
+        filtered_T, filtered_spread, filtered_cov = c.T, c.spread, c.cov
     fixed_point = {}
     if fp_anchor is not None:
         # the causal track relative to the anchor as estimated from every measurement so
@@ -252,7 +308,7 @@ def run_joint(
         "n_zupt": filt.n_zupt,
         "n_gate_recoveries": filt.n_recover,
         "n_bias_reopened": filt.n_bias_reopened,
-        "motion_model": "imu" if use_imu else "constant_velocity",
+        "motion_model": "imu" if filt.use_imu else "constant_velocity",
         "imu_gapfilled": gapfilled,
         "gps_gapfilled": gps_gapfilled,
         "smoothed": smooth,
@@ -263,6 +319,10 @@ def run_joint(
         **cross,
         "seconds": time.perf_counter() - t0,
     }
+    if causal_aligned is not None:
+        init_c = cast(Any, causal_aligned.init)
+        info["causal_init"] = {"gps_used_s": float(getattr(init_c, "gps_used_s", 0.0)),
+                               "detail": str(getattr(init_c, "detail", ""))}
     if aligned.frames:
         info["vo_alignment"] = {"frames": aligned.frames, "window_s": aligned.window_s,
                                 "tilt_rad": aligned.tilt_rad}

@@ -32,16 +32,23 @@ def fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                    gps: GpsTrack | None, calibration: Calibration,
                    use_speed: bool = False, fuses_gps: bool = True) -> Any:
     """The estimators' inputs; ``fuses_gps``: for a model that fuses GPS (its initial state
-    and IMU track may use every fix, :meth:`ImuTrack.for_model`) or for one without."""
-    from odofuse.core.imu import initial_state
+    and IMU track may use every fix, :meth:`ImuTrack.for_model`; its causal track starts
+    from IMU alone's, ``FusionInputs.init_causal``, decision 0033) or for one without."""
+    from odofuse.core.imu import initial_fixes, initial_state
     from odofuse.fusion.inputs import FusionInputs
 
     dr = imu.for_model(fuses_gps) if imu is not None else None
+    init_causal = None
     if dr is not None:
         init = dr.init
+        if fuses_gps:
+            assert imu is not None  # dr is IMU's
+            init_causal = imu.init_causal or imu.dead_reckoning.init
     else:
-        init = initial_state(dataset.require_imu(), ImuParams().for_gps_models(),
-                             gps=gps.fixes)
+        samples, params = dataset.require_imu(), ImuParams()
+        init = initial_state(samples, params.for_gps_models(), gps=gps.fixes)
+        init_causal = initial_state(samples, params, gps=initial_fixes(
+            samples, gps.fixes, params.align_window_s))
     T_cam0_imu = dataset.calib.T_cam0_imu if dataset.calib is not None else None
     return FusionInputs(
         t_s=dataset.t_s, init=init, sigmas=dict(calibration.sigmas),
@@ -53,7 +60,7 @@ def fusion_inputs(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
         T_cam0_imu=T_cam0_imu, gps=gps.fixes if gps is not None else None,
         imu_filled=imu.filled if imu is not None else None,
         speed=dataset.speed if use_speed else None,
-        imu_bias=dr.bias() if dr is not None else None)
+        imu_bias=dr.bias() if dr is not None else None, init_causal=init_causal)
 
 
 def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,

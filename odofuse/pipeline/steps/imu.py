@@ -10,7 +10,14 @@ from odofuse.core.faults import (
     ImuFaults,
     apply_imu_faults,
 )
-from odofuse.core.imu import ImuParams, hold_filled_samples, imu_mounting, run_dead_reckoning
+from odofuse.core.imu import (
+    ImuParams,
+    causal_start_fixes,
+    hold_filled_samples,
+    imu_mounting,
+    initial_fixes,
+    run_dead_reckoning,
+)
 from odofuse.core.mounting import to_car_frame
 from odofuse.data.sequence import Sequence
 from odofuse.errors import MissingDataError
@@ -52,8 +59,13 @@ def imu_step(dataset: Sequence, gps: GpsTrack | None, cfg: Mapping[str, Any],
     samples = to_car_frame(samples, mounting)
     dr = run_dead_reckoning(samples, params, gps=fixes, ground_truth=gt, v_enu_mps=v_enu)
     dr = dataclasses.replace(dr, mounting=mounting)
-    dr_gps = None
+    dr_gps = init_causal = None
     if fixes is not None and len(fixes) and params.init_source == "gps":
         dr_gps = dataclasses.replace(run_dead_reckoning(samples, params, gps=fixes,
                                                         fuses_gps=True), mounting=mounting)
-    return ImuTrack(samples, dr, filled if filled.any() else None, dr_gps)
+        # the causal track of a model with GPS: the first align_window_s of fixes after the
+        # first that shows a course (IMU alone's where that is the first fix; decision 0033)
+        if len(causal_start_fixes(samples, fixes, params)) \
+                != len(initial_fixes(samples, fixes, params.align_window_s)):
+            init_causal = run_dead_reckoning(samples, params, gps=fixes, after_course=True).init
+    return ImuTrack(samples, dr, filled if filled.any() else None, dr_gps, init_causal)

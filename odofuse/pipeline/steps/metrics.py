@@ -147,8 +147,10 @@ def _records(names: list[ModelName], vo: VoTrack | None, imu: ImuTrack | None,
              gps: GpsTrack | None, fusion: dict) -> dict[ModelName, dict[str, float]]:
     """The figures each model's steps recorded (no truth in them): the seconds of GPS each
     used (``init_gps_s``: the IMU's initial state's, :attr:`odofuse.core.imu.InitialState
-    .gps_used_s`, for a model without GPS), the VO's statistics, and the fused estimators'
-    records (:func:`~odofuse.core.scoring.fusion_figures`)."""
+    .gps_used_s`, for a model without GPS), the VO's statistics, the fused estimators'
+    records (:func:`~odofuse.core.scoring.fusion_figures`) and, for the causal track of a
+    model with GPS, the seconds of fixes its initial state was made from
+    (``init_state_gps_s``)."""
     fixes = None if gps is None else gps.fixes
     span = float(fixes.t_s[-1] - fixes.t_s[0]) if fixes is not None and len(fixes) else 0.0
     init = float(imu.dead_reckoning.init.gps_used_s) if imu is not None else 0.0
@@ -163,7 +165,12 @@ def _records(names: list[ModelName], vo: VoTrack | None, imu: ImuTrack | None,
                             bool(res.info.get("smoothed", False)), res.info.get("gps_loglik"),
                             (res.info.get("pos_rw_estimate") or {}).get("pos_rw_m_per_sqrt_s"))
              for model, res in fusion.items()]
-    return merge_records(init_gps_figures(names, span, init), vision, *fused)
+    # the causal track of a model with GPS starts from a state made from the first fixes
+    # alone: what it saw of fixes later than its frame (decision 0033)
+    starts = {ModelName.parse(model).causal_track():
+              {"init_state_gps_s": float(res.info["causal_init"]["gps_used_s"])}
+              for model, res in fusion.items() if "causal_init" in res.info}
+    return merge_records(init_gps_figures(names, span, init), vision, *fused, starts)
 
 
 def _truth_record(dataset: Sequence, gt: Trajectory | None) -> dict[str, Any]:
