@@ -207,7 +207,8 @@ def run_and_write(plain: Mapping[str, Any], run_dir: Path,
 
 def print_summary(metrics: Mapping[str, Any], thesis: bool) -> None:
     """Print the run's tables: the thesis's Tables 4-7 layout, and the standard metrics."""
-    from odofuse.report.run_report import leakage_note, rms_table, sigma_table, standard_table
+    from odofuse.report.notes import leakage_note
+    from odofuse.report.run_report import rms_table, sigma_table, standard_table
 
     note = metrics.get("info", {}).get("evaluation", "")
     if note.startswith("no ground truth"):

@@ -20,6 +20,7 @@ from odofuse.core.model_name import ModelName
 from odofuse.core.types import Trajectory
 from odofuse.report._models import sensors_of, sensors_text
 from odofuse.report._render import Table, fmt_num, html_page, png_data_uri
+from odofuse.report.notes import causal_start_note, init_gps_note, leakage_note
 from odofuse.report.plots import (
     paired_with_ground_truth,
     plot_error_histograms,
@@ -336,35 +337,6 @@ def run_title(dataset_name: str, sensors: Iterable[str], estimator: str | None,
     return f"odofuse: {dataset_name}, sensors {sensors_text(used)}{fused}, experiment {experiment}"
 
 
-def leakage_note(calibration: Mapping[str, Any] | None) -> str | None:
-    """A line where the sensor sigmas were measured against the scored drive's own ground
-    truth (``calibration.leakage``: the thesis's practice, ``sigma=ground_truth`` with
-    ``calibration=same_sequence``)."""
-    if not calibration or not calibration.get("leakage"):
-        return None
-    return ("sigmas measured against this drive's own ground truth (calibration.leakage: "
-            "true; sigma=manufacturer or calibration.sequences=[...] uses none of it)")
-
-
-def init_gps_note(imu_init: Mapping[str, Any] | None,
-                  models: Mapping[str, Mapping[str, float]]) -> str | None:
-    """A line for the report where the models without GPS had the fixes of (nearly) the
-    whole drive for their initial state: the drive is not longer than the initial state's
-    window (``imu.align_window_s``, the heading's course fits), so "IMU alone" is not."""
-    if not imu_init or "gps_used_s" not in imu_init:
-        return None
-    used, drive = float(imu_init["gps_used_s"]), float(imu_init.get("drive_s", 0.0))
-    names = {m: ModelName.try_parse(m) for m in models}
-    without = [m for m, n in names.items() if n is not None and n.uses("imu")
-               and not n.uses("gps")]
-    if not without or drive <= 0 or used < 0.9 * drive:
-        return None
-    return (f"the IMU's initial state used {used:.1f} s of GPS fixes of this {drive:.1f} s "
-            f"drive: {', '.join(without)} had the fixes of the whole drive (the drive is "
-            "not longer than the initial state's windows: imu.align_window_s and the "
-            "heading's course fits)")
-
-
 def render_report(dataset_name: str, metrics: Mapping[str, Any], sigmas: Mapping[str, Any],
                   cfg: Mapping[str, Any]) -> dict[str, bytes]:
     """The report files of a run from its ``metrics`` artefact (deterministic bytes).
@@ -389,6 +361,7 @@ def render_report(dataset_name: str, metrics: Mapping[str, Any], sigmas: Mapping
         metrics["ground_truth"] is None or info.get("truth_left_out_frames", 0)
         or not oriented) else None
     for extra in (init_gps_note(info.get("imu_init"), metrics["models"]),
+                  causal_start_note(info.get("imu_init"), metrics["models"]),
                   leakage_note(metrics.get("calibration"))):
         if extra:
             note = f"{note}; {extra}" if note else extra

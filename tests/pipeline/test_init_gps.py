@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from odofuse.pipeline.app import run_and_write
-from odofuse.report.run_report import init_gps_note
+from odofuse.report.notes import causal_start_note, init_gps_note
 from tests.pipeline.conftest import compose_plain
 
 
@@ -17,7 +17,8 @@ def test_models_without_gps_use_at_most_the_window_and_a_short_drive_says_so(
         shared_cache: Path, tmp_path: Path) -> None:
     """The tiny drive (6 s): IMU alone and vision+IMU used the first ``imu.align_window_s``
     (5 s) of the fixes, vision none, the models with GPS all of them. With a window longer
-    than the drive they had every fix, and the report says so."""
+    than the drive they had every fix, and the report says so; it says so of the causal
+    all-three track, whose start takes the 5 s after its first course, from the start."""
     run_and_write(compose_plain(shared_cache, ["sensors=vision_imu_gps"]), tmp_path / "a")
     doc = json.loads((tmp_path / "a" / "metrics.json").read_text())
     init, models = doc["info"]["imu_init"], doc["models"]
@@ -27,7 +28,11 @@ def test_models_without_gps_use_at_most_the_window_and_a_short_drive_says_so(
         == init["gps_used_s"]
     assert models["gps"]["init_gps_s"] == models["vision_imu_gps"]["init_gps_s"] \
         > init["gps_used_s"]
-    assert "had the fixes of the whole drive" not in (tmp_path / "a" / "report.md").read_text()
+    report = (tmp_path / "a" / "report.md").read_text()
+    assert "had the fixes of the whole drive" not in report
+    # the causal all-three track's start: 5 s after its first course, past the drive's end
+    assert models["vision_imu_gps.causal"]["init_state_gps_s"] >= 0.9 * init["drive_s"]
+    assert "vision_imu_gps.causal started from" in report
     run_and_write(compose_plain(shared_cache, ["sensors=vision_imu_gps", "imu.align_window_s=10"]),
                   tmp_path / "b")
     init = json.loads((tmp_path / "b" / "metrics.json").read_text())["info"]["imu_init"]
@@ -45,6 +50,21 @@ def test_the_note_only_where_the_window_covers_the_drive() -> None:
         "the IMU's initial state used 5.5 s of GPS fixes of this 5.5 s drive: imu had")
     assert init_gps_note(short, {"gps": {}, "imu_gps": {}}) is None  # no model without GPS
     assert init_gps_note(None, models) is None
+
+
+def test_the_causal_start_note_only_where_its_fixes_cover_the_drive() -> None:
+    """The causal track of a model with GPS that started from the fixes of the whole drive
+    (``init_state_gps_s``, decision 0033) is named; one that saw a part of them is not."""
+    drive = {"gps_used_s": 5.0, "drive_s": 5.4}
+    models = {"imu_gps": {"init_gps_s": 5.4}, "imu_gps.causal": {"init_state_gps_s": 5.4},
+              "vision_imu_gps.causal": {"init_state_gps_s": 5.0}}
+    assert causal_start_note(drive, models) == (
+        "imu_gps.causal, vision_imu_gps.causal started from 5.4 s of GPS fixes of this 5.4 s "
+        "drive: the fixes of the whole drive (their start takes imu.align_window_s after the "
+        "first fix that shows a course)")
+    assert causal_start_note({"drive_s": 114.5}, {"imu_gps.causal": {"init_state_gps_s": 6.1}}) \
+        is None
+    assert causal_start_note(None, models) is None
 
 
 @pytest.mark.parametrize(("overrides", "leaks"), [
