@@ -10,23 +10,31 @@ from odofuse.core.types import GpsFixes, Trajectory
 __all__ = ["course_over_ground", "gps_trajectory", "slope_noise_gain"]
 
 
+def _windows(t_s: np.ndarray, half_window_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each sample's window ``|t - t_k| <= half_window_s``: its first and one-past-last
+    index, and the times since the first sample (prefix sums over ``[lo, hi)`` give the
+    window sums)."""
+    t = t_s - t_s[0]
+    tol = 1e-9 * max(1.0, float(t[-1]))  # so that float rounding keeps windows symmetric
+    lo = np.searchsorted(t, t - half_window_s - tol, side="left")
+    hi = np.searchsorted(t, t + half_window_s + tol, side="right")
+    return lo, hi, t
+
+
+def _window_sum(a: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    c = np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(a, axis=0)])
+    return c[hi] - c[lo]
+
+
 def _local_slopes(t_s: np.ndarray, y: np.ndarray, half_window_s: float) -> np.ndarray:
     """Least-squares slope of ``y`` (N, D) against time inside ``|t - t_k| <= half_window_s``.
 
     Vectorised with prefix sums; a window with fewer than two samples gives NaN.
     """
-    t = t_s - t_s[0]
-    tol = 1e-9 * max(1.0, float(t[-1]))  # so that float rounding keeps windows symmetric
-    lo = np.searchsorted(t, t - half_window_s - tol, side="left")
-    hi = np.searchsorted(t, t + half_window_s + tol, side="right")
-
-    def window_sum(a: np.ndarray) -> np.ndarray:
-        c = np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(a, axis=0)])
-        return c[hi] - c[lo]
-
+    lo, hi, t = _windows(t_s, half_window_s)
     n = (hi - lo).astype(float)[:, None]
-    s_t, s_tt = window_sum(t)[:, None], window_sum(t * t)[:, None]
-    s_y, s_ty = window_sum(y), window_sum(t[:, None] * y)
+    s_t, s_tt = _window_sum(t, lo, hi)[:, None], _window_sum(t * t, lo, hi)[:, None]
+    s_y, s_ty = _window_sum(y, lo, hi), _window_sum(t[:, None] * y, lo, hi)
     den = n * s_tt - s_t**2
     with np.errstate(invalid="ignore", divide="ignore"):
         slope = (n * s_ty - s_t * s_y) / den
@@ -41,18 +49,12 @@ def slope_noise_gain(t_s: np.ndarray, half_window_s: float) -> np.ndarray:
     sqrt(n / (n sum t^2 - (sum t)^2))`` over its window (a window cut short at an end of the
     track has fewer fixes over a shorter span, so a larger gain); inf where the window holds
     fewer than two fixes."""
-    t = np.asarray(t_s, dtype=float)
-    if len(t) == 0:
+    t_s = np.asarray(t_s, dtype=float)
+    if len(t_s) == 0:
         return np.zeros(0)
-    t = t - t[0]
-    tol = 1e-9 * max(1.0, float(t[-1]))
-    lo = np.searchsorted(t, t - half_window_s - tol, side="left")
-    hi = np.searchsorted(t, t + half_window_s + tol, side="right")
-    c1 = np.concatenate([[0.0], np.cumsum(t)])
-    c2 = np.concatenate([[0.0], np.cumsum(t * t)])
+    lo, hi, t = _windows(t_s, half_window_s)
     n = (hi - lo).astype(float)
-    s_t, s_tt = c1[hi] - c1[lo], c2[hi] - c2[lo]
-    den = n * s_tt - s_t**2
+    den = n * _window_sum(t * t, lo, hi) - _window_sum(t, lo, hi) ** 2
     out = np.full(len(t), np.inf)
     ok = (n >= 2) & (den > 1e-12)
     out[ok] = np.sqrt(n[ok] / den[ok])

@@ -115,25 +115,62 @@ class _Forward:
     vo_scale: np.ndarray  # VO's distance scale-factor error, with VO
     drift: np.ndarray  # VO's rotation drift (rad/m, IMU frame), with VO
     scale: np.ndarray  # the speed sensor's scale-factor error, with speed
-    gapfilled: np.ndarray  # (N,) bool: IMU samples skipped as gap-filled
-    gps_gapfilled: np.ndarray  # (N,) bool: fixes skipped with them
     fp_T: np.ndarray  # the fixed-point estimate of the anchor's pose (NaN without)
     fp_cov: np.ndarray  # its covariance
     fp_cross: np.ndarray  # Cov(x_k, x_anchor)
 
 
-def _forward(filt: JointFilter, inputs: FusionInputs, params: JointParams,
-             fp_anchor: int | None) -> _Forward:
-    """Every frame of ``inputs`` through ``filt`` (the fixed point's anchor at frame
-    ``fp_anchor``, or none), and what each frame's state was after it."""
+@dataclass(frozen=True)
+class _Streams:
+    """The measurements of each frame that a forward pass feeds :meth:`JointFilter.step`
+    (None where the sensor is not fused), the same for every pass over the same inputs."""
+
+    vo_T: np.ndarray | None  # (N-1, 4, 4) VO steps in the IMU frame
+    vo_C: list[np.ndarray | None] | None  # per-frame VO noise (vo.noise=per_frame)
+    z_gps: np.ndarray | None  # (N, 3) fix at each frame (NaN: none)
+    c_gps: np.ndarray | None  # (N, 3, 3) its stated covariance
+    z_speed: np.ndarray | None  # (N,) forward speed
+    f: np.ndarray | None  # (N, 3) specific force
+    w: np.ndarray | None  # (N, 3) rates
+    gapfilled: np.ndarray  # (N,) bool: IMU samples skipped as gap-filled
+    gps_gapfilled: np.ndarray  # (N,) bool: fixes skipped with them
+
+
+def _streams(filt: JointFilter, inputs: FusionInputs, params: JointParams) -> _Streams:
+    """The per-frame measurements of the sensors ``filt`` fuses."""
     use_imu, use_vo, use_gps = filt.use_imu, filt.use_vo, filt.use_gps
-    vo_T = inputs.vo_T_imuprev_imucurr() if use_vo else None
-    vo_C = _per_frame_vo_noise(inputs, params) if use_vo else None
-    z_gps = align_gps(inputs.t_s, inputs.gps) if use_gps else None
-    c_gps = align_gps_cov(inputs.t_s, inputs.gps) if use_gps else None
-    z_speed = align_speed(inputs.t_s, inputs.speed) if filt.use_speed else None
-    f = inputs.imu.accel_mps2 if use_imu and inputs.imu is not None else None
-    w = inputs.imu.gyro_radps if use_imu and inputs.imu is not None else None
+    n = inputs.n
+    detected = np.zeros(n, bool)
+    if use_imu:
+        assert inputs.imu is not None  # filter_for checked it
+        detected = gapfilled_imu_samples(inputs.imu)
+        if inputs.imu_filled is not None:
+            detected = detected | inputs.imu_filled
+    # A GPS fix stamped with a gap-filled inertial record is part of the same filled
+    # record of an integrated GNSS/INS (KITTI OXTS): it measures nothing either.
+    gps_gapfilled = np.zeros(n, bool)
+    if use_gps and use_imu and params.gps.skip_gapfilled:
+        assert inputs.gps is not None  # use_gps: inputs.available() has it
+        gps_gapfilled = detected & _stamped(inputs.t_s, inputs.gps.t_s)
+    imu = inputs.imu if use_imu else None
+    return _Streams(
+        vo_T=inputs.vo_T_imuprev_imucurr() if use_vo else None,
+        vo_C=_per_frame_vo_noise(inputs, params) if use_vo else None,
+        z_gps=align_gps(inputs.t_s, inputs.gps) if use_gps else None,
+        c_gps=align_gps_cov(inputs.t_s, inputs.gps) if use_gps else None,
+        z_speed=align_speed(inputs.t_s, inputs.speed) if filt.use_speed else None,
+        f=None if imu is None else imu.accel_mps2, w=None if imu is None else imu.gyro_radps,
+        gapfilled=detected if params.imu.skip_gapfilled else np.zeros(n, bool),
+        gps_gapfilled=gps_gapfilled)
+
+
+def _forward(filt: JointFilter, inputs: FusionInputs, m: _Streams,
+             fp_anchor: int | None) -> _Forward:
+    """Every frame of ``inputs`` through ``filt`` with the measurements ``m`` (the fixed
+    point's anchor at frame ``fp_anchor``, or none), and what each frame's state was after
+    it."""
+    vo_T, vo_C, z_gps, c_gps, z_speed = m.vo_T, m.vo_C, m.z_gps, m.c_gps, m.z_speed
+    f, w, gapfilled, gps_gapfilled = m.f, m.w, m.gapfilled, m.gps_gapfilled
     n = inputs.n
     T = np.empty((n, 4, 4))
     v_out, ba_out, bg_out = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
@@ -142,19 +179,6 @@ def _forward(filt: JointFilter, inputs: FusionInputs, params: JointParams,
     drift_out, scale_out = np.zeros((n, 3)), np.zeros(n)
     spread = np.empty(n)
     cov = np.empty((n, 6, 6))
-    detected = np.zeros(n, bool)
-    if use_imu:
-        assert inputs.imu is not None  # filter_for checked it
-        detected = gapfilled_imu_samples(inputs.imu)
-        if inputs.imu_filled is not None:
-            detected = detected | inputs.imu_filled
-    gapfilled = detected if params.imu.skip_gapfilled else np.zeros(n, bool)
-    # A GPS fix stamped with a gap-filled inertial record is part of the same filled
-    # record of an integrated GNSS/INS (KITTI OXTS): it measures nothing either.
-    gps_gapfilled = np.zeros(n, bool)
-    if use_gps and use_imu and params.gps.skip_gapfilled:
-        assert inputs.gps is not None  # use_gps: inputs.available() has it
-        gps_gapfilled = detected & _stamped(inputs.t_s, inputs.gps.t_s)
     kf = filt.kf
     fp_T = np.full((n, 4, 4), np.nan)
     fp_cov = np.full((n, 6, 6), np.nan)
@@ -181,7 +205,7 @@ def _forward(filt: JointFilter, inputs: FusionInputs, params: JointParams,
             fp_T[k] = ep.T_level_imu_anchor
             fp_cov[k], fp_cross[k] = kf.fixed_point.P_aa, kf.fixed_point.cross_pos_att()
     return _Forward(T, spread, cov, v_out, ba_out, bg_out, mount_out, bore_out, vo_scale_out,
-                    drift_out, scale_out, gapfilled, gps_gapfilled, fp_T, fp_cov, fp_cross)
+                    drift_out, scale_out, fp_T, fp_cov, fp_cross)
 
 
 def run_joint(
@@ -247,18 +271,19 @@ def run_joint(
     real = None if inputs.imu_filled is None else ~np.asarray(inputs.imu_filled, bool)
     anchors = sorted({0, int(np.argmax(real)) if real is not None and real.any() else 0})
     fp_anchor = anchors[-1] if params.smoother.fixed_point and not use_gps else None
-    fwd = _forward(filt, inputs, params, fp_anchor)
+    streams = _streams(filt, inputs, params)
+    fwd = _forward(filt, inputs, streams, fp_anchor)
     T, spread, cov = fwd.T, fwd.spread, fwd.cov
     v_out, ba_out, bg_out, mount_out = fwd.v, fwd.ba, fwd.bg, fwd.mount
     bore_out, vo_scale_out, drift_out, scale_out = fwd.bore, fwd.vo_scale, fwd.drift, fwd.scale
-    gapfilled, gps_gapfilled = fwd.gapfilled, fwd.gps_gapfilled
+    gapfilled, gps_gapfilled = streams.gapfilled, streams.gps_gapfilled
     fp_T, fp_cov, fp_cross = fwd.fp_T, fwd.fp_cov, fwd.fp_cross
     filtered_T, filtered_spread, filtered_cov = T.copy(), spread.copy(), cov.copy()
     causal_aligned = aligned if causal_start else None
     if causal_start and smooth:
         causal_aligned = initial_alignment(inputs, params, sensors, inputs.init_causal)
         c = _forward(filter_for(inputs, params, sensors, init=causal_aligned.init), inputs,
-                     params, None)
+                     streams, None)
         filtered_T, filtered_spread, filtered_cov = c.T, c.spread, c.cov
     fixed_point = {}
     if fp_anchor is not None:
