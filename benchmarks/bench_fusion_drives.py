@@ -145,6 +145,54 @@ def run_models(overrides: list[str], cache: Path, out_dir: Path
     return {m: dict(v) for m, v in metrics["models"].items()}, dict(metrics["info"])
 
 
+def heading_floor(words: list[str], cache: Path, out_dir: Path) -> dict[str, float]:
+    """The heading std (deg) that the run's fixes give a track of exact shape
+    (:func:`~odofuse.core.gnss.heading_floor.rigid_fit_heading_sigma_rad`): the true
+    horizontal positions of the fixes the run uses, at their sigma per horizontal axis;
+    over every fix (``heading_sigma_deg``) and over those of the first
+    ``imu.align_window_s`` (``start_heading_sigma_deg``: on a drive that moves from its
+    first fix, what the causal track's start knows). NaN where the fixes state no sigma;
+    empty where the drive has no GPS."""
+    import numpy as np
+
+    from odofuse.core.gnss.heading_floor import rigid_fit_heading_sigma_rad
+    from odofuse.pipeline.app import execute
+
+    cfg = compose(words, cache, out_dir)
+    arts, _ = execute(cfg, ("gps",))
+    truth, used = arts["dataset"].gps, arts.get("gps")
+    if truth is None or used is None:
+        return {}
+    keep = np.isin(truth.t_s, used.fixes.t_s)
+    t_s, p_xy_m = truth.t_s[keep], truth.p_enu_m[keep, :2]
+    sigma = np.asarray(used.sigma_enu_m, dtype=float).reshape(-1, 3)[:, :2]
+    sigma_m = float(np.sqrt(np.mean(sigma**2)))
+    window_s = float(cfg["imu"]["align_window_s"])
+    start = t_s <= t_s[0] + window_s
+
+    def floor_deg(p: np.ndarray) -> float:
+        if not (math.isfinite(sigma_m) and sigma_m > 0):
+            return float("nan")
+        return math.degrees(rigid_fit_heading_sigma_rad(p, sigma_m))
+
+    return {"n_fixes": float(len(t_s)), "gps_sigma_m": sigma_m,
+            "heading_sigma_deg": floor_deg(p_xy_m), "start_window_s": window_s,
+            "start_heading_sigma_deg": floor_deg(p_xy_m[start])}
+
+
+def floor_line(floor: Mapping[str, float], models: Mapping[str, Mapping[str, Any]]) -> str:
+    """The drive's GPS heading floor beside vision+IMU's end heading error, or ""."""
+    if not floor:
+        return ""
+    vi = fc.figure(models, "vision_imu", "heading_end_error_deg")
+    return (f"GPS heading floor: {floor['heading_sigma_deg']:.3f} deg, the heading std that "
+            f"the {floor['n_fixes']:.0f} fixes of {floor['gps_sigma_m']:.2f} m give a track of "
+            f"exact shape ({floor['start_heading_sigma_deg']:.3f} deg from those of the first "
+            f"{floor['start_window_s']:g} s)"
+            + (f"; vision+IMU's end heading error (from the true first pose): {vi:.3f} deg"
+               if math.isfinite(vi) else ""))
+
+
 def imu_line(info: Mapping[str, Any]) -> str:
     """The run's IMU grade and the gyro's yaw bias prior with VO (decision 0031), or ""."""
     prior = info.get("gyro_yaw_bias_prior")
@@ -183,6 +231,7 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
             "targets": fc.target_checks(drive.name, models),
             "coverage": fc.coverage_checks(models),
             "nees": fc.nees_verdicts(models), "note": note, "imu": imu_line(info),
+            "floor": heading_floor(words, cache, out_dir),
             "seconds": time.perf_counter() - t0}
 
 
@@ -197,6 +246,8 @@ def report(results: Mapping[str, Mapping[str, Any]], extra: list[str], quick: bo
                      f"`{' '.join(res['overrides'])}`\n\n"
                      + (f"{res['imu']}\n\n" if res.get("imu") else "")
                      + drive_table(res["models"])
+                     + (f"\n\n{floor_line(res['floor'], res['models'])}"
+                        if res.get("floor") else "")
                      + (f"\n\nnote: {res['note']}" if res["note"] else ""))
     parts.append("## checks (smoothed rows)\n\n" + fc.checks_table(results))
     parts.append("## checks (causal rows)\n\n" + fc.checks_table(results, "checks_causal"))
@@ -209,34 +260,48 @@ def report(results: Mapping[str, Mapping[str, Any]], extra: list[str], quick: bo
     return "\n\n".join(parts)
 
 
-def _jsonable(x: Any) -> Any:
+def jsonable(x: Any) -> Any:
     if isinstance(x, float) and not math.isfinite(x):
         return None
     if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
+        return {k: jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     return x
 
 
-def main(argv: list[str] | None = None) -> int:
+def run_arguments(description: str, default_drives: str) -> argparse.ArgumentParser:
+    """The options every drive benchmark takes: ``--drives``, ``--data``, ``--cache``,
+    ``--set``, ``--json``."""
     names = [d.name for d in DRIVES]
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--drives", default=",".join(names),
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--drives", default=default_drives,
                     help=f"comma-separated drives among {', '.join(names)}")
     ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data" / "kitti",
                     help="the folder holding odometry/ and raw/")
     ap.add_argument("--cache", type=Path, default=REPO / "outputs" / "cache")
     ap.add_argument("--set", dest="extra", action="append", default=[], metavar="KEY=VALUE",
                     help="Hydra override applied to every run (repeatable)")
-    ap.add_argument("--quick", action="store_true",
-                    help=f"synthetic_long on frames 0-599 only ({QUICK_LONG})")
     ap.add_argument("--json", type=Path, default=None, help="also write the figures there")
-    args = ap.parse_args(argv)
-    wanted = [w for w in args.drives.split(",") if w]
+    return ap
+
+
+def wanted_drives(ap: argparse.ArgumentParser, drives: str) -> list[str]:
+    """The names of ``--drives``; an unknown one is an argparse error naming the known."""
+    names = [d.name for d in DRIVES]
+    wanted = [w for w in drives.split(",") if w]
     unknown = sorted(set(wanted) - set(names))
     if unknown:
         ap.error(f"--drives: unknown {', '.join(unknown)} (known: {', '.join(names)})")
+    return wanted
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = run_arguments(__doc__.split("\n")[0], ",".join(d.name for d in DRIVES))
+    ap.add_argument("--quick", action="store_true",
+                    help=f"synthetic_long on frames 0-599 only ({QUICK_LONG})")
+    args = ap.parse_args(argv)
+    wanted = wanted_drives(ap, args.drives)
     logging.getLogger("odofuse").setLevel(logging.WARNING)
     results: dict[str, dict[str, Any]] = {}
     with tempfile.TemporaryDirectory(prefix="bench_fusion_drives_") as tmp:
@@ -248,7 +313,7 @@ def main(argv: list[str] | None = None) -> int:
                                                 args.quick)
     print(report(results, args.extra, args.quick))
     if args.json is not None:
-        args.json.write_text(json.dumps(_jsonable(
+        args.json.write_text(json.dumps(jsonable(
             {"overrides": args.extra, "quick": args.quick, "drives": results}), indent=1) + "\n")
     return 0
 

@@ -8,8 +8,11 @@ is a failure there, never a silent skip.
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import sys
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 
@@ -43,3 +46,14 @@ def skip_or_fail(reason: str) -> None:
     if os.environ.get("ODOFUSE_CI") == "1":
         pytest.fail(reason + " (ODOFUSE_CI=1: .ci/run must install it)")
     pytest.skip(reason)
+
+
+def load_benchmark(name: str) -> ModuleType:
+    """``benchmarks/<name>.py`` as a module (the benchmarks are scripts, not a package)."""
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module

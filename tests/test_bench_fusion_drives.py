@@ -2,30 +2,20 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 from types import ModuleType
 
 import pytest
 
+from tests.conftest import load_benchmark
 from tests.test_readme import TINY_SYNTHETIC
 
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _load(name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(name, REPO / "benchmarks" / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
 @pytest.fixture(scope="module")
 def bench() -> ModuleType:
-    return _load("bench_fusion_drives")
+    return load_benchmark("bench_fusion_drives")
 
 
 @pytest.fixture(scope="module")
@@ -151,7 +141,12 @@ def test_a_tiny_synthetic_drive_gets_every_model_and_its_table(
     # the default drive's custom IMU names no grade: the filter's own figure, said so
     assert res["imu"] == ("IMU grade: not named; the gyro's yaw bias prior with VO: 0.001 "
                           "rad/s (fusion.joint.vo.init_gyro_bias_sigma_radps)")
-    assert res["imu"] in bench.report({"synthetic": res}, [], quick=False)
+    printed = bench.report({"synthetic": res}, [], quick=False)
+    assert res["imu"] in printed
+    # the heading std that the drive's 40 fixes give a track of exact shape, printed
+    assert res["floor"]["n_fixes"] == 40 and 0 < res["floor"]["heading_sigma_deg"] < 90
+    assert bench.floor_line(res["floor"], res["models"]) in printed
+    assert "GPS heading floor: " in printed
     for m in bench.MODELS:
         assert fc.figure(res["models"], m, "ate_rmse_m") > 0, m
         assert fc.figure(res["models"], m, "heading_end_error_deg") >= 0, m

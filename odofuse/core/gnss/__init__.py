@@ -13,6 +13,8 @@ Pure numpy: no files, no OpenCV, no Hydra.
   only the outage windows apply).
 * :mod:`~odofuse.core.gnss.track`: :func:`gps_trajectory` is the "GPS alone" sensor:
   positions from the fixes, yaw from the course over ground, roll = pitch = 0.
+* :mod:`~odofuse.core.gnss.heading_floor`: :func:`rigid_fit_heading_sigma_rad`, the heading
+  std that N fixes give a track of exact shape (the floor of any GPS-fused heading).
 
 :mod:`odofuse.core.gnss_fixes` reads what real fixes state (their per-fix covariance) and
 puts geodetic fixes in a dataset's level frame.
