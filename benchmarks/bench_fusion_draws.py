@@ -48,9 +48,9 @@ import bench_fusion_drives as bfd  # noqa: E402  (the benchmarks folder, put on 
 import fusion_checks as fc  # noqa: E402
 
 DEFAULT_DRIVES = "kitti06,raw0039,raw0001"
-ROWS = ("vision", "imu", "vision_imu", "vision_imu.causal", "imu_gps", "imu_gps.causal",
-        "vision_imu_gps", "vision_imu_gps.causal")
-"""The models of a drive's table, those a drive lacks left out."""
+ROWS = tuple(m for m in bfd.MODELS if m != "gps")
+"""The models of a drive's table (``bench_fusion_drives.py``'s but GPS alone), those a
+drive lacks left out."""
 
 
 def summary(values: Sequence[float | None]) -> tuple[float, float] | None:

@@ -136,30 +136,30 @@ def compose(overrides: list[str], cache: Path, out_dir: Path) -> dict[str, Any]:
 
 
 def run_models(overrides: list[str], cache: Path, out_dir: Path
-               ) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
-    """``metrics.json``'s ``models`` and ``info`` of one run (the DAG up to ``metrics``)."""
+               ) -> tuple[dict[str, dict[str, Any]], dict[str, Any], dict[str, float]]:
+    """``metrics.json``'s ``models`` and ``info`` of one run (the DAG up to ``metrics``),
+    and the drive's :func:`heading_floor` from the same run's artefacts."""
     from odofuse.pipeline.app import execute
 
-    arts, _ = execute(compose(overrides, cache, out_dir), ("metrics",))
+    cfg = compose(overrides, cache, out_dir)
+    arts, _ = execute(cfg, ("metrics",))
     metrics = arts["metrics"]
-    return {m: dict(v) for m, v in metrics["models"].items()}, dict(metrics["info"])
+    floor = heading_floor(arts, float(cfg["imu"]["align_window_s"]))
+    return ({m: dict(v) for m, v in metrics["models"].items()}, dict(metrics["info"]), floor)
 
 
-def heading_floor(words: list[str], cache: Path, out_dir: Path) -> dict[str, float]:
-    """The heading std (deg) that the run's fixes give a track of exact shape
-    (:func:`~odofuse.core.gnss.heading_floor.rigid_fit_heading_sigma_rad`): the true
-    horizontal positions of the fixes the run uses, at their sigma per horizontal axis;
-    over every fix (``heading_sigma_deg``) and over those of the first
-    ``imu.align_window_s`` (``start_heading_sigma_deg``: on a drive that moves from its
-    first fix, what the causal track's start knows). NaN where the fixes state no sigma;
-    empty where the drive has no GPS."""
+def heading_floor(arts: Mapping[str, Any], window_s: float) -> dict[str, float]:
+    """The heading std (deg) that a run's fixes give a track of exact shape
+    (:func:`~odofuse.core.gnss.heading_floor.rigid_fit_heading_sigma_rad`), from the run's
+    artefacts ``arts``: the true horizontal positions of the fixes the run uses, at their
+    sigma per horizontal axis; over every fix (``heading_sigma_deg``) and over those of the
+    first ``window_s`` (``imu.align_window_s``; ``start_heading_sigma_deg``: on a drive
+    that moves from its first fix, what the causal track's start knows). NaN where the
+    fixes state no sigma; empty where the drive has no GPS."""
     import numpy as np
 
     from odofuse.core.gnss.heading_floor import rigid_fit_heading_sigma_rad
-    from odofuse.pipeline.app import execute
 
-    cfg = compose(words, cache, out_dir)
-    arts, _ = execute(cfg, ("gps",))
     truth, used = arts["dataset"].gps, arts.get("gps")
     if truth is None or used is None:
         return {}
@@ -167,7 +167,6 @@ def heading_floor(words: list[str], cache: Path, out_dir: Path) -> dict[str, flo
     t_s, p_xy_m = truth.t_s[keep], truth.p_enu_m[keep, :2]
     sigma = np.asarray(used.sigma_enu_m, dtype=float).reshape(-1, 3)[:, :2]
     sigma_m = float(np.sqrt(np.mean(sigma**2)))
-    window_s = float(cfg["imu"]["align_window_s"])
     start = t_s <= t_s[0] + window_s
 
     def floor_deg(p: np.ndarray) -> float:
@@ -214,10 +213,10 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
     t0 = time.perf_counter()
     short = quick and drive.name in LONG_DRIVES
     words = drive.words(data) + ([QUICK_LONG] if short else []) + extra
-    models, info = run_models(words, cache, out_dir)
+    models, info, floor = run_models(words, cache, out_dir)
     note = ""
     if "vision_imu_gps" in models and "imu_gps" not in models:
-        companion, _ = run_models(with_sensors(words, "imu_gps"), cache, out_dir)
+        companion, _, _ = run_models(with_sensors(words, "imu_gps"), cache, out_dir)
         for m in ("imu_gps", "imu_gps.causal"):
             if m in companion:
                 models[m] = companion[m]
@@ -231,7 +230,7 @@ def run_drive(drive: Drive, data: Path, cache: Path, out_dir: Path, extra: list[
             "targets": fc.target_checks(drive.name, models),
             "coverage": fc.coverage_checks(models),
             "nees": fc.nees_verdicts(models), "note": note, "imu": imu_line(info),
-            "floor": heading_floor(words, cache, out_dir),
+            "floor": floor,
             "seconds": time.perf_counter() - t0}
 
 
