@@ -193,12 +193,20 @@ def floor_line(floor: Mapping[str, float], models: Mapping[str, Mapping[str, Any
 
 
 def imu_line(info: Mapping[str, Any]) -> str:
-    """The run's IMU grade and the gyro's yaw bias prior with VO (decision 0031), or ""."""
+    """The run's IMU grade, the gyro's yaw bias prior with VO (decision 0031) and its sample
+    weight and noise density with VO (decision 0035), or ""."""
     prior = info.get("gyro_yaw_bias_prior")
     if not prior:
         return ""
-    return (f"IMU grade: {info.get('imu_grade') or 'not named'}; the gyro's yaw bias prior "
+    line = (f"IMU grade: {info.get('imu_grade') or 'not named'}; the gyro's yaw bias prior "
             f"with VO: {prior['gyro_yaw_bias_sigma_radps']:.2g} rad/s ({prior['source']})")
+    gyro = info.get("gyro_with_vo")
+    if gyro:
+        line += (f"; its end-sample weight {gyro['gyro_end_weight']:g} "
+                 f"({gyro['end_weight_source']}) and noise density "
+                 f"{gyro['gyro_noise_density_radps_per_sqrt_hz']:.2g} rad/s/sqrt(Hz) "
+                 f"({gyro['noise_density_source']})")
+    return line
 
 
 def with_sensors(words: list[str], sensors: str) -> list[str]:

@@ -63,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
                          "OXTS heading wanders, and its attitude is no truth for the gyro")
     args = ap.parse_args(argv)
     from odofuse.fusion.joint import JointParams
+    from odofuse.fusion.joint.prior import vo_gyro_noise_density
 
     print("drive | intervals | speed m/s | gyro mrad (x, y, z) | accel mm/s (E, N, U)")
     gyro, accel = [], []
@@ -80,12 +81,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"no moving drive with OXTS timestamps under {args.root}")
         return 1
     g_med, a_med = np.median(gyro, axis=0), np.median(accel, axis=0)
+    density = vo_gyro_noise_density(JointParams())
     p = JointParams()
     root_dt = np.sqrt(0.1)
     print(f"median over {len(gyro)} drives: gyro {', '.join(f'{1e3 * x:.3f}' for x in g_med)} "
           f"mrad a frame ({', '.join(f'{x / root_dt:.2e}' for x in g_med)} rad/sqrt(s)); "
-          f"the filter with VO: {1e3 * p.vo.gyro_noise_density_radps_per_sqrt_hz * root_dt:.3f} "
-          f"mrad ({p.vo.gyro_noise_density_radps_per_sqrt_hz:.1e}) on every axis")
+          f"the filter with VO: {1e3 * density * root_dt:.3f} mrad ({density:.1e}) on every "
+          "axis")
     print(f"median over {len(accel)} drives: accel "
           f"{', '.join(f'{x / root_dt:.4f}' for x in a_med)} m/s^2/sqrt(Hz) (E, N, U); the "
           f"filter: {p.imu.accel_noise_density_mps2_per_sqrt_hz}")

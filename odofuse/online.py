@@ -55,7 +55,7 @@ from odofuse.core.types import StereoCalib
 from odofuse.errors import FusionError
 from odofuse.fusion.eskf import POS
 from odofuse.fusion.joint import JointEpoch, JointFilter, JointParams, anchored_pose, make_filter
-from odofuse.fusion.joint.prior import with_imu_grade
+from odofuse.fusion.joint.prior import with_imu_grade, with_imu_records
 from odofuse.fusion.vo_frames import vo_in_imu
 
 __all__ = ["OnlineFusion", "OnlinePose", "BAD_SAMPLE_POLICIES", "MAX_IMU_GAP_S"]
@@ -137,6 +137,12 @@ class OnlineFusion:
         ``"oxts_rt3003"``): with VO, the gyro's bias prior about the vertical is the grade's
         where ``params`` sets none, as the batch run takes it from ``Sequence.imu_grade``
         (``odofuse.fusion.joint.prior.with_imu_grade``, decision 0031); None: unknown.
+    imu_rates, imu_gyro_noise_density_radps_per_sqrt_hz : what the IMU's rates are
+        (``"interval_mean"`` or ``"instantaneous"``) and their noise density, as
+        ``Sequence.imu_rates`` and ``Sequence.imu_gyro_noise_density_radps_per_sqrt_hz``
+        give them to the batch run: with VO they set the gyro's end-sample weight and
+        noise density where ``params`` sets none
+        (``odofuse.fusion.joint.prior.with_imu_records``, decision 0035); None: unknown.
 
     Attributes
     ----------
@@ -151,7 +157,9 @@ class OnlineFusion:
                  sensors: Iterable[str] = ("imu", "gps"), calib: StereoCalib | None = None,
                  vo: Any = None, depth: Any = None, tol_s: float = 0.02,
                  on_bad_sample: str = "error", max_imu_gap_s: float = MAX_IMU_GAP_S,
-                 imu_bias: ImuBias | None = None, imu_grade: str | None = None) -> None:
+                 imu_bias: ImuBias | None = None, imu_grade: str | None = None,
+                 imu_rates: str | None = None,
+                 imu_gyro_noise_density_radps_per_sqrt_hz: float | None = None) -> None:
         sensors = frozenset(sensors)
         bad = sensors - {"imu", "vision", "gps"}
         if bad:
@@ -161,7 +169,8 @@ class OnlineFusion:
                               f"{list(BAD_SAMPLE_POLICIES)}, got {on_bad_sample!r}")
         if not float(max_imu_gap_s) > 0:
             raise FusionError(f"OnlineFusion: max_imu_gap_s must be > 0, got {max_imu_gap_s}")
-        self.params = with_imu_grade(params or JointParams(), imu_grade)
+        self.params = with_imu_records(with_imu_grade(params or JointParams(), imu_grade),
+                                       imu_rates, imu_gyro_noise_density_radps_per_sqrt_hz)
         self.sensors = sensors
         self.use_vo = "vision" in sensors
         if self.use_vo and (calib is None or calib.T_cam0_imu is None):

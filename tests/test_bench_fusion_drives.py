@@ -139,8 +139,11 @@ def test_a_tiny_synthetic_drive_gets_every_model_and_its_table(
     assert set(bench.MODELS) <= set(res["models"])
     assert res["note"] == ""  # both runs drew the same GPS fixes
     # the default drive's custom IMU names no grade: the filter's own figure, said so
+    # and its rates, instantaneous, the trapezoid at the custom IMU's density (decision 0035)
     assert res["imu"] == ("IMU grade: not named; the gyro's yaw bias prior with VO: 0.001 "
-                          "rad/s (fusion.joint.vo.init_gyro_bias_sigma_radps)")
+                          "rad/s (fusion.joint.vo.init_gyro_bias_sigma_radps); its end-sample "
+                          "weight 0.5 (imu_rates instantaneous) and noise density 0.00032 "
+                          "rad/s/sqrt(Hz) (the dataset's gyro records)")
     printed = bench.report({"synthetic": res}, [], quick=False)
     assert res["imu"] in printed
     # the heading std that the drive's 40 fixes give a track of exact shape, printed

@@ -231,7 +231,9 @@ def load_euroc(path: Path, first: int = 0, last: int | None = None,
                     ground_truth=gt, oxts=extra, fingerprint=fp.hexdigest(),
                     source=f"{root} frames {idx[0]}..{idx[-1]} step {step} ({n_before} cam0 "
                     "frames before the first with truth and IMU left out)",
-                    t0_unix_s=t0_ns * 1e-9, platform="mav", truth_level=level)
+                    t0_unix_s=t0_ns * 1e-9, platform="mav", truth_level=level,
+                    # the rates are window means centred on each frame: the rate there
+                    imu_rates="instantaneous" if samples is not None else None)
 
 
 def euroc_contents(path: Path) -> Any:

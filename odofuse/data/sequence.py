@@ -7,6 +7,7 @@ Images are loaded lazily, one frame at a time.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,7 +17,10 @@ import numpy as np
 from odofuse.core.types import GpsFixes, ImuSamples, SpeedSamples, StereoCalib, Trajectory
 from odofuse.errors import MissingDataError, OdofuseError
 
-__all__ = ["StereoFrames", "Sequence", "OxtsExtra"]
+__all__ = ["IMU_RATES", "StereoFrames", "Sequence", "OxtsExtra"]
+
+IMU_RATES = ("interval_mean", "instantaneous")
+"""What an IMU sample's angular rate can be (``Sequence.imu_rates``)."""
 
 ImageReader = Callable[[Path], np.ndarray]
 
@@ -118,6 +122,20 @@ class Sequence:
         :data:`odofuse.core.noise.IMU_GRADES` (KITTI's OXTS RT3003: ``"oxts_rt3003"``), or
         None where the dataset does not say; the joint filter takes the gyro's yaw bias
         prior from it (``fusion.joint.vo.init_gyro_yaw_bias_sigma_radps``).
+    imu_rates : what a sample's angular rate is: ``"interval_mean"``, the mean rate over
+        the interval since the previous sample (KITTI's synced OXTS records, decision 0005;
+        a bag's IMU messages averaged over each frame interval), ``"instantaneous"``, the
+        rate at the sample's time (a synthetic drive's default, EuRoC's window means centred
+        on each frame), or None where the dataset does not say. With VO the joint filter
+        takes the gyro's end sample for interval means and the trapezoid for instantaneous
+        rates (``fusion.joint.vo.gyro_end_weight``, decision 0035).
+    imu_gyro_noise_density_radps_per_sqrt_hz : the white-noise density of the recorded
+        rates (rad/s/sqrt(Hz)) where the dataset knows it (a synthetic drive: its IMU
+        grade's angle random walk, or a custom IMU's per-sample std times
+        ``sqrt(1 / rate)``), else None. With VO the joint filter weighs the gyro with it
+        (``fusion.joint.vo.gyro_noise_density_radps_per_sqrt_hz``, decision 0035). KITTI
+        states none: its synced records err by more than the RT3003's random walk (their
+        sampling), and the filter's own figure is the one measured on them.
     """
 
     name: str
@@ -136,6 +154,8 @@ class Sequence:
     platform: str = "car"
     truth_level: Trajectory | None = None
     imu_grade: str | None = None
+    imu_rates: str | None = None
+    imu_gyro_noise_density_radps_per_sqrt_hz: float | None = None
 
     def __post_init__(self) -> None:
         from odofuse.core.noise import IMU_GRADES
@@ -143,6 +163,15 @@ class Sequence:
         if self.imu_grade is not None and self.imu_grade not in IMU_GRADES:
             raise OdofuseError(f"{self.name}: imu_grade {self.imu_grade!r} is not one of "
                                + ", ".join(IMU_GRADES))
+        if self.imu_rates is not None and self.imu_rates not in IMU_RATES:
+            raise OdofuseError(f"{self.name}: imu_rates {self.imu_rates!r} is not one of "
+                               + ", ".join(IMU_RATES))
+        density = self.imu_gyro_noise_density_radps_per_sqrt_hz
+        if density is not None and not (isinstance(density, int | float)
+                                        and not isinstance(density, bool)
+                                        and math.isfinite(density) and density > 0):
+            raise OdofuseError(f"{self.name}: imu_gyro_noise_density_radps_per_sqrt_hz: "
+                               f"expected a finite number > 0 or None, got {density!r}")
 
     def __len__(self) -> int:
         return len(self.t_s)

@@ -28,7 +28,7 @@ from odofuse.fusion.joint import JointParams
 from odofuse.pipeline.schema import schema_of, to_params
 
 __all__ = ["FusionParams", "fusion_params", "fusion_schemas", "fusion_key_config",
-           "imu_grade_settings", "platform_settings", "SHORTCUTS"]
+           "imu_grade_settings", "imu_record_settings", "platform_settings", "SHORTCUTS"]
 
 SHORTCUTS = ("particles", "resampling", "ess_threshold")
 """Keys every fusion option accepts; only the cascade (particle filters) reads them."""
@@ -159,3 +159,37 @@ def imu_grade_settings(params: FusionParams, imu_grade: str | None
         yaw, source = s.vo.init_gyro_bias_sigma_radps, "fusion.joint.vo.init_gyro_bias_sigma_radps"
     return params, {"imu_grade": imu_grade, "gyro_yaw_bias_sigma_radps": float(yaw),
                     "source": source}
+
+
+def imu_record_settings(params: FusionParams, rates: str | None,
+                        gyro_density_radps_per_sqrt_hz: float | None
+                        ) -> tuple[FusionParams, dict[str, Any] | None]:
+    """The joint filter's gyro model with VO for the dataset's records (``Sequence.imu_rates``,
+    ``Sequence.imu_gyro_noise_density_radps_per_sqrt_hz``;
+    :func:`odofuse.fusion.joint.prior.with_imu_records`, decision 0035), and its record:
+    the end-sample weight and noise density the filter takes with VO and where each came
+    from. The other estimators have no such model (None)."""
+    from odofuse.fusion.joint.prior import (
+        vo_gyro_end_weight,
+        vo_gyro_noise_density,
+        with_imu_records,
+    )
+
+    s = params.settings
+    if not isinstance(s, JointParams):
+        return params, None
+    key = "fusion.joint.vo."
+    w_from = (key + "gyro_end_weight" if s.vo.gyro_end_weight is not None
+              else f"imu_rates {rates}" if rates is not None else "the filter's default")
+    d_from = (key + "gyro_noise_density_radps_per_sqrt_hz"
+              if s.vo.gyro_noise_density_radps_per_sqrt_hz is not None
+              else "the dataset's gyro records" if gyro_density_radps_per_sqrt_hz is not None
+              else "the filter's default (KITTI's synced OXTS)")
+    s = with_imu_records(s, rates, gyro_density_radps_per_sqrt_hz)
+    density = vo_gyro_noise_density(s)
+    if s.vo.gyro_priors == "imu":
+        density = s.imu.gyro_noise_density_radps_per_sqrt_hz
+        d_from = "fusion.joint.imu (fusion.joint.vo.gyro_priors=imu)"
+    return dataclasses.replace(params, settings=s), {
+        "imu_rates": rates, "gyro_end_weight": vo_gyro_end_weight(s), "end_weight_source": w_from,
+        "gyro_noise_density_radps_per_sqrt_hz": density, "noise_density_source": d_from}

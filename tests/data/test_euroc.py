@@ -44,6 +44,8 @@ def test_asl_folder_of_the_drive_reads_back_as_the_drive(asl: Path, tiny_seq: Se
     np.testing.assert_allclose(seq.t_s, ref.t_s, rtol=0, atol=1e-9)
     np.testing.assert_allclose(seq.imu.accel_mps2, ref.imu.accel_mps2, rtol=0, atol=1e-12)
     np.testing.assert_allclose(seq.imu.gyro_radps, ref.imu.gyro_radps, rtol=0, atol=1e-12)
+    # window means centred on each frame: the rate there, as the drive's own records
+    assert seq.imu_rates == ref.imu_rates == "instantaneous"
     np.testing.assert_allclose(seq.ground_truth.T_world_body, ref.ground_truth.T_world_body,
                                rtol=0, atol=1e-9)
     assert (seq.ground_truth.world, seq.ground_truth.body) == ("cam0_first", "cam0")

@@ -19,6 +19,7 @@ from odofuse.data.loaders import (
     synthetic_drive,
     synthetic_key,
 )
+from odofuse.data.loaders.synthetic_drive import gyro_density
 from odofuse.data.sequence import Sequence
 from odofuse.errors import DataFormatError, MissingDataError, OdofuseError
 from odofuse.io import kitti
@@ -82,6 +83,7 @@ def test_odometry_06_with_raw(kitti_root: Path) -> None:
     assert seq.fingerprint != plain.fingerprint
     # KITTI's IMU is an OXTS RT3003; without the raw records there is no IMU to name
     assert seq.imu_grade == "oxts_rt3003" and plain.imu_grade is None
+    assert seq.imu_rates == "interval_mean" and plain.imu_rates is None
     # records 0-11 of drive 0020 were filled in by the logger (modes -1), the rest are real
     np.testing.assert_array_equal(seq.oxts.filled, np.arange(51) < 12)
     np.testing.assert_array_equal(seq.oxts.filled, np.any(rec[:51, 27:30] < 0, axis=1))
@@ -169,6 +171,9 @@ def test_raw_2011_09_26_drives(kitti_root: Path, drive: str) -> None:
         assert seq.frames is None
     assert seq.calib.image_size_px == (1242, 375)
     assert seq.imu_grade == "oxts_rt3003"
+    # the synced records' rates are interval means; their noise is not the grade's
+    assert (seq.imu_rates, seq.imu_gyro_noise_density_radps_per_sqrt_hz) == (
+        "interval_mean", None)
     v = np.linalg.norm(seq.oxts.v_enu_mps, axis=1)
     dist = np.linalg.norm(np.diff(seq.gps.p_enu_m, axis=0), axis=1).sum()
     assert dist == pytest.approx(np.sum(0.5 * (v[1:] + v[:-1]) * np.diff(seq.t_s)), rel=0.05,
@@ -375,3 +380,24 @@ def test_a_synthetic_drive_names_its_imu_grade(tmp_path: Path) -> None:
     assert seq.imu_grade == "tactical_mems"
     with pytest.raises(OdofuseError, match="imu_grade 'mems'"):
         dataclasses.replace(seq, imu_grade="mems")
+
+
+def test_a_synthetic_drive_states_how_its_gyro_records_were_made(tmp_path: Path) -> None:
+    """``Sequence.imu_rates`` is ``dataset.synthetic.imu.rates``; the records' noise density
+    is the grade's angle random walk (ADIS16488A: 0.26 deg/sqrt(h)) or a custom IMU's
+    per-sample std times sqrt(1 / rate); a custom IMU without noise states none. A rate
+    kind or density out of range names its field."""
+    few = TINY.with_parts(route={"n_frames": 4}, imu={"grade": "tactical_mems"})
+    seq = load_synthetic(tmp_path, few, TINY_SEED)
+    assert seq.imu_rates == "instantaneous"
+    assert seq.imu_gyro_noise_density_radps_per_sqrt_hz == pytest.approx(
+        np.radians(0.26) / 60.0)
+    custom = TINY.with_parts(route={"n_frames": 4, "rate_hz": 20.0},
+                             imu={"gyro_noise_std_radps": 0.002, "rates": "interval_mean"})
+    assert gyro_density(custom) == pytest.approx(0.002 * np.sqrt(1 / 20.0))
+    assert gyro_density(TINY.with_parts(imu={"gyro_noise_std_radps": 0.0})) is None
+    with pytest.raises(OdofuseError, match="imu_rates 'sampled'"):
+        dataclasses.replace(seq, imu_rates="sampled")
+    for bad in (0.0, -1e-4, float("nan"), "1e-4"):
+        with pytest.raises(OdofuseError, match="imu_gyro_noise_density_radps_per_sqrt_hz"):
+            dataclasses.replace(seq, imu_gyro_noise_density_radps_per_sqrt_hz=bad)

@@ -41,6 +41,7 @@ def _same(bag: Sequence, ref: Sequence, atol: float = 1e-12) -> None:
                  (bag.gps.t_s, ref.gps.t_s), (bag.gps.lla_deg_deg_m, ref.gps.lla_deg_deg_m),
                  (bag.gps.p_enu_m, ref.gps.p_enu_m)):
         np.testing.assert_array_equal(a, b)
+    assert bag.imu_rates == "interval_mean"  # each frame's rate: the mean since the last
     np.testing.assert_allclose(bag.ground_truth.T_world_body, ref.ground_truth.T_world_body,
                                rtol=0, atol=atol)
     assert (bag.ground_truth.world, bag.ground_truth.body) == \

@@ -15,8 +15,17 @@ from odofuse.errors import ConfigError
 from odofuse.fusion import make_params
 from odofuse.fusion.eskf import ATT, EskfState
 from odofuse.fusion.joint import ImuNoise, JointParams, Nhc, VoUpdate, eskf_params
-from odofuse.fusion.joint.prior import with_gyro_priors
-from odofuse.pipeline.fusion_params import fusion_params, imu_grade_settings, platform_settings
+from odofuse.fusion.joint.prior import (
+    KITTI_SYNCED_GYRO_DENSITY_RADPS_PER_SQRT_HZ,
+    with_gyro_priors,
+    with_imu_records,
+)
+from odofuse.pipeline.fusion_params import (
+    fusion_params,
+    imu_grade_settings,
+    imu_record_settings,
+    platform_settings,
+)
 from tests.pipeline.conftest import compose_plain
 
 
@@ -130,3 +139,56 @@ def test_the_imu_grade_gives_the_gyros_yaw_bias_prior() -> None:
     assert rec_imu["gyro_yaw_bias_sigma_radps"] == JointParams().imu.init_gyro_bias_sigma_radps
     cascade = fusion_params({"estimator": "cascade", "cascade": {}})
     assert imu_grade_settings(cascade, "oxts_rt3003")[0] == cascade
+
+
+def test_the_datasets_records_give_the_gyro_model_with_vo() -> None:
+    """Decision 0035: with VO the gyro takes the end sample of interval-mean rates and the
+    trapezoid of instantaneous ones, and the density the dataset states for its records;
+    a figure the run sets is kept, and a dataset that says nothing gets the filter's own
+    (KITTI's synced OXTS: the end sample and 0.001). Without VO nothing changes."""
+    default = JointParams()
+    vi = eskf_params(default, use_vo=True)
+    assert (vi.gyro_end_weight, vi.gyro_noise_density_radps_per_sqrt_hz) == (
+        1.0, KITTI_SYNCED_GYRO_DENSITY_RADPS_PER_SQRT_HZ)
+    assert with_imu_records(default, None, None) == default
+    assert with_imu_records(default, "interval_mean", None).vo.gyro_end_weight == 1.0
+    synthetic = with_imu_records(default, "instantaneous", 5.8e-5)
+    got = eskf_params(synthetic, use_vo=True)
+    assert (got.gyro_end_weight, got.gyro_noise_density_radps_per_sqrt_hz) == (0.5, 5.8e-5)
+    assert eskf_params(synthetic, use_vo=False) == eskf_params(default, use_vo=False)
+    assert eskf_params(synthetic, use_vo=True, records_per_sample=4).gyro_end_weight == (
+        pytest.approx(1.0 - 0.5 / 4))
+    set_by_run = JointParams(vo=VoUpdate(gyro_end_weight=0.8,
+                                         gyro_noise_density_radps_per_sqrt_hz=2e-3))
+    assert with_imu_records(set_by_run, "instantaneous", 5.8e-5) == set_by_run
+    with pytest.raises(ConfigError, match="imu_rates: 'sampled'"):
+        with_imu_records(default, "sampled", None)
+    with pytest.raises(ConfigError, match=r"vo\.gyro_end_weight"):
+        VoUpdate(gyro_end_weight=-0.5)
+
+
+def test_the_gyro_model_with_vo_is_recorded_with_its_source() -> None:
+    """``imu_record_settings`` returns the settings and what ``metrics.json`` records
+    (``info.gyro_with_vo``): each figure and where it came from."""
+    params = fusion_params({"estimator": "joint", "joint": {}})
+    synthetic, rec = imu_record_settings(params, "instantaneous", 5.8e-5)
+    assert synthetic.settings.vo.gyro_end_weight == 0.5
+    assert rec == {"imu_rates": "instantaneous", "gyro_end_weight": 0.5,
+                   "end_weight_source": "imu_rates instantaneous",
+                   "gyro_noise_density_radps_per_sqrt_hz": 5.8e-5,
+                   "noise_density_source": "the dataset's gyro records"}
+    kitti, rec_kitti = imu_record_settings(params, "interval_mean", None)
+    assert eskf_params(kitti.settings, use_vo=True) == eskf_params(JointParams(), use_vo=True)
+    assert rec_kitti["noise_density_source"] == "the filter's default (KITTI's synced OXTS)"
+    assert rec_kitti["gyro_noise_density_radps_per_sqrt_hz"] == 0.001
+    set_by_run = fusion_params({"estimator": "joint",
+                                "joint": {"vo": {"gyro_end_weight": 1.0}}})
+    _, rec_run = imu_record_settings(set_by_run, "instantaneous", 5.8e-5)
+    assert (rec_run["gyro_end_weight"], rec_run["end_weight_source"]) == (
+        1.0, "fusion.joint.vo.gyro_end_weight")
+    imu = fusion_params({"estimator": "joint", "joint": {"vo": {"gyro_priors": "imu"}}})
+    _, rec_imu = imu_record_settings(imu, "instantaneous", 5.8e-5)
+    assert rec_imu["gyro_noise_density_radps_per_sqrt_hz"] == (
+        JointParams().imu.gyro_noise_density_radps_per_sqrt_hz)
+    cascade = fusion_params({"estimator": "cascade", "cascade": {}})
+    assert imu_record_settings(cascade, "instantaneous", 5.8e-5) == (cascade, None)

@@ -12,13 +12,13 @@ from odofuse.core.types import GpsFixes, StereoCalib
 from odofuse.errors import ConfigError, FusionError
 from odofuse.fusion import JointParams, align_gps, run_joint
 from odofuse.fusion.joint import GpsUpdate, ImuNoise, initial_alignment
-from odofuse.fusion.joint.prior import with_imu_grade
+from odofuse.fusion.joint.prior import with_imu_grade, with_imu_records
 from odofuse.online import OnlineFusion
 from tests.fusion import synth
 from tests.fusion.drive0020 import drive0020_inputs
 
 
-def _online_track(inputs, sensors, params=None, imu_grade=None) -> np.ndarray:
+def _online_track(inputs, sensors, params=None, imu_grade=None, **records) -> np.ndarray:
     """Feed ``inputs`` frame by frame (GPS fix, IMU sample, then VO) to OnlineFusion, from
     the initial state the batch run starts from (:func:`initial_alignment`: with VO and a
     ``vo.align_window_s``, its roll and pitch read the first frames, which an online run has
@@ -29,7 +29,7 @@ def _online_track(inputs, sensors, params=None, imu_grade=None) -> np.ndarray:
         calib = StereoCalib(np.eye(3) * 700.0 + np.diag([0, 0, -699.0]), 0.54, (100, 100),
                             inputs.T_cam0_imu)
     online = OnlineFusion(init, inputs.sigmas, params, sensors, calib=calib,
-                          imu_bias=inputs.imu_bias, imu_grade=imu_grade)
+                          imu_bias=inputs.imu_bias, imu_grade=imu_grade, **records)
     z = align_gps(inputs.t_s, inputs.gps) if "gps" in sensors else None
     out = []
     for k, t in enumerate(inputs.t_s):
@@ -100,6 +100,26 @@ def test_online_takes_the_gyros_yaw_bias_prior_from_the_imu_grade() -> None:
     init = synth.true_init(drive)
     with pytest.raises(ConfigError, match="imu_grade: 'navigation'"):
         OnlineFusion(init, inputs.sigmas, sensors={"imu", "gps"}, imu_grade="navigation")
+
+
+def test_online_takes_the_gyro_model_from_the_imus_records() -> None:
+    """``imu_rates`` and ``imu_gyro_noise_density_radps_per_sqrt_hz`` give the online filter
+    the gyro model with VO that the batch run takes from the Sequence (decision 0035): the
+    tracks are equal, and differ from those of the filter's own figures; an unknown kind
+    of rate names the argument."""
+    drive = synth.circle_drive(n=150)
+    inputs = synth.inputs(drive, np.random.default_rng(6), vo_sigma_m=0.01, vo_sigma_rad=1e-3)
+    sensors = {"vision", "imu"}
+    records = {"imu_rates": "instantaneous", "imu_gyro_noise_density_radps_per_sqrt_hz": 1e-4}
+    stated = with_imu_records(JointParams(), *records.values())
+    batch = run_joint(inputs, stated, frozenset(sensors))
+    online = _online_track(inputs, sensors, **records)
+    np.testing.assert_allclose(online, batch.info["T_level_imu_filtered"], atol=1e-9, rtol=0)
+    plain = run_joint(inputs, JointParams(), frozenset(sensors))
+    assert not np.allclose(plain.info["T_level_imu_filtered"][-1], online[-1], atol=1e-6)
+    with pytest.raises(ConfigError, match="imu_rates: 'sampled'"):
+        OnlineFusion(synth.true_init(drive), inputs.sigmas, sensors=sensors,
+                     imu_rates="sampled")
 
 
 @pytest.mark.kitti

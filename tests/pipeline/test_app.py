@@ -278,6 +278,15 @@ def test_the_imu_grade_reaches_the_gyros_yaw_bias_prior(shared_cache: Path,
     assert info["oxts_rt3003"]["imu_grade"] == "oxts_rt3003"
     assert oxts["source"] == "IMU grade oxts_rt3003"
     assert oxts["gyro_yaw_bias_sigma_radps"] == pytest.approx(np.radians(2.0) / 3600.0)
+    # the gyro model with VO follows the drive's records (decision 0035): instantaneous
+    # rates take the trapezoid; the density is the grade's random walk or the custom IMU's
+    for grade, density in (("custom", 0.001 * np.sqrt(0.1)),
+                           ("oxts_rt3003", np.radians(0.2) / 60.0)):
+        assert info[grade]["imu_rates"] == "instantaneous"
+        gyro = info[grade]["gyro_with_vo"]
+        assert (gyro["gyro_end_weight"], gyro["end_weight_source"]) == (
+            0.5, "imu_rates instantaneous")
+        assert gyro["gyro_noise_density_radps_per_sqrt_hz"] == pytest.approx(density)
 
 
 def test_sweep_report_mode_recomputes_nothing(tmp_path: Path) -> None:

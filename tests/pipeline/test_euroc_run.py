@@ -19,7 +19,9 @@ from tests.pipeline.conftest import compose_plain
 SAME_AS_EUROC = ["imu.init_source=ground_truth", "fusion.joint.nhc.enabled=false",
                  "fusion.joint.zupt.enabled=false",
                  "fusion.joint.nhc.init_mount_pitch_sigma_rad=0",
-                 "calibration=same_sequence"]  # as an EuRoC run: sigmas from its own truth
+                 "calibration=same_sequence",  # as an EuRoC run: sigmas from its own truth
+                 # an ASL folder states no gyro noise density: the filter's own figure
+                 "fusion.joint.vo.gyro_noise_density_radps_per_sqrt_hz=0.001"]
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +35,7 @@ def asl(shared_cache: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_vision_imu_run_on_an_euroc_folder(asl: Path, shared_cache: Path,
                                            tmp_path: Path) -> None:
-    """Measured: vision ATE 0.0376 m, vision+IMU 0.0390 m over the 6 s drive, the same as the
+    """Measured: vision ATE 0.0376 m, vision+IMU 0.0369 m over the 6 s drive, the same as the
     drive's own run with the same settings (to 0.12 %: the IMU's first and last samples are
     means over half a window)."""
     run = tmp_path / "run"

@@ -17,13 +17,17 @@ from odofuse.errors import ConfigError, DataFormatError, MissingDataError
 from odofuse.io import kitti
 from odofuse.vision.image_io import read_gray
 
-__all__ = ["KITTI_IMU_GRADE", "Fingerprint", "check_selection", "oxts_sensors", "rebase",
-           "select_frames", "stereo_frames", "stereo_paths"]
+__all__ = ["KITTI_IMU_GRADE", "KITTI_IMU_RATES", "Fingerprint", "check_selection",
+           "oxts_sensors", "rebase", "select_frames", "stereo_frames", "stereo_paths"]
 
 KITTI_IMU_GRADE = "oxts_rt3003"
 """The IMU of KITTI's car (Geiger et al. 2013): an OXTS RT3003, a grade of
 :data:`odofuse.core.noise.IMU_GRADES` (``Sequence.imu_grade`` of every KITTI drive with OXTS
 records)."""
+
+KITTI_IMU_RATES = "interval_mean"
+"""What a synced OXTS record's angular rate is: the mean rate over the interval since the
+previous record (decision 0005; ``Sequence.imu_rates``)."""
 
 
 class Fingerprint:

@@ -10,6 +10,7 @@ import numpy as np
 from odofuse.core.types import Trajectory
 from odofuse.data.loaders.common import (
     KITTI_IMU_GRADE,
+    KITTI_IMU_RATES,
     Fingerprint,
     oxts_sensors,
     rebase,
@@ -90,7 +91,8 @@ def load_kitti_odometry(root: Path, sequence: str, first: int = 0, last: int | N
                     ground_truth=gt, oxts=extra, fingerprint=fp.hexdigest(),
                     source=f"{seq_dir} frames {idx[0]}..{idx[-1]} step {step}"
                     + (f" + raw {raw_root}" if raw_root is not None else ""),
-                    imu_grade=KITTI_IMU_GRADE if imu is not None else None)
+                    imu_grade=KITTI_IMU_GRADE if imu is not None else None,
+                    imu_rates=KITTI_IMU_RATES if imu is not None else None)
 
 
 def _raw_for_odometry(raw_root: Path, sequence: str, idx: np.ndarray,

@@ -12,6 +12,7 @@ from odofuse.core.geometry import interpolate_poses, inv_T
 from odofuse.core.types import SpeedSamples, StereoCalib, Trajectory
 from odofuse.data.loaders.common import (
     KITTI_IMU_GRADE,
+    KITTI_IMU_RATES,
     Fingerprint,
     oxts_sensors,
     rebase,
@@ -96,7 +97,8 @@ def load_kitti_raw(root: Path, date: str, drive: str, first: int = 0, last: int 
     return Sequence(name=f"kitti_raw/{date}_drive_{drive}", t_s=t_s, frames=frames, calib=calib,
                     imu=imu, gps=gps, ground_truth=gt, oxts=extra, fingerprint=fp.hexdigest(),
                     source=f"{drive_dir} frames {idx[0]}..{idx[-1]} step {step}", speed=speed,
-                    t0_unix_s=float(t_ns[idx[0]]) * 1e-9, imu_grade=KITTI_IMU_GRADE)
+                    t0_unix_s=float(t_ns[idx[0]]) * 1e-9, imu_grade=KITTI_IMU_GRADE,
+                    imu_rates=KITTI_IMU_RATES)
 
 
 def _truth_at_camera_times(rec: np.ndarray, oxts_t_ns: np.ndarray,

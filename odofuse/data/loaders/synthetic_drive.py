@@ -7,6 +7,7 @@ import dataclasses
 import hashlib
 import json
 import logging
+import math
 import os
 import shutil
 import tempfile
@@ -16,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from odofuse.core.noise import imu_grade
 from odofuse.core.types import Trajectory
 from odofuse.data.loaders.common import Fingerprint, rebase
 from odofuse.data.loaders.kitti_raw import load_kitti_raw
@@ -26,7 +28,7 @@ from odofuse.io.locks import hold_shared
 from odofuse.sim.drive import CAMERA_POSES_FILE, GENERATOR_VERSION, generate_drive
 from odofuse.sim.params import SyntheticParams
 
-__all__ = ["load_synthetic", "synthetic_key"]
+__all__ = ["gyro_density", "load_synthetic", "synthetic_key"]
 
 log = logging.getLogger("odofuse")
 
@@ -92,10 +94,23 @@ def load_synthetic(cache_dir: Path, params: SyntheticParams, seed: int,
     drive_dir = target / geo.date / f"{geo.date}_drive_{geo.drive}_sync"
     idx = first + step * np.arange(len(seq.t_s))  # the selection load_kitti_raw checked
     seq = _camera_time_truth(seq, drive_dir / CAMERA_POSES_FILE, idx)
-    # the drive's own IMU class (a "custom" IMU has none)
+    # the drive's own IMU class (a "custom" IMU has none), how its rates are sampled and
+    # their noise density
     grade = None if params.imu.grade == "custom" else params.imu.grade
     return dataclasses.replace(seq, name=f"synthetic/seed{seed}", source=f"{target}",
-                               imu_grade=grade)
+                               imu_grade=grade, imu_rates=params.imu.rates,
+                               imu_gyro_noise_density_radps_per_sqrt_hz=gyro_density(params))
+
+
+def gyro_density(params: SyntheticParams) -> float | None:
+    """The white-noise density of the drive's gyro records (rad/s/sqrt(Hz)): its grade's
+    angle random walk, or a custom IMU's per-sample std times ``sqrt(1 / route.rate_hz)``;
+    None for a custom IMU without noise (no density to weigh it by)."""
+    imu = params.imu
+    if imu.grade != "custom":
+        return imu_grade(imu.grade).gyro_density_radps_per_sqrt_hz
+    density = imu.gyro_noise_std_radps * math.sqrt(1.0 / params.route.rate_hz)
+    return density if density > 0 else None
 
 
 def _touch(folder: Path) -> None:

@@ -141,6 +141,7 @@ def load_rosbag(path: Path, topics: Mapping[str, Any], kalibr: Mapping[str, Any]
     return Sequence(name=f"rosbag/{path.stem}", t_s=t_s, frames=frames, calib=calib,
                     imu=samples, gps=gps, ground_truth=gt, oxts=extra, speed=speed,
                     t0_unix_s=t0_ns * 1e-9,  # ROS header stamps are Unix time
+                    imu_rates="interval_mean" if samples is not None else None,
                     truth_has_orientation=gt is None or tr.kind == "pose",
                     fingerprint=_hash(fp), source=f"{path} frames {idx[0]}..{idx[-1]} "
                     f"step {step} topics " + ", ".join(f"{k}={v}" for k, v in present.items()))

@@ -17,8 +17,65 @@ from odofuse.errors import ConfigError
 from odofuse.fusion.eskf import EskfParams
 from odofuse.fusion.joint.settings import JointParams
 
-__all__ = ["eskf_params", "grade_gyro_bias_sigma_radps", "gyro_bias_cov", "initial_sigmas",
-           "with_gyro_priors", "with_imu_grade"]
+__all__ = ["KITTI_SYNCED_GYRO_DENSITY_RADPS_PER_SQRT_HZ", "eskf_params",
+           "grade_gyro_bias_sigma_radps", "gyro_bias_cov", "initial_sigmas",
+           "vo_gyro_end_weight", "vo_gyro_noise_density", "with_gyro_priors",
+           "with_imu_grade", "with_imu_records"]
+
+KITTI_SYNCED_GYRO_DENSITY_RADPS_PER_SQRT_HZ = 0.001
+"""The gyro's noise density with VO where the dataset states none: the per-frame error of
+KITTI's synced OXTS rates with the end sample, 0.32 mrad a frame (decision 0005), far above
+the RT3003's angle random walk (5.8e-5 rad/sqrt(s)): the error of its sampling."""
+
+END_WEIGHT_FOR_RATES = {"interval_mean": 1.0, "instantaneous": 0.5}
+"""The gyro's end-sample weight with VO for each kind of recorded rate
+(``Sequence.imu_rates``): the end sample is an interval mean's rotation, the trapezoid an
+instantaneous rate's."""
+
+
+def vo_gyro_end_weight(params: JointParams) -> float:
+    """The gyro's end-sample weight with VO: ``vo.gyro_end_weight``, or 1.0 (interval means)
+    where neither the run nor the dataset set it (:func:`with_imu_records`)."""
+    w = params.vo.gyro_end_weight
+    return END_WEIGHT_FOR_RATES["interval_mean"] if w is None else float(w)
+
+
+def vo_gyro_noise_density(params: JointParams) -> float:
+    """The gyro's noise density with VO (rad/s/sqrt(Hz)):
+    ``vo.gyro_noise_density_radps_per_sqrt_hz``, or
+    :data:`KITTI_SYNCED_GYRO_DENSITY_RADPS_PER_SQRT_HZ` where neither the run nor the
+    dataset set it (:func:`with_imu_records`)."""
+    d = params.vo.gyro_noise_density_radps_per_sqrt_hz
+    return KITTI_SYNCED_GYRO_DENSITY_RADPS_PER_SQRT_HZ if d is None else float(d)
+
+
+def with_imu_records(params: JointParams, rates: str | None,
+                     gyro_density_radps_per_sqrt_hz: float | None) -> JointParams:
+    """``params`` with the gyro model with VO of the dataset's records (decision 0035):
+    where ``vo.gyro_end_weight`` is None, the end sample for interval-mean ``rates`` and
+    the trapezoid for instantaneous ones (``Sequence.imu_rates``); where
+    ``vo.gyro_noise_density_radps_per_sqrt_hz`` is None, the records' stated density
+    (``Sequence.imu_gyro_noise_density_radps_per_sqrt_hz``). A figure the run sets, and
+    one the dataset does not state, are left as they are.
+
+    Raises
+    ------
+    ConfigError
+        ``rates`` is neither None nor a kind of :data:`END_WEIGHT_FOR_RATES`.
+    """
+    if rates is not None and rates not in END_WEIGHT_FOR_RATES:
+        raise ConfigError(f"imu_rates: {rates!r} is not one of "
+                          + ", ".join(END_WEIGHT_FOR_RATES))
+    vo = params.vo
+    weight, density = vo.gyro_end_weight, vo.gyro_noise_density_radps_per_sqrt_hz
+    if weight is None and rates is not None:
+        weight = END_WEIGHT_FOR_RATES[rates]
+    if density is None and gyro_density_radps_per_sqrt_hz is not None:
+        density = float(gyro_density_radps_per_sqrt_hz)
+    if (weight, density) == (vo.gyro_end_weight, vo.gyro_noise_density_radps_per_sqrt_hz):
+        return params
+    return dataclasses.replace(params, vo=dataclasses.replace(
+        vo, gyro_end_weight=weight, gyro_noise_density_radps_per_sqrt_hz=density))
 
 
 def with_gyro_priors(params: JointParams) -> JointParams:
@@ -77,13 +134,13 @@ def eskf_params(params: JointParams, use_vo: bool, measures_distance: bool = Fal
     the lag of the record-level rule, ``(1 - w)`` records, the same in seconds (1.0, VO's,
     stays the end sample)."""
     imu, motion, nhc = params.imu, params.motion, params.nhc
-    w_gyro = record_end_weight(params.vo.gyro_end_weight if use_vo else imu.gyro_end_weight,
+    w_gyro = record_end_weight(vo_gyro_end_weight(params) if use_vo else imu.gyro_end_weight,
                                records_per_sample)
     return EskfParams(
         gravity_mps2=imu.gravity_mps2,
         accel_noise_density_mps2_per_sqrt_hz=imu.accel_noise_density_mps2_per_sqrt_hz,
         gyro_noise_density_radps_per_sqrt_hz=(
-            params.vo.gyro_noise_density_radps_per_sqrt_hz if use_vo
+            vo_gyro_noise_density(params) if use_vo
             else imu.gyro_noise_density_radps_per_sqrt_hz),
         accel_bias_rw_mps2_per_sqrt_s=imu.accel_bias_rw_mps2_per_sqrt_s,
         gyro_bias_rw_radps_per_sqrt_s=imu.gyro_bias_rw_radps_per_sqrt_s,

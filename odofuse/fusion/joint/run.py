@@ -30,6 +30,7 @@ from odofuse.fusion.inputs import (
     gapfilled_imu_samples,
 )
 from odofuse.fusion.joint.filter import JointFilter, anchored_pose, make_filter
+from odofuse.fusion.joint.prior import vo_gyro_end_weight
 from odofuse.fusion.joint.settings import JointParams
 from odofuse.fusion.result import FusionResult
 from odofuse.fusion.vo_alignment import VoAlignment, align_with_vo
@@ -69,7 +70,7 @@ def initial_alignment(inputs: FusionInputs, params: JointParams,
         accel, gyro = accel - bias.accel_mps2, gyro - bias.gyro_radps
     return align_with_vo(start, inputs.t_s, accel, gyro, inputs.vo_T_imuprev_imucurr(),
                          inputs.vo_failed, params.vo.align_window_s, params.imu.gravity_mps2,
-                         params.vo.gyro_end_weight, params.vo.align_rollpitch_sigma_rad)
+                         vo_gyro_end_weight(params), params.vo.align_rollpitch_sigma_rad)
 
 
 def filter_for(inputs: FusionInputs, params: JointParams, sensors: frozenset[str],

@@ -130,10 +130,18 @@ class VoUpdate:
         (``Sequence.imu_grade``; KITTI's OXTS RT3003: 2 deg/h;
         :func:`odofuse.fusion.joint.prior.with_imu_grade`), and
         ``init_gyro_bias_sigma_radps`` holds where the dataset names no grade.
-    gyro_end_weight : the gyro's end-sample weight when VO is fused (decision 0005).
+    gyro_end_weight : the gyro's end-sample weight when VO is fused. None (the default):
+        the dataset's rates say (``Sequence.imu_rates``, decision 0035): 1.0, the end
+        sample, for interval means (KITTI's synced OXTS records, decision 0005) and where
+        the dataset does not say, 0.5, the trapezoid, for instantaneous rates
+        (:func:`odofuse.fusion.joint.prior.with_imu_records`).
     gyro_noise_density_radps_per_sqrt_hz : the gyro's white-noise density when VO is fused
-        (rad/s/sqrt(Hz); ``sigma^2 dt``; decision 0005), about the level frame's horizontal
-        axes (roll and pitch), and about its vertical where ``gyro_yaw_noise_...`` is None.
+        (rad/s/sqrt(Hz); ``sigma^2 dt``), about the level frame's horizontal axes (roll and
+        pitch), and about its vertical where ``gyro_yaw_noise_...`` is None. None (the
+        default): the density the dataset states for its gyro records
+        (``Sequence.imu_gyro_noise_density_radps_per_sqrt_hz``: a synthetic drive's IMU),
+        else 0.001, the per-frame error of KITTI's synced OXTS rates (0.32 mrad a frame;
+        decisions 0005, 0035).
     gyro_yaw_noise_density_radps_per_sqrt_hz : the gyro's noise density about the level
         frame's vertical (the yaw) when VO is fused (rad/s/sqrt(Hz));
         ``experiments/gyro_sample_error.py`` measures it on the OXTS drives. None (the
@@ -177,8 +185,8 @@ class VoUpdate:
     init_accel_bias_sigma_mps2: float = 0.05
     init_gyro_bias_sigma_radps: float = 0.001
     init_gyro_yaw_bias_sigma_radps: float | None = None
-    gyro_end_weight: float = 1.0
-    gyro_noise_density_radps_per_sqrt_hz: float = 0.001
+    gyro_end_weight: float | None = None
+    gyro_noise_density_radps_per_sqrt_hz: float | None = None
     gyro_yaw_noise_density_radps_per_sqrt_hz: float | None = None
     gyro_priors: Literal["vo", "imu"] = "vo"
     noise: Literal["calibrated", "per_frame", "moment"] = "calibrated"
@@ -195,13 +203,14 @@ class VoUpdate:
 
     def __post_init__(self) -> None:
         _nonneg(self, "vo", "align_window_s", "init_accel_bias_sigma_mps2",
-                "init_gyro_bias_sigma_radps", "gyro_end_weight",
-                "gyro_noise_density_radps_per_sqrt_hz", "bore_sigma_rad", "bore_rw_rad_per_sqrt_s",
+                "init_gyro_bias_sigma_radps", "bore_sigma_rad", "bore_rw_rad_per_sqrt_s",
                 "scale_sigma", "scale_rw_per_sqrt_s", "drift_sigma_rad_per_m",
                 "drift_rw_rad_per_m_per_sqrt_s")
         check(self, f"{_PREFIX}.vo", gyro_priors=one_of("vo", "imu"),
               noise=one_of("calibrated", "per_frame", "moment"), noise_scale=above(0),
               gyro_yaw_noise_density_radps_per_sqrt_hz=optional(_NONNEG_FINITE),
+              gyro_end_weight=optional(_NONNEG_FINITE),
+              gyro_noise_density_radps_per_sqrt_hz=optional(_NONNEG_FINITE),
               init_gyro_yaw_bias_sigma_radps=optional(_NONNEG_FINITE),
               align_rollpitch_sigma_rad=above(0))
 

@@ -20,6 +20,7 @@ from odofuse.pipeline.artefacts import Calibration, GpsTrack, ImuTrack, VoTrack
 from odofuse.pipeline.fusion_params import (
     fusion_params,
     imu_grade_settings,
+    imu_record_settings,
     platform_settings,
 )
 from odofuse.pipeline.runner import StepContext
@@ -76,6 +77,8 @@ def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
 
     params, constraints = platform_settings(fusion_params(cfg["fusion"]), dataset.platform)
     params, gyro_prior = imu_grade_settings(params, dataset.imu_grade)
+    params, gyro_model = imu_record_settings(params, dataset.imu_rates,
+                                             dataset.imu_gyro_noise_density_radps_per_sqrt_hz)
     sensors = list(cfg["sensors"]["use"])
     models = fused_models(sensors)
     if not models:
@@ -103,6 +106,7 @@ def fusion_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
         res.info["car_constraints"] = constraints
         if model.uses("vision") and model.uses("imu"):
             res.info["gyro_yaw_bias_prior"] = gyro_prior
+            res.info["gyro_with_vo"] = gyro_model
         out[str(model)] = res
     return out
 

@@ -129,6 +129,9 @@ def metrics_step(dataset: Sequence, vo: VoTrack | None, imu: ImuTrack | None,
                      "gyro_yaw_bias_prior": next((r.info["gyro_yaw_bias_prior"]
                                                   for r in fusion.values()
                                                   if "gyro_yaw_bias_prior" in r.info), None),
+                     "imu_rates": dataset.imu_rates,
+                     "gyro_with_vo": next((r.info["gyro_with_vo"] for r in fusion.values()
+                                           if "gyro_with_vo" in r.info), None),
                      **_truth_record(dataset, gt),
                      "evo": {} if gt is None else evo_commands(
                          infer_vertical_axis(gt), mp.rpe_delta_frames,
