@@ -113,7 +113,10 @@ def test_ctrl_c_is_one_line_exit_130_and_the_run_folder_says_so(tmp_path: Path) 
     proc = subprocess.Popen(
         [sys.executable, "-m", "odofuse", *TINY, "dataset.synthetic.route.n_frames=200", "vo=sift",
          "runtime.threads=1", f"hydra.run.dir={run}"], cwd=tmp_path, env=env,
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        # as from a terminal: a suite started in the background (``cmd &``) ignores SIGINT,
+        # and a child would inherit that
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     seen = []
     deadline = time.time() + 300
     for line in proc.stderr:
