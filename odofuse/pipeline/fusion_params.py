@@ -172,6 +172,7 @@ def imu_record_settings(params: FusionParams, rates: str | None,
     from odofuse.fusion.joint.prior import (
         vo_gyro_end_weight,
         vo_gyro_noise_density,
+        with_gyro_priors,
         with_imu_records,
     )
 
@@ -186,9 +187,8 @@ def imu_record_settings(params: FusionParams, rates: str | None,
               else "the dataset's gyro records" if gyro_density_radps_per_sqrt_hz is not None
               else "the filter's default (KITTI's synced OXTS)")
     s = with_imu_records(s, rates, gyro_density_radps_per_sqrt_hz)
-    density = vo_gyro_noise_density(s)
+    density = vo_gyro_noise_density(with_gyro_priors(s))  # the density the filter takes
     if s.vo.gyro_priors == "imu":
-        density = s.imu.gyro_noise_density_radps_per_sqrt_hz
         d_from = "fusion.joint.imu (fusion.joint.vo.gyro_priors=imu)"
     return dataclasses.replace(params, settings=s), {
         "imu_rates": rates, "gyro_end_weight": vo_gyro_end_weight(s), "end_weight_source": w_from,
